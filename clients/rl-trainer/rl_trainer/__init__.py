@@ -1,0 +1,1 @@
+"""The hintrl RL trainer (skeleton: the trainer issue fills it in)."""

@@ -1,0 +1,1 @@
+"""The hintrl hint server: a FastAPI service that batches, caches and answers hint requests."""

@@ -1,0 +1,48 @@
+"""The backend contract: an async, batched proposer of raw answers."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from hintrl_schemas import DomainSpec, HintSource
+from hintrl_schemas.base import HintRequestBase
+
+
+@dataclass(frozen=True)
+class BackendRequest:
+    request: HintRequestBase
+    domain: DomainSpec
+    prompt: str | None
+    """The rendered prompt; None for backends that do not read one (``needs_prompt``)."""
+
+
+@dataclass(frozen=True)
+class BackendAnswer:
+    """What a backend said, unvalidated: the parser decides whether it is an action."""
+
+    text: str
+    distribution: Mapping[str, float] | None = field(default=None)
+
+
+class Backend(Protocol):
+    model_id: str
+    """Identifies the model and its weights; part of the cache key."""
+    source: HintSource
+    needs_prompt: bool
+
+    @property
+    def decoding(self) -> Mapping[str, Any]:
+        """Decoding parameters that change answers; part of the cache key."""
+
+    @property
+    def ready(self) -> bool: ...
+
+    async def start(self) -> None:
+        """Load the model; the server is not ready until this returns."""
+
+    async def propose(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
+        """One answer per request, in order; raise when the whole call failed."""
+
+    async def close(self) -> None: ...

@@ -1,0 +1,30 @@
+"""Structured (JSON) logs for the server and uvicorn, configured once at start-up."""
+
+from __future__ import annotations
+
+import logging.config
+
+
+def configure_logging(level: str) -> None:
+    logging.config.dictConfig(
+        {
+            "version": 1,
+            "disable_existing_loggers": False,
+            "formatters": {
+                "json": {
+                    "()": "pythonjsonlogger.json.JsonFormatter",
+                    "fmt": "%(asctime)s %(levelname)s %(name)s %(message)s",
+                    "rename_fields": {"asctime": "time", "levelname": "level", "name": "logger"},
+                }
+            },
+            "handlers": {
+                "stderr": {"class": "logging.StreamHandler", "formatter": "json"},
+            },
+            "root": {"handlers": ["stderr"], "level": level.upper()},
+            "loggers": {
+                "uvicorn": {"level": level.upper()},
+                # Per-request access lines would cost more than serving a cached hint.
+                "uvicorn.access": {"level": "WARNING"},
+            },
+        }
+    )

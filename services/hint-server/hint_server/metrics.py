@@ -1,0 +1,81 @@
+"""Prometheus metrics, on a registry of their own so that each app (and test) counts apart."""
+
+from __future__ import annotations
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, disable_created_metrics
+
+# *_created series double what a scrape carries and no dashboard here reads them.
+disable_created_metrics()  # type: ignore[no-untyped-call]
+
+_LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
+_BATCH_BUCKETS = (1, 2, 4, 8, 16, 32, 64, 128, 256)
+
+
+class Metrics:
+    def __init__(self, registry: CollectorRegistry | None = None) -> None:
+        self.registry = registry or CollectorRegistry()
+        r = self.registry
+        self.requests = Counter(
+            "hintrl_http_requests",
+            "HTTP requests by route and status.",
+            ["route", "status"],
+            registry=r,
+        )
+        self.request_latency = Histogram(
+            "hintrl_http_request_duration_seconds",
+            "HTTP request latency by route.",
+            ["route"],
+            buckets=_LATENCY_BUCKETS,
+            registry=r,
+        )
+        self.hints = Counter("hintrl_hints", "Hints answered, by source.", ["source"], registry=r)
+        self.fallbacks = Counter(
+            "hintrl_fallbacks", "Neutral hints answered, by reason.", ["reason"], registry=r
+        )
+        self.cache = Counter(
+            "hintrl_cache_lookups",
+            "Cache look-ups of distinct keys: hit or miss.",
+            ["result"],
+            registry=r,
+        )
+        self.cache_errors = Counter(
+            "hintrl_cache_errors", "Cache operations that failed and were bypassed.", registry=r
+        )
+        self.cache_bypassed = Counter(
+            "hintrl_cache_bypassed",
+            "Keys looked up while Redis was unreachable (misses).",
+            registry=r,
+        )
+        self.singleflight = Counter(
+            "hintrl_singleflight_shared",
+            "Misses that joined a computation already in flight.",
+            registry=r,
+        )
+        self.batch_size = Histogram(
+            "hintrl_backend_batch_size",
+            "Prompts per backend call.",
+            buckets=_BATCH_BUCKETS,
+            registry=r,
+        )
+        self.backend_latency = Histogram(
+            "hintrl_backend_duration_seconds",
+            "Duration of one backend call.",
+            buckets=_LATENCY_BUCKETS,
+            registry=r,
+        )
+        self.backend_errors = Counter(
+            "hintrl_backend_errors", "Backend calls that raised.", registry=r
+        )
+        self.invalid_outputs = Counter(
+            "hintrl_invalid_outputs",
+            "Backend answers that were not an allowed action.",
+            registry=r,
+        )
+        self.queue_depth = Gauge(
+            "hintrl_queue_depth", "Prompts waiting for or inside a backend call.", registry=r
+        )
+        self.shed = Counter(
+            "hintrl_shed_requests",
+            "Requests refused with 503 because the queue was full.",
+            registry=r,
+        )

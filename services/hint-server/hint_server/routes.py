@@ -1,0 +1,156 @@
+"""The HTTP routes: parse, call the service, serialise. Nothing else happens here.
+
+Bodies are parsed straight from bytes by pydantic (``validate_json``), skipping FastAPI's
+``json.loads`` then ``validate_python``: about twice as fast for 7×7×3 Minigrid states.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, TypeVar
+
+from fastapi import APIRouter, Depends, Request
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+from pydantic import TypeAdapter
+from starlette.responses import Response
+
+from hint_server.errors import error_response
+from hint_server.metrics import Metrics
+from hint_server.service import HintService
+from hintrl_schemas import (
+    ErrorResponse,
+    Hint,
+    HintBatchRequest,
+    HintBatchResponse,
+    HintRequest,
+    PromptResponse,
+)
+from hintrl_schemas.protocol import EXAMPLE_REQUEST
+
+M = TypeVar("M")
+
+_batch_request = TypeAdapter(HintBatchRequest)
+_single_request: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
+_batch_response = TypeAdapter(HintBatchResponse)
+_hint = TypeAdapter(Hint)
+_prompt_response = TypeAdapter(PromptResponse)
+
+ERRORS: dict[int | str, dict[str, Any]] = {
+    status: {"model": ErrorResponse, "description": text}
+    for status, text in (
+        (401, "Missing or wrong API key"),
+        (413, "Body too large"),
+        (422, "Invalid request; `param` names the field"),
+        (503, "Overloaded; retry after `Retry-After` seconds"),
+    )
+}
+
+
+def json_body(schema_name: str, example: object) -> dict[str, Any]:
+    """OpenAPI for a body the route parses itself (see ``app.openapi_schemas``)."""
+    return {
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {
+                    "schema": {"$ref": f"#/components/schemas/{schema_name}"},
+                    "example": example,
+                }
+            },
+        }
+    }
+
+
+def get_service(request: Request) -> HintService:
+    service: HintService = request.app.state.service
+    return service
+
+
+def get_metrics(request: Request) -> Metrics:
+    metrics: Metrics = request.app.state.metrics
+    return metrics
+
+
+ServiceDep = Annotated[HintService, Depends(get_service)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+
+
+def _json(content: bytes, status: int = 200) -> Response:
+    return Response(content, status_code=status, media_type="application/json")
+
+
+router = APIRouter()
+
+
+@router.post(
+    "/v1/hints",
+    response_model=HintBatchResponse,
+    responses=ERRORS,
+    openapi_extra=json_body("HintBatchRequest", {"requests": [EXAMPLE_REQUEST]}),
+    summary="Hints for a batch of states, answered in order",
+)
+async def create_hints(request: Request, service: ServiceDep) -> Response:
+    batch = _batch_request.validate_json(await request.body())
+    hints = await service.hints(batch.requests)
+    return _json(_batch_response.dump_json(HintBatchResponse.model_construct(hints=hints)))
+
+
+@router.post(
+    "/v1/hint",
+    response_model=Hint,
+    responses=ERRORS,
+    openapi_extra=json_body("HintRequest", EXAMPLE_REQUEST),
+    summary="A hint for one state",
+)
+async def create_hint(request: Request, service: ServiceDep) -> Response:
+    hint_request = _single_request.validate_json(await request.body())
+    (hint,) = await service.hints([hint_request])
+    return _json(_hint.dump_json(hint))
+
+
+@router.post(
+    "/v1/prompt",
+    response_model=PromptResponse,
+    responses=ERRORS,
+    openapi_extra=json_body("HintRequest", EXAMPLE_REQUEST),
+    summary="The prompt a model would see for this request (no model call)",
+)
+async def render_prompt(request: Request, service: ServiceDep) -> Response:
+    hint_request = _single_request.validate_json(await request.body())
+    prompt, key = service.prompt_for(hint_request)
+    body = PromptResponse(
+        prompt=prompt.text,
+        allowed_actions=list(prompt.allowed_actions),
+        template_version=prompt.template_version,
+        model_id=service.backend.model_id,
+        cache_key=key,
+    )
+    return _json(_prompt_response.dump_json(body))
+
+
+@router.get("/healthz", summary="Liveness: the process answers (never waits on the model)")
+async def healthz() -> dict[str, str]:
+    return {"status": "ok"}
+
+
+@router.get(
+    "/readyz",
+    summary="Readiness: backend loaded; cache ok or degraded",
+    responses={503: {"model": ErrorResponse, "description": "Backend not ready"}},
+)
+async def readyz(service: ServiceDep) -> Response:
+    readiness = await service.readiness()
+    if not readiness.ready:
+        return error_response(
+            503, f"backend {readiness.backend}; cache {readiness.cache}", type="not_ready"
+        )
+    status = "ready" if readiness.cache == "ok" else "degraded"
+    return _json(
+        TypeAdapter(dict[str, str]).dump_json(
+            {"status": status, "backend": readiness.backend, "cache": readiness.cache}
+        )
+    )
+
+
+@router.get("/metrics", summary="Prometheus metrics", response_class=Response)
+async def metrics(metrics: MetricsDep) -> Response:
+    return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)

@@ -1,0 +1,312 @@
+"""The hint service: cache, single-flight, micro-batching and deadlines. No HTTP in here.
+
+A hint's path: the whole batch's keys are looked up at once (MGET); each missing key joins a
+computation already in flight for it or starts one in the micro-batcher; each request waits
+until its own deadline. A computation that outlives its waiters still finishes and fills the
+cache, so the next visit of that state is a hit. Only valid proposals are cached.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import random
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import cast
+
+import orjson
+
+from hint_server.backends import Backend, BackendRequest
+from hint_server.batcher import BatcherClosed, MicroBatcher
+from hint_server.cache import HintCache
+from hint_server.metrics import Metrics
+from hint_server.parsing import Proposal, parse_answer
+from hint_server.prompts import TEMPLATE_VERSION, RenderedPrompt, render
+from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
+from hintrl_schemas.base import HintRequestBase
+
+log = logging.getLogger(__name__)
+
+Outcome = Proposal | UnavailableReason
+
+
+class Overloaded(Exception):
+    """The queue cannot take this request; the caller should retry after ``retry_after_s``."""
+
+    def __init__(self, message: str, retry_after_s: float) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    max_batch_size: int = 32
+    max_wait_s: float = 0.005
+    max_concurrent_batches: int = 1
+    max_queue: int = 4096
+    default_deadline_ms: int = 1000
+    ttl_s: float = 24 * 3600.0
+    ttl_jitter: float = 0.1
+
+
+@dataclass(frozen=True)
+class _Job:
+    key: str
+    spec: DomainSpec
+    request: HintRequestBase
+
+
+@dataclass(frozen=True)
+class Readiness:
+    ready: bool
+    backend: str
+    cache: str
+
+
+def _encode(proposal: Proposal) -> bytes:
+    return orjson.dumps(
+        {
+            "a": proposal.action,
+            "n": proposal.action_name,
+            "d": proposal.distribution,
+            "c": proposal.confidence,
+        }
+    )
+
+
+def _cached_hint(raw: bytes, latency_ms: float) -> Hint:
+    entry = orjson.loads(raw)
+    return Hint(
+        action=entry["a"],
+        action_name=entry["n"],
+        distribution=entry["d"],
+        confidence=entry["c"],
+        available=True,
+        source=HintSource.cache,
+        latency_ms=latency_ms,
+    )
+
+
+class HintService:
+    def __init__(
+        self, backend: Backend, cache: HintCache, metrics: Metrics, config: ServiceConfig
+    ) -> None:
+        self.backend = backend
+        self.cache = cache
+        self.metrics = metrics
+        self.config = config
+        self._batcher: MicroBatcher[_Job, Outcome] = MicroBatcher(
+            self._compute,
+            max_batch_size=config.max_batch_size,
+            max_wait_s=config.max_wait_s,
+            max_queue=config.max_queue,
+            max_concurrent=config.max_concurrent_batches,
+            on_depth=metrics.queue_depth.set,
+        )
+        self._inflight: dict[str, asyncio.Future[Outcome]] = {}
+        self._rng = random.Random()
+        self._backend_start: asyncio.Task[None] | None = None
+        self._backend_failed: BaseException | None = None
+
+    # Lifecycle ---------------------------------------------------------------------------
+
+    async def start(self) -> None:
+        """Start batching now; load the backend in the background (``/readyz`` tells when)."""
+        self._batcher.start()
+        self._backend_start = asyncio.create_task(self._start_backend(), name="backend-start")
+
+    async def _start_backend(self) -> None:
+        try:
+            await self.backend.start()
+        except Exception as exc:
+            self._backend_failed = exc
+            log.exception("backend failed to start")
+        else:
+            log.info("backend ready", extra={"model_id": self.backend.model_id})
+
+    async def stop(self, drain_timeout_s: float) -> None:
+        """Answer everything accepted (within the timeout), then release the backend."""
+        await self._batcher.stop(drain_timeout_s)
+        if self._backend_start is not None and not self._backend_start.done():
+            self._backend_start.cancel()
+        await self.backend.close()
+        await self.cache.close()
+
+    async def readiness(self) -> Readiness:
+        if self._backend_failed is not None:
+            backend = "failed"
+        else:
+            backend = "ready" if self.backend.ready else "loading"
+        cache = await self.cache.health()
+        return Readiness(ready=backend == "ready", backend=backend, cache=cache)
+
+    # Requests ----------------------------------------------------------------------------
+
+    def key_for(self, spec: DomainSpec, request: HintRequestBase) -> str:
+        return cache_key(
+            request,
+            model_id=self.backend.model_id,
+            template_version=TEMPLATE_VERSION,
+            decoding=self.backend.decoding,
+        )
+
+    def prompt_for(self, request: HintRequestBase) -> tuple[RenderedPrompt, str]:
+        spec = _domain_of(request)
+        return render(spec, request), self.key_for(spec, request)
+
+    async def hints(self, requests: Sequence[HintRequestBase]) -> list[Hint]:
+        started = time.perf_counter()
+        jobs = [self._job(request) for request in requests]
+        unique = list(dict.fromkeys(job.key for job in jobs))
+        cached = dict(zip(unique, await self.cache.get_many(unique), strict=True))
+        hits = sum(1 for raw in cached.values() if raw is not None)
+        self.metrics.cache.labels("hit").inc(hits)
+        self.metrics.cache.labels("miss").inc(len(unique) - hits)
+
+        futures = self._join_or_start([job for job in jobs if cached[job.key] is None])
+        done_in_time = await self._wait(jobs, futures, started) if futures else {}
+
+        hints = []
+        for job, request in zip(jobs, requests, strict=True):
+            latency_ms = (time.perf_counter() - started) * 1000
+            raw = cached[job.key]
+            if raw is not None:
+                hint = _cached_hint(raw, latency_ms)
+            else:
+                hint = self._hint_of(futures[job.key], done_in_time[id(request)], latency_ms)
+            self.metrics.hints.labels(hint.source.value).inc()
+            if hint.reason is not None:
+                self.metrics.fallbacks.labels(hint.reason.value).inc()
+            hints.append(hint)
+        return hints
+
+    def _job(self, request: HintRequestBase) -> _Job:
+        spec = _domain_of(request)
+        return _Job(self.key_for(spec, request), spec, request)
+
+    def _join_or_start(self, misses: list[_Job]) -> dict[str, asyncio.Future[Outcome]]:
+        futures: dict[str, asyncio.Future[Outcome]] = {}
+        new = [
+            job
+            for job in dict((j.key, j) for j in misses).values()
+            if job.key not in self._inflight
+        ]
+        if len(new) > self._batcher.free():
+            self.metrics.shed.inc()
+            raise Overloaded(
+                f"{self._batcher.depth} prompts queued, this request adds {len(new)} "
+                f"(max_queue={self._batcher.max_queue})",
+                retry_after_s=1.0,
+            )
+        for job in new:
+            try:
+                future = self._batcher.submit(job)
+            except BatcherClosed as exc:
+                raise Overloaded("the server is shutting down", retry_after_s=1.0) from exc
+            self._inflight[job.key] = future
+            future.add_done_callback(self._finished(job.key))
+        for job in misses:
+            if job.key not in futures:
+                futures[job.key] = self._inflight[job.key]
+        self.metrics.singleflight.inc(len(futures) - len(new))
+        return futures
+
+    def _finished(self, key: str) -> Callable[[asyncio.Future[Outcome]], None]:
+        def done(future: asyncio.Future[Outcome]) -> None:
+            if self._inflight.get(key) is future:
+                del self._inflight[key]
+            if not future.cancelled():
+                future.exception()  # retrieved here: a waiter may have gone at its deadline
+
+        return done
+
+    async def _wait(
+        self,
+        jobs: list[_Job],
+        futures: dict[str, asyncio.Future[Outcome]],
+        started: float,
+    ) -> dict[int, bool]:
+        """For each waiting request, whether its computation finished before its deadline."""
+        by_deadline: dict[int, list[_Job]] = {}
+        for job in jobs:
+            if job.key in futures:
+                deadline = job.request.deadline_ms or self.config.default_deadline_ms
+                by_deadline.setdefault(deadline, []).append(job)
+        in_time: dict[int, bool] = {}
+        for deadline_ms in sorted(by_deadline):
+            waiting = [f for f in futures.values() if not f.done()]
+            remaining = deadline_ms / 1000 - (time.perf_counter() - started)
+            if waiting and remaining > 0:
+                # asyncio.wait never cancels: late computations go on and fill the cache.
+                await asyncio.wait(waiting, timeout=remaining)
+            for job in by_deadline[deadline_ms]:
+                in_time[id(job.request)] = futures[job.key].done()
+        return in_time
+
+    def _hint_of(self, future: asyncio.Future[Outcome], in_time: bool, latency_ms: float) -> Hint:
+        if not in_time:
+            return Hint.neutral(UnavailableReason.timeout, latency_ms)
+        if future.exception() is not None:
+            return Hint.neutral(UnavailableReason.backend_error, latency_ms)
+        outcome = future.result()
+        if isinstance(outcome, UnavailableReason):
+            return Hint.neutral(outcome, latency_ms)
+        return Hint(
+            action=outcome.action,
+            action_name=outcome.action_name,
+            distribution=outcome.distribution,
+            confidence=outcome.confidence,
+            available=True,
+            source=self.backend.source,
+            latency_ms=latency_ms,
+        )
+
+    # The batch, in the batcher's worker ----------------------------------------------------
+
+    async def _compute(self, jobs: list[_Job]) -> list[Outcome]:
+        needs_prompt = self.backend.needs_prompt
+        batch = [
+            BackendRequest(
+                job.request, job.spec, render(job.spec, job.request).text if needs_prompt else None
+            )
+            for job in jobs
+        ]
+        self.metrics.batch_size.observe(len(batch))
+        started = time.perf_counter()
+        try:
+            answers = await self.backend.propose(batch)
+            if len(answers) != len(batch):
+                raise RuntimeError(f"{len(answers)} answers for {len(batch)} prompts")
+        except Exception:
+            self.metrics.backend_errors.inc()
+            log.exception("backend call failed", extra={"batch_size": len(batch)})
+            return [UnavailableReason.backend_error] * len(jobs)
+        finally:
+            self.metrics.backend_latency.observe(time.perf_counter() - started)
+
+        outcomes: list[Outcome] = []
+        to_cache: dict[str, tuple[bytes, float]] = {}
+        for job, answer in zip(jobs, answers, strict=True):
+            proposal = parse_answer(job.spec, answer)
+            if proposal is None:
+                self.metrics.invalid_outputs.inc()
+                log.warning(
+                    "backend answer is not an allowed action",
+                    extra={"domain": job.spec.name, "answer": answer.text[:200]},
+                )
+                outcomes.append(UnavailableReason.invalid_output)
+                continue
+            outcomes.append(proposal)
+            to_cache[job.key] = (_encode(proposal), self._ttl())
+        await self.cache.set_many(to_cache)
+        return outcomes
+
+    def _ttl(self) -> float:
+        # Jitter spreads the expiry of entries written together (no thundering herd).
+        return self.config.ttl_s * (1 - self.config.ttl_jitter * self._rng.random())
+
+
+def _domain_of(request: HintRequestBase) -> DomainSpec:
+    return DOMAINS[cast(str, getattr(request, "domain"))]  # noqa: B009

@@ -1,0 +1,81 @@
+"""All of the server's configuration, read once from ``HINT_*`` variables or the CLI."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class BackendName(StrEnum):
+    mock = "mock"
+
+
+class Settings(BaseSettings):
+    """The server's settings.
+
+    Every field is also a CLI flag (``--max-batch-size``) and a variable
+    (``HINT_MAX_BATCH_SIZE``); flags win over variables, variables over defaults.
+    """
+
+    model_config = SettingsConfigDict(
+        env_prefix="HINT_",
+        env_file=None,
+        extra="ignore",
+        cli_kebab_case=True,
+        cli_prog_name="hint-server",
+        cli_implicit_flags=True,
+    )
+
+    # Serving
+    host: str = Field(default="127.0.0.1", description="Bind address; 0.0.0.0 only on purpose.")
+    port: int = Field(default=8000, ge=0, le=65535)
+    workers: int = Field(default=1, ge=1, description="uvicorn worker processes.")
+    log_level: str = Field(default="info")
+    drain_timeout_s: int = Field(
+        default=10, gt=0, description="On SIGTERM, how long in-flight requests may finish."
+    )
+
+    # Security and limits
+    api_key: SecretStr | None = Field(
+        default=None, description="When set, every route but /healthz needs 'Bearer <key>'."
+    )
+    metrics_public: bool = Field(default=False, description="Serve /metrics without the key.")
+    max_body_bytes: int = Field(default=4 * 1024 * 1024, gt=0)
+
+    # Backend
+    backend: BackendName = BackendName.mock
+    mock_latency_ms: float = Field(default=0.0, ge=0, description="Mock: delay per batch call.")
+    mock_failure_rate: float = Field(
+        default=0.0, ge=0, le=1, description="Mock: share of batch calls that raise."
+    )
+    mock_malformed_rate: float = Field(
+        default=0.0, ge=0, le=1, description="Mock: share of answers that are not an action."
+    )
+    mock_seed: int = Field(default=0, description="Mock: seed of its failure draws.")
+
+    # Batching and deadlines
+    max_batch_size: int = Field(default=32, ge=1, description="Prompts per backend call.")
+    max_wait_ms: float = Field(
+        default=5.0, ge=0, description="How long a batch waits to fill after its first prompt."
+    )
+    max_concurrent_batches: int = Field(default=1, ge=1, description="Backend calls at once.")
+    max_queue: int = Field(
+        default=4096, ge=1, description="Prompts waiting or running; beyond it the server sheds."
+    )
+    default_deadline_ms: int = Field(default=1000, ge=1, le=60_000)
+
+    # Cache
+    cache_url: str | None = Field(
+        default=None, description="redis://host:port/db; unset means an in-process LRU."
+    )
+    cache_max_entries: int = Field(default=100_000, ge=1, description="In-process LRU size.")
+    cache_ttl_s: float = Field(default=24 * 3600.0, gt=0)
+    cache_ttl_jitter: float = Field(
+        default=0.1, ge=0, lt=1, description="Each entry lives ttl * (1 - U(0, jitter))."
+    )
+    cache_timeout_s: float = Field(default=0.25, gt=0, description="Per Redis operation.")
+    cache_retry_s: float = Field(
+        default=1.0, gt=0, description="After a Redis failure, bypass it this long, then probe."
+    )

@@ -1,0 +1,46 @@
+"""The hintrl wire contract: request and hint models, domains, and the cache key.
+
+Both the hint server and the RL trainer import this package; it depends on pydantic and
+orjson only, so a client can speak the protocol without the server's dependencies.
+"""
+
+from hintrl_schemas.base import (
+    SCHEMA_VERSION,
+    Abstraction,
+    Encoding,
+    Hint,
+    HintOptions,
+    HintSource,
+    Prompting,
+    UnavailableReason,
+)
+from hintrl_schemas.cache_key import cache_key
+from hintrl_schemas.domains import DOMAINS, DomainSpec, HintRequest, get_domain
+from hintrl_schemas.protocol import (
+    ErrorDetail,
+    ErrorResponse,
+    HintBatchRequest,
+    HintBatchResponse,
+    PromptResponse,
+)
+
+__all__ = [
+    "DOMAINS",
+    "SCHEMA_VERSION",
+    "Abstraction",
+    "DomainSpec",
+    "Encoding",
+    "ErrorDetail",
+    "ErrorResponse",
+    "Hint",
+    "HintBatchRequest",
+    "HintBatchResponse",
+    "HintOptions",
+    "HintRequest",
+    "HintSource",
+    "PromptResponse",
+    "Prompting",
+    "UnavailableReason",
+    "cache_key",
+    "get_domain",
+]

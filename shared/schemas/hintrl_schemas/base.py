@@ -1,0 +1,109 @@
+"""Domain-independent parts of the wire contract: options, the request base and the hint."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+SCHEMA_VERSION = 1
+"""Bumped whenever a change to these models changes what a request means."""
+
+MAX_HISTORY = 64
+MAX_GOAL_CHARS = 512
+MAX_DEADLINE_MS = 60_000
+
+
+class Encoding(StrEnum):
+    """How the state is written into the prompt (thesis Table 5.2)."""
+
+    ascii = "ascii"
+    natural = "natural"
+    tuples = "tuples"
+    relative = "relative"
+
+
+class Prompting(StrEnum):
+    """How the model is asked (thesis section 5.2.2)."""
+
+    zero_shot = "zero_shot"
+    few_shot = "few_shot"
+    cot = "cot"
+
+
+class Abstraction(StrEnum):
+    """What the model answers with (thesis Table 5.3); always mapped to a primitive action."""
+
+    primitive = "primitive"
+    subgoal = "subgoal"
+    instruction = "instruction"
+
+
+class HintSource(StrEnum):
+    cache = "cache"
+    model = "model"
+    mock = "mock"
+    fallback = "fallback"
+
+
+class UnavailableReason(StrEnum):
+    timeout = "timeout"
+    invalid_output = "invalid_output"
+    backend_error = "backend_error"
+
+
+class HintOptions(BaseModel):
+    """Prompt options; every field changes the prompt and so is part of the cache key."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    encoding: Encoding = Encoding.ascii
+    prompting: Prompting = Prompting.zero_shot
+    abstraction: Abstraction = Abstraction.primitive
+
+
+class HintRequestBase(BaseModel):
+    """Fields every domain's request has; each domain adds `domain` and `state`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    goal: Annotated[str, Field(max_length=MAX_GOAL_CHARS)] = Field(
+        default="", description="The task description, e.g. Minigrid's mission string."
+    )
+    options: HintOptions = Field(default_factory=HintOptions)
+    deadline_ms: Annotated[int, Field(ge=1, le=MAX_DEADLINE_MS, strict=True)] | None = Field(
+        default=None,
+        description=(
+            "How long the caller waits for this hint. Past it the hint is answered "
+            "`available=false, reason=timeout`; the computation still fills the cache. "
+            "Defaults to the server's setting."
+        ),
+    )
+
+
+class Hint(BaseModel):
+    """One proposed action, or the neutral hint (`available=false`, `action=null`)."""
+
+    model_config = ConfigDict(frozen=True)
+
+    action: int | None = Field(description="Index into the domain's action set, or null.")
+    action_name: str | None = None
+    distribution: dict[str, float] | None = Field(
+        default=None, description="Probability per allowed action, when the backend gives one."
+    )
+    confidence: float | None = None
+    available: bool
+    source: HintSource
+    reason: UnavailableReason | None = None
+    latency_ms: float = 0.0
+
+    @classmethod
+    def neutral(cls, reason: UnavailableReason, latency_ms: float = 0.0) -> Hint:
+        return cls(
+            action=None,
+            available=False,
+            source=HintSource.fallback,
+            reason=reason,
+            latency_ms=latency_ms,
+        )

@@ -1,0 +1,28 @@
+"""The registry of domains: one module per domain, registered here and nowhere else.
+
+To add a domain: write its module (a request model with a ``domain`` literal, its action set,
+its encoders, a ``SPEC``), add its request model to ``HintRequest`` and its ``SPEC`` to
+``DOMAINS``. The core reads both and never names a domain.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from hintrl_schemas.domains import minigrid
+from hintrl_schemas.domains.base import DomainSpec
+from hintrl_schemas.domains.minigrid import MinigridHintRequest
+
+HintRequest = Annotated[MinigridHintRequest, Field(discriminator="domain")]
+"""A request for one hint; ``domain`` selects the state model that validates ``state``."""
+
+DOMAINS: dict[str, DomainSpec] = {spec.name: spec for spec in (minigrid.SPEC,)}
+
+
+def get_domain(name: str) -> DomainSpec:
+    return DOMAINS[name]
+
+
+__all__ = ["DOMAINS", "DomainSpec", "HintRequest", "get_domain"]

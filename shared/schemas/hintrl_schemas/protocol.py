@@ -1,0 +1,72 @@
+"""Request and response bodies of the v1 HTTP API."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hintrl_schemas.base import Hint
+from hintrl_schemas.domains import HintRequest
+
+MAX_BATCH = 1024
+
+EXAMPLE_STATE: dict[str, Any] = {
+    # BabyAI-GoToObj-v0 seen from the start: a red ball two cells ahead and one to the left.
+    "image": [
+        [[2, 5, 0]] * 7,
+        [[2, 5, 0]] + [[1, 0, 0]] * 6,
+        [[2, 5, 0]] + [[1, 0, 0]] * 3 + [[6, 0, 0]] + [[1, 0, 0]] * 2,
+        [[2, 5, 0]] + [[1, 0, 0]] * 6,
+        [[2, 5, 0]] + [[1, 0, 0]] * 6,
+        [[2, 5, 0]] + [[1, 0, 0]] * 6,
+        [[2, 5, 0]] * 7,
+    ],
+    "direction": 3,
+}
+EXAMPLE_REQUEST: dict[str, Any] = {
+    "domain": "minigrid",
+    "state": EXAMPLE_STATE,
+    "goal": "go to the red ball",
+    "history": ["left", "forward"],
+    "options": {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"},
+    "deadline_ms": 500,
+}
+
+
+class HintBatchRequest(BaseModel):
+    """Hints for many environments at once; answered in order."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"requests": [EXAMPLE_REQUEST]}]}
+    )
+
+    requests: Annotated[list[HintRequest], Field(min_length=1, max_length=MAX_BATCH)]
+
+
+class HintBatchResponse(BaseModel):
+    hints: list[Hint]
+
+
+class PromptResponse(BaseModel):
+    """What a model would be asked for one request (``POST /v1/prompt``)."""
+
+    prompt: str
+    allowed_actions: list[str]
+    template_version: str
+    model_id: str
+    cache_key: str
+
+
+class ErrorDetail(BaseModel):
+    type: str = Field(description="invalid_request, unauthorized, too_large, overloaded, ...")
+    message: str
+    param: str | None = Field(
+        default=None, description="The offending field, e.g. requests[0].state"
+    )
+
+
+class ErrorResponse(BaseModel):
+    """The one envelope every error is answered with."""
+
+    error: ErrorDetail
