@@ -12,7 +12,7 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Protocol, cast
 
-from cachetools import TLRUCache
+from cachetools import LRUCache
 from redis.asyncio import Redis
 from redis.backoff import NoBackoff
 from redis.exceptions import RedisError
@@ -38,26 +38,33 @@ class HintCache(Protocol):
 
 
 class MemoryCache:
-    """A bounded LRU whose entries expire at their own TTL."""
+    """A bounded LRU whose entries expire at their own TTL (checked when read)."""
 
     name = "memory"
 
     def __init__(self, max_entries: int) -> None:
-        self._entries: TLRUCache[str, tuple[bytes, float]] = TLRUCache(
-            maxsize=max_entries, ttu=lambda _key, value, now: now + value[1], timer=time.monotonic
-        )
+        # (value, expiry on the monotonic clock); cheaper to read than cachetools' TLRUCache.
+        self._entries: LRUCache[str, tuple[bytes, float]] = LRUCache(maxsize=max_entries)
 
     async def get_many(self, keys: Sequence[str]) -> list[bytes | None]:
         entries = self._entries
+        now = time.monotonic()
         out: list[bytes | None] = []
         for key in keys:
             entry = entries.get(key)
-            out.append(None if entry is None else entry[0])
+            if entry is None:
+                out.append(None)
+            elif entry[1] <= now:
+                del entries[key]
+                out.append(None)
+            else:
+                out.append(entry[0])
         return out
 
     async def set_many(self, entries: Mapping[str, tuple[bytes, float]]) -> None:
-        for key, entry in entries.items():
-            self._entries[key] = entry
+        now = time.monotonic()
+        for key, (value, ttl_s) in entries.items():
+            self._entries[key] = (value, now + ttl_s)
 
     async def health(self) -> str:
         return "ok"

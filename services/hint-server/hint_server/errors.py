@@ -91,7 +91,9 @@ def field_path(loc: Sequence[int | str]) -> str:
     return path
 
 
-def validation_error(errors: Sequence[Mapping[str, Any]], prefix: Sequence[str] = ()) -> APIError:
+def validation_error(
+    errors: Sequence[Mapping[str, Any]], prefix: Sequence[str | int] = ()
+) -> APIError:
     described = []
     for error in errors:
         loc = [p for p in (*prefix, *error["loc"]) if p != "body"]

@@ -1,21 +1,23 @@
 """The HTTP routes: parse, call the service, serialise. Nothing else happens here.
 
-Bodies are parsed straight from bytes by pydantic (``validate_json``), skipping FastAPI's
-``json.loads`` then ``validate_python``: about twice as fast for 7×7×3 Minigrid states.
+The hint routes decode their bodies themselves, with the wire structs (``hintrl_schemas.wire``)
+and pydantic behind them for errors; FastAPI's own parsing (``json.loads``, then pydantic)
+would take about four times as long per cached hint.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Any, TypeVar
 
+import msgspec
 from fastapi import APIRouter, Depends, Request
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import TypeAdapter
 from starlette.responses import Response
 
-from hint_server.errors import error_response
+from hint_server.errors import error_response, validation_error
 from hint_server.metrics import Metrics
-from hint_server.service import HintService
+from hint_server.service import HintService, InvalidRequest
 from hintrl_schemas import (
     ErrorResponse,
     Hint,
@@ -24,11 +26,16 @@ from hintrl_schemas import (
     HintRequest,
     PromptResponse,
 )
-from hintrl_schemas.protocol import EXAMPLE_REQUEST
+from hintrl_schemas.cache_key import to_wire
+from hintrl_schemas.domains import WireRequest
+from hintrl_schemas.protocol import EXAMPLE_REQUEST, WireBatchRequest
+from hintrl_schemas.wire import WireRequestBase
 
 M = TypeVar("M")
 
 _batch_request = TypeAdapter(HintBatchRequest)
+_wire_batch = msgspec.json.Decoder(WireBatchRequest)
+_wire_single = msgspec.json.Decoder(WireRequest)
 _single_request: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
 _batch_response = TypeAdapter(HintBatchResponse)
 _hint = TypeAdapter(Hint)
@@ -60,18 +67,34 @@ def json_body(schema_name: str, example: object) -> dict[str, Any]:
     }
 
 
-def get_service(request: Request) -> HintService:
+# Dependencies are async: FastAPI runs a plain ``def`` one in a thread, a hop per request.
+async def get_service(request: Request) -> HintService:
     service: HintService = request.app.state.service
     return service
 
 
-def get_metrics(request: Request) -> Metrics:
+async def get_metrics(request: Request) -> Metrics:
     metrics: Metrics = request.app.state.metrics
     return metrics
 
 
 ServiceDep = Annotated[HintService, Depends(get_service)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+
+
+def decode_batch(body: bytes) -> list[WireRequestBase]:
+    """The fast decoder first; pydantic writes the error (or accepts what it was stricter on)."""
+    try:
+        return list(_wire_batch.decode(body).requests)
+    except msgspec.MsgspecError:
+        return [to_wire(r) for r in _batch_request.validate_json(body).requests]
+
+
+def decode_single(body: bytes) -> WireRequestBase:
+    try:
+        return _wire_single.decode(body)
+    except msgspec.MsgspecError:
+        return to_wire(_single_request.validate_json(body))
 
 
 def _json(content: bytes, status: int = 200) -> Response:
@@ -89,8 +112,11 @@ router = APIRouter()
     summary="Hints for a batch of states, answered in order",
 )
 async def create_hints(request: Request, service: ServiceDep) -> Response:
-    batch = _batch_request.validate_json(await request.body())
-    hints = await service.hints(batch.requests)
+    requests = decode_batch(await request.body())
+    try:
+        hints = await service.hints(requests)
+    except InvalidRequest as exc:
+        raise validation_error(exc.error.errors(), prefix=("requests", exc.index)) from None
     return _json(_batch_response.dump_json(HintBatchResponse.model_construct(hints=hints)))
 
 
@@ -102,8 +128,11 @@ async def create_hints(request: Request, service: ServiceDep) -> Response:
     summary="A hint for one state",
 )
 async def create_hint(request: Request, service: ServiceDep) -> Response:
-    hint_request = _single_request.validate_json(await request.body())
-    (hint,) = await service.hints([hint_request])
+    hint_request = decode_single(await request.body())
+    try:
+        (hint,) = await service.hints([hint_request])
+    except InvalidRequest as exc:
+        raise validation_error(exc.error.errors()) from None
     return _json(_hint.dump_json(hint))
 
 

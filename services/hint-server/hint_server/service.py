@@ -1,9 +1,10 @@
 """The hint service: cache, single-flight, micro-batching and deadlines. No HTTP in here.
 
-A hint's path: the whole batch's keys are looked up at once (MGET); each missing key joins a
-computation already in flight for it or starts one in the micro-batcher; each request waits
-until its own deadline. A computation that outlives its waiters still finishes and fills the
-cache, so the next visit of that state is a hit. Only valid proposals are cached.
+A hint's path: the whole batch's keys are looked up at once (MGET); each missing state is
+validated in full, then joins a computation already in flight for its key or starts one in
+the micro-batcher; each request waits until its own deadline. A computation that outlives
+its waiters still finishes and fills the cache, so the next visit of that state is a hit.
+Only valid proposals are cached; fallbacks and errors never are.
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ import asyncio
 import logging
 import random
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import cast
 
+import msgspec
 import orjson
+from pydantic import ValidationError
 
 from hint_server.backends import Backend, BackendRequest
 from hint_server.batcher import BatcherClosed, MicroBatcher
@@ -26,10 +29,14 @@ from hint_server.parsing import Proposal, parse_answer
 from hint_server.prompts import TEMPLATE_VERSION, RenderedPrompt, render
 from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import HintRequestBase
+from hintrl_schemas.cache_key import to_wire
+from hintrl_schemas.wire import WireRequestBase
 
 log = logging.getLogger(__name__)
 
 Outcome = Proposal | UnavailableReason
+
+_SPEC_BY_WIRE = {spec.wire_model: spec for spec in DOMAINS.values()}
 
 
 class Overloaded(Exception):
@@ -38,6 +45,15 @@ class Overloaded(Exception):
     def __init__(self, message: str, retry_after_s: float) -> None:
         super().__init__(message)
         self.retry_after_s = retry_after_s
+
+
+class InvalidRequest(Exception):
+    """Request number ``index`` of a batch failed full validation."""
+
+    def __init__(self, index: int, error: ValidationError) -> None:
+        super().__init__(str(error))
+        self.index = index
+        self.error = error
 
 
 @dataclass(frozen=True)
@@ -52,17 +68,26 @@ class ServiceConfig:
 
 
 @dataclass(frozen=True)
-class _Job:
-    key: str
-    spec: DomainSpec
-    request: HintRequestBase
-
-
-@dataclass(frozen=True)
 class Readiness:
     ready: bool
     backend: str
     cache: str
+
+
+@dataclass(frozen=True)
+class _Lookup:
+    index: int
+    key: str
+    spec: DomainSpec
+    request: WireRequestBase
+    deadline_ms: int
+
+
+@dataclass(frozen=True)
+class _Computation:
+    key: str
+    spec: DomainSpec
+    model: HintRequestBase
 
 
 def _encode(proposal: Proposal) -> bytes:
@@ -78,7 +103,8 @@ def _encode(proposal: Proposal) -> bytes:
 
 def _cached_hint(raw: bytes, latency_ms: float) -> Hint:
     entry = orjson.loads(raw)
-    return Hint(
+    # Written by _encode from a validated proposal, so construct without validating again.
+    return Hint.model_construct(
         action=entry["a"],
         action_name=entry["n"],
         distribution=entry["d"],
@@ -97,7 +123,7 @@ class HintService:
         self.cache = cache
         self.metrics = metrics
         self.config = config
-        self._batcher: MicroBatcher[_Job, Outcome] = MicroBatcher(
+        self._batcher: MicroBatcher[_Computation, Outcome] = MicroBatcher(
             self._compute,
             max_batch_size=config.max_batch_size,
             max_wait_s=config.max_wait_s,
@@ -144,7 +170,7 @@ class HintService:
 
     # Requests ----------------------------------------------------------------------------
 
-    def key_for(self, spec: DomainSpec, request: HintRequestBase) -> str:
+    def key_for(self, request: WireRequestBase | HintRequestBase) -> str:
         return cache_key(
             request,
             model_id=self.backend.model_id,
@@ -153,46 +179,62 @@ class HintService:
         )
 
     def prompt_for(self, request: HintRequestBase) -> tuple[RenderedPrompt, str]:
-        spec = _domain_of(request)
-        return render(spec, request), self.key_for(spec, request)
+        spec = _SPEC_BY_WIRE[type(to_wire(request))]
+        return render(spec, request), self.key_for(request)
 
-    async def hints(self, requests: Sequence[HintRequestBase]) -> list[Hint]:
+    async def hints(self, requests: Sequence[WireRequestBase | HintRequestBase]) -> list[Hint]:
+        """One hint per request, in order; pydantic requests are accepted for in-process use.
+
+        Raises ``InvalidRequest`` when a state that missed the cache fails validation, and
+        ``Overloaded`` when the queue cannot take the misses; neither leaves work behind.
+        """
         started = time.perf_counter()
-        jobs = [self._job(request) for request in requests]
-        unique = list(dict.fromkeys(job.key for job in jobs))
+        lookups = [self._lookup(i, request) for i, request in enumerate(requests)]
+        unique = list(dict.fromkeys(lookup.key for lookup in lookups))
         cached = dict(zip(unique, await self.cache.get_many(unique), strict=True))
         hits = sum(1 for raw in cached.values() if raw is not None)
         self.metrics.cache.labels("hit").inc(hits)
         self.metrics.cache.labels("miss").inc(len(unique) - hits)
 
-        futures = self._join_or_start([job for job in jobs if cached[job.key] is None])
-        done_in_time = await self._wait(jobs, futures, started) if futures else {}
+        misses = [lookup for lookup in lookups if cached[lookup.key] is None]
+        futures = self._join_or_start(misses) if misses else {}
+        in_time = await self._wait(misses, futures, started) if misses else {}
 
         hints = []
-        for job, request in zip(jobs, requests, strict=True):
-            latency_ms = (time.perf_counter() - started) * 1000
-            raw = cached[job.key]
+        latency_ms = (time.perf_counter() - started) * 1000
+        for lookup in lookups:
+            raw = cached[lookup.key]
             if raw is not None:
-                hint = _cached_hint(raw, latency_ms)
+                hints.append(_cached_hint(raw, latency_ms))
             else:
-                hint = self._hint_of(futures[job.key], done_in_time[id(request)], latency_ms)
-            self.metrics.hints.labels(hint.source.value).inc()
-            if hint.reason is not None:
-                self.metrics.fallbacks.labels(hint.reason.value).inc()
-            hints.append(hint)
+                hints.append(self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms))
+        self._count(hints)
         return hints
 
-    def _job(self, request: HintRequestBase) -> _Job:
-        spec = _domain_of(request)
-        return _Job(self.key_for(spec, request), spec, request)
+    def _count(self, hints: list[Hint]) -> None:
+        # One increment per label, not per hint: labels() is the costly part.
+        for source, n in Counter(h.source for h in hints).items():
+            self.metrics.hints.labels(source.value).inc(n)
+        for reason, n in Counter(h.reason for h in hints if h.reason is not None).items():
+            self.metrics.fallbacks.labels(reason.value).inc(n)
 
-    def _join_or_start(self, misses: list[_Job]) -> dict[str, asyncio.Future[Outcome]]:
-        futures: dict[str, asyncio.Future[Outcome]] = {}
-        new = [
-            job
-            for job in dict((j.key, j) for j in misses).values()
-            if job.key not in self._inflight
-        ]
+    def _lookup(self, index: int, request: WireRequestBase | HintRequestBase) -> _Lookup:
+        wire = request if isinstance(request, WireRequestBase) else to_wire(request)
+        deadline_ms = wire.deadline_ms or self.config.default_deadline_ms
+        return _Lookup(index, self.key_for(wire), _SPEC_BY_WIRE[type(wire)], wire, deadline_ms)
+
+    def _join_or_start(self, misses: list[_Lookup]) -> dict[str, asyncio.Future[Outcome]]:
+        new: dict[str, _Computation] = {}
+        for lookup in misses:
+            if lookup.key in self._inflight or lookup.key in new:
+                continue
+            try:
+                model = lookup.spec.request_model.model_validate_json(
+                    msgspec.json.encode(lookup.request)
+                )
+            except ValidationError as exc:
+                raise InvalidRequest(lookup.index, exc) from None
+            new[lookup.key] = _Computation(lookup.key, lookup.spec, model)
         if len(new) > self._batcher.free():
             self.metrics.shed.inc()
             raise Overloaded(
@@ -200,16 +242,14 @@ class HintService:
                 f"(max_queue={self._batcher.max_queue})",
                 retry_after_s=1.0,
             )
-        for job in new:
+        for computation in new.values():
             try:
-                future = self._batcher.submit(job)
+                future = self._batcher.submit(computation)
             except BatcherClosed as exc:
                 raise Overloaded("the server is shutting down", retry_after_s=1.0) from exc
-            self._inflight[job.key] = future
-            future.add_done_callback(self._finished(job.key))
-        for job in misses:
-            if job.key not in futures:
-                futures[job.key] = self._inflight[job.key]
+            self._inflight[computation.key] = future
+            future.add_done_callback(self._finished(computation.key))
+        futures = {lookup.key: self._inflight[lookup.key] for lookup in misses}
         self.metrics.singleflight.inc(len(futures) - len(new))
         return futures
 
@@ -224,16 +264,14 @@ class HintService:
 
     async def _wait(
         self,
-        jobs: list[_Job],
+        misses: list[_Lookup],
         futures: dict[str, asyncio.Future[Outcome]],
         started: float,
     ) -> dict[int, bool]:
-        """For each waiting request, whether its computation finished before its deadline."""
-        by_deadline: dict[int, list[_Job]] = {}
-        for job in jobs:
-            if job.key in futures:
-                deadline = job.request.deadline_ms or self.config.default_deadline_ms
-                by_deadline.setdefault(deadline, []).append(job)
+        """For each missing lookup, whether its computation finished before its deadline."""
+        by_deadline: dict[int, list[_Lookup]] = {}
+        for lookup in misses:
+            by_deadline.setdefault(lookup.deadline_ms, []).append(lookup)
         in_time: dict[int, bool] = {}
         for deadline_ms in sorted(by_deadline):
             waiting = [f for f in futures.values() if not f.done()]
@@ -241,8 +279,8 @@ class HintService:
             if waiting and remaining > 0:
                 # asyncio.wait never cancels: late computations go on and fill the cache.
                 await asyncio.wait(waiting, timeout=remaining)
-            for job in by_deadline[deadline_ms]:
-                in_time[id(job.request)] = futures[job.key].done()
+            for lookup in by_deadline[deadline_ms]:
+                in_time[id(lookup)] = futures[lookup.key].done()
         return in_time
 
     def _hint_of(self, future: asyncio.Future[Outcome], in_time: bool, latency_ms: float) -> Hint:
@@ -265,13 +303,11 @@ class HintService:
 
     # The batch, in the batcher's worker ----------------------------------------------------
 
-    async def _compute(self, jobs: list[_Job]) -> list[Outcome]:
+    async def _compute(self, computations: list[_Computation]) -> list[Outcome]:
         needs_prompt = self.backend.needs_prompt
         batch = [
-            BackendRequest(
-                job.request, job.spec, render(job.spec, job.request).text if needs_prompt else None
-            )
-            for job in jobs
+            BackendRequest(c.model, c.spec, render(c.spec, c.model).text if needs_prompt else None)
+            for c in computations
         ]
         self.metrics.batch_size.observe(len(batch))
         started = time.perf_counter()
@@ -282,31 +318,27 @@ class HintService:
         except Exception:
             self.metrics.backend_errors.inc()
             log.exception("backend call failed", extra={"batch_size": len(batch)})
-            return [UnavailableReason.backend_error] * len(jobs)
+            return [UnavailableReason.backend_error] * len(batch)
         finally:
             self.metrics.backend_latency.observe(time.perf_counter() - started)
 
         outcomes: list[Outcome] = []
         to_cache: dict[str, tuple[bytes, float]] = {}
-        for job, answer in zip(jobs, answers, strict=True):
-            proposal = parse_answer(job.spec, answer)
+        for computation, answer in zip(computations, answers, strict=True):
+            proposal = parse_answer(computation.spec, answer)
             if proposal is None:
                 self.metrics.invalid_outputs.inc()
                 log.warning(
                     "backend answer is not an allowed action",
-                    extra={"domain": job.spec.name, "answer": answer.text[:200]},
+                    extra={"domain": computation.spec.name, "answer": answer.text[:200]},
                 )
                 outcomes.append(UnavailableReason.invalid_output)
                 continue
             outcomes.append(proposal)
-            to_cache[job.key] = (_encode(proposal), self._ttl())
+            to_cache[computation.key] = (_encode(proposal), self._ttl())
         await self.cache.set_many(to_cache)
         return outcomes
 
     def _ttl(self) -> float:
         # Jitter spreads the expiry of entries written together (no thundering herd).
         return self.config.ttl_s * (1 - self.config.ttl_jitter * self._rng.random())
-
-
-def _domain_of(request: HintRequestBase) -> DomainSpec:
-    return DOMAINS[cast(str, getattr(request, "domain"))]  # noqa: B009

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
+from msgspec import Meta, Struct
 from pydantic import BaseModel, ConfigDict, Field
 
 from hintrl_schemas.base import Hint
-from hintrl_schemas.domains import HintRequest
+from hintrl_schemas.domains import HintRequest, WireRequest
 
 MAX_BATCH = 1024
 
@@ -42,6 +43,12 @@ class HintBatchRequest(BaseModel):
     )
 
     requests: Annotated[list[HintRequest], Field(min_length=1, max_length=MAX_BATCH)]
+
+
+class WireBatchRequest(Struct, frozen=True, forbid_unknown_fields=True):
+    """``HintBatchRequest`` for the hot path's decoder (see ``hintrl_schemas.wire``)."""
+
+    requests: Annotated[list[WireRequest], Meta(min_length=1, max_length=MAX_BATCH)]
 
 
 class HintBatchResponse(BaseModel):

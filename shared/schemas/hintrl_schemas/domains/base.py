@@ -6,9 +6,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from pydantic import BaseModel
-
-from hintrl_schemas.base import Encoding
+from hintrl_schemas.base import Encoding, HintRequestBase
+from hintrl_schemas.wire import WireRequestBase
 
 StateEncoder = Callable[[Any, str], str]
 """(validated state, goal) -> the state written as prompt text."""
@@ -20,7 +19,8 @@ class DomainSpec:
 
     name: str
     actions: tuple[str, ...]
-    request_model: type[BaseModel]
+    request_model: type[HintRequestBase]
+    wire_model: type[WireRequestBase]
     encoders: Mapping[Encoding, StateEncoder]
 
     def action_index(self, name: str) -> int | None:

@@ -19,10 +19,12 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Annotated, Literal
 
+from msgspec import Meta, Raw, Struct
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hintrl_schemas.base import MAX_HISTORY, Encoding, HintRequestBase
 from hintrl_schemas.domains.base import DomainSpec
+from hintrl_schemas.wire import WireRequestBase, canonical_raw
 
 # Minigrid's own index tables (minigrid.core.constants); a test checks they still agree.
 OBJECTS = (
@@ -80,15 +82,19 @@ class MinigridState(BaseModel):
 
     @model_validator(mode="after")
     def _square_odd_view(self) -> MinigridState:
-        size = len(self.image)
-        if size % 2 == 0:
-            raise ValueError(f"image: the view must have an odd size, got {size} columns")
-        for x, column in enumerate(self.image):
-            if len(column) != size:
-                raise ValueError(
-                    f"image[{x}]: expected {size} cells (a square view), got {len(column)}"
-                )
+        _check_square_odd(self.image)
         return self
+
+
+def _check_square_odd(image: list[list[Cell]]) -> None:
+    size = len(image)
+    if size % 2 == 0:
+        raise ValueError(f"image: the view must have an odd size, got {size} columns")
+    for x, column in enumerate(image):
+        if len(column) != size:
+            raise ValueError(
+                f"image[{x}]: expected {size} cells (a square view), got {len(column)}"
+            )
 
 
 class MinigridHintRequest(HintRequestBase):
@@ -97,6 +103,21 @@ class MinigridHintRequest(HintRequestBase):
     history: Annotated[list[MinigridAction], Field(max_length=MAX_HISTORY)] = Field(
         default_factory=list, description="The last p actions, oldest first."
     )
+
+
+class MinigridWireState(Struct, frozen=True, forbid_unknown_fields=True):
+    """``MinigridState`` for the hot path: the image stays raw JSON (``hintrl_schemas.wire``)."""
+
+    image: Raw
+    direction: Annotated[int, Meta(ge=0, le=3)]
+
+    def __post_init__(self) -> None:
+        canonical_raw(self, "image")
+
+
+class MinigridWireRequest(WireRequestBase, frozen=True, tag="minigrid"):
+    state: MinigridWireState
+    history: Annotated[list[MinigridAction], Meta(max_length=MAX_HISTORY)] = []  # noqa: RUF012 - msgspec copies it
 
 
 @dataclass(frozen=True)
@@ -254,6 +275,7 @@ SPEC = DomainSpec(
     name="minigrid",
     actions=ACTIONS,
     request_model=MinigridHintRequest,
+    wire_model=MinigridWireRequest,
     encoders={
         Encoding.ascii: encode_ascii,
         Encoding.natural: encode_natural,
