@@ -81,9 +81,14 @@ class MicroBatcher(Generic[T, R]):
         """Stop accepting; run what was accepted for up to ``timeout_s``, then fail the rest."""
         self._closed = True
         self._wakeup.set()
-        pending = [t for t in (self._worker, *self._running) if t is not None]
-        if pending:
-            _, late = await asyncio.wait(pending, timeout=timeout_s)
+        deadline = time.monotonic() + timeout_s
+        if self._worker is not None:
+            # The worker sends what is queued; only then are all its batches known.
+            await asyncio.wait([self._worker], timeout=timeout_s)
+            self._worker.cancel()
+        if self._running:
+            remaining = max(0.0, deadline - time.monotonic())
+            _, late = await asyncio.wait(list(self._running), timeout=remaining)
             for task in late:
                 task.cancel()
             await asyncio.gather(*late, return_exceptions=True)

@@ -20,7 +20,7 @@ from enum import StrEnum
 from typing import Annotated, Literal
 
 from msgspec import Meta, Raw, Struct
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from hintrl_schemas.base import MAX_HISTORY, Encoding, HintRequestBase
 from hintrl_schemas.domains.base import DomainSpec
@@ -80,21 +80,18 @@ class MinigridState(BaseModel):
         description="0 east, 1 south, 2 west, 3 north."
     )
 
-    @model_validator(mode="after")
-    def _square_odd_view(self) -> MinigridState:
-        _check_square_odd(self.image)
-        return self
-
-
-def _check_square_odd(image: list[list[Cell]]) -> None:
-    size = len(image)
-    if size % 2 == 0:
-        raise ValueError(f"image: the view must have an odd size, got {size} columns")
-    for x, column in enumerate(image):
-        if len(column) != size:
-            raise ValueError(
-                f"image[{x}]: expected {size} cells (a square view), got {len(column)}"
-            )
+    @field_validator("image")
+    @classmethod
+    def _square_odd_view(cls, image: list[list[Cell]]) -> list[list[Cell]]:
+        size = len(image)
+        if size % 2 == 0:
+            raise ValueError(f"the view must have an odd size, got {size} columns")
+        for x, column in enumerate(image):
+            if len(column) != size:
+                raise ValueError(
+                    f"column {x} has {len(column)} cells, expected {size} (a square view)"
+                )
+        return image
 
 
 class MinigridHintRequest(HintRequestBase):

@@ -1,0 +1,77 @@
+"""Test doubles and request builders shared by the suites."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
+from hintrl_schemas.protocol import EXAMPLE_REQUEST
+
+
+def minigrid_request(**changes: Any) -> dict[str, Any]:
+    """The example request (a red ball ahead-left), with top-level fields replaced."""
+    request: dict[str, Any] = json.loads(json.dumps(EXAMPLE_REQUEST))  # no shared inner lists
+    request.update(changes)
+    return request
+
+
+def distinct_requests(n: int, **changes: Any) -> list[dict[str, Any]]:
+    """``n`` requests with different states (a ball at a different cell each)."""
+    out = []
+    for i in range(n):
+        image = [[[1, 0, 0] for _ in range(7)] for _ in range(7)]
+        image[i % 7][(i // 7) % 6] = [6, (i // 42) % 6, 0]
+        out.append(minigrid_request(state={"image": image, "direction": i % 4}, **changes))
+    return out
+
+
+class RecordingBackend(MockBackend):
+    """The mock's rules, recording each batch; optionally held at a gate or failing."""
+
+    def __init__(
+        self,
+        *,
+        gate: asyncio.Event | None = None,
+        fail: bool = False,
+        answers: Mapping[int, str] | None = None,
+        model_id: str = "recording-v1",
+    ) -> None:
+        super().__init__()
+        self.model_id = model_id
+        self.batches: list[list[BackendRequest]] = []
+        self.gate = gate
+        self.fail = fail
+        self.answers = dict(answers or {})
+        self.started = asyncio.Event()
+        self.finished = asyncio.Event()
+
+    @property
+    def prompts(self) -> int:
+        return sum(len(b) for b in self.batches)
+
+    async def propose(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
+        self.batches.append(list(batch))
+        self.started.set()
+        try:
+            if self.gate is not None:
+                await self.gate.wait()
+            if self.fail:
+                raise RuntimeError("backend down")
+            answers = await super().propose(batch)
+            return [
+                BackendAnswer(self.answers[i]) if i in self.answers else a
+                for i, a in enumerate(answers)
+            ]
+        finally:
+            self.finished.set()
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port

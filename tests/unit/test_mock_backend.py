@@ -1,0 +1,80 @@
+from __future__ import annotations
+
+import pytest
+from pydantic import TypeAdapter
+
+from hint_server.backends import BackendRequest, MockBackend
+from hint_server.backends.mock import MALFORMED_ANSWER, MockBackendError
+from hint_server.domains.minigrid import mock_rule
+from hintrl_schemas import HintRequest, get_domain
+from hintrl_schemas.domains.minigrid import ACTIONS
+from tests.helpers import minigrid_request
+
+single = TypeAdapter(HintRequest)
+spec = get_domain("minigrid")
+
+
+def with_cell(x: int, y: int, cell: list[int], goal: str) -> object:
+    request = minigrid_request(goal=goal)
+    request["state"]["image"][x][y] = cell
+    return single.validate_python(request)
+
+
+@pytest.mark.parametrize(
+    ("goal", "cell", "answer"),
+    [
+        ("go to the red ball", [6, 0, 0], "done"),
+        ("pick up the red ball", [6, 0, 0], "pickup"),
+        ("open the red door", [4, 0, 1], "toggle"),
+    ],
+)
+def test_acts_on_the_target_right_ahead(goal: str, cell: list[int], answer: str) -> None:
+    assert mock_rule(with_cell(3, 5, cell, goal)) == answer
+
+
+def test_turns_towards_a_target_beside_and_walks_to_one_ahead() -> None:
+    assert mock_rule(with_cell(5, 6, [5, 2, 0], "go to the blue key")) == "right"
+    assert mock_rule(with_cell(0, 6, [5, 2, 0], "go to the blue key")) == "left"
+    assert mock_rule(single.validate_python(minigrid_request())) == "forward"
+
+
+def test_explores_when_the_target_is_not_in_view() -> None:
+    assert mock_rule(single.validate_python(minigrid_request(goal="go to the green box"))) == (
+        "forward"
+    )
+    blocked = with_cell(3, 5, [2, 5, 0], "go to the green box")
+    assert mock_rule(blocked) == "right"
+
+
+def test_following_its_hints_solves_go_to_obj() -> None:
+    gym = pytest.importorskip("gymnasium")
+    pytest.importorskip("minigrid")
+    env = gym.make("BabyAI-GoToObj-v0")
+    solved = 0
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(64):
+            request = single.validate_python(
+                {
+                    "domain": "minigrid",
+                    "goal": obs["mission"],
+                    "state": {"image": obs["image"].tolist(), "direction": int(obs["direction"])},
+                }
+            )
+            obs, reward, terminated, truncated, _ = env.step(ACTIONS.index(mock_rule(request)))
+            if terminated or truncated:
+                solved += reward > 0
+                break
+    assert solved >= 18
+
+
+async def test_faults_are_injected_at_their_rates() -> None:
+    batch = [BackendRequest(single.validate_python(minigrid_request()), spec, None)] * 200
+    malformed = MockBackend(malformed_rate=0.5, seed=1)
+    answers = await malformed.propose(batch)
+    bad = sum(a.text == MALFORMED_ANSWER for a in answers)
+    assert 60 < bad < 140
+    failing = MockBackend(failure_rate=1.0)
+    with pytest.raises(MockBackendError):
+        await failing.propose(batch)
+    assert [a.text for a in await MockBackend().propose(batch[:2])] == ["forward", "forward"]

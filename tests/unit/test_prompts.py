@@ -1,0 +1,57 @@
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from pydantic import TypeAdapter
+
+from hint_server.prompts import TEMPLATE_VERSION, render
+from hintrl_schemas import Abstraction, Encoding, HintRequest, Prompting, get_domain
+from tests.helpers import minigrid_request
+
+single = TypeAdapter(HintRequest)
+spec = get_domain("minigrid")
+
+
+@pytest.mark.parametrize(
+    ("encoding", "prompting", "abstraction"),
+    list(itertools.product(Encoding, Prompting, Abstraction)),
+)
+def test_every_variant_renders_in_the_papers_order(
+    encoding: Encoding, prompting: Prompting, abstraction: Abstraction
+) -> None:
+    options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
+    prompt = render(spec, single.validate_python(minigrid_request(options=options)))
+    text = prompt.text
+    assert prompt.template_version == TEMPLATE_VERSION
+    assert prompt.allowed_actions == spec.actions
+    positions = [
+        text.rindex(s)
+        for s in (
+            "Goal: go to the red ball",
+            "State:",
+            "Recent actions (oldest first): left, forward",
+        )
+    ]
+    assert positions == sorted(positions)
+    assert text.index("You guide an agent") == 0
+    assert "left, right, forward, pickup, drop, toggle, done" in text
+    assert ("Answer: " in text) == (prompting is not Prompting.zero_shot)
+
+
+def test_the_ascii_grid_shows_the_agent_and_the_ball() -> None:
+    text = render(spec, single.validate_python(minigrid_request())).text
+    grid = text.split("State:\n")[1].splitlines()
+    assert grid[4].split()[2] == "Br"  # red ball at x=2, y=4
+    assert grid[6].split()[3] == "^^"  # the agent at (3, 6)
+    assert "Legend:" in text
+
+
+def test_the_other_encodings_describe_the_ball_relative_to_the_agent() -> None:
+    for encoding, expected in [
+        (Encoding.natural, "red ball (2 ahead and 1 to the left)"),
+        (Encoding.relative, "Red ball: 2 ahead and 1 to the left"),
+        (Encoding.tuples, "(red ball, (2, 4))"),
+    ]:
+        request = single.validate_python(minigrid_request(options={"encoding": encoding}))
+        assert expected in render(spec, request).text

@@ -1,0 +1,158 @@
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+
+import pytest
+from pydantic import TypeAdapter
+
+from hint_server.cache import MemoryCache
+from hint_server.metrics import Metrics
+from hint_server.service import HintService, InvalidRequest, Overloaded, ServiceConfig
+from hintrl_schemas import HintRequest, HintSource, UnavailableReason
+from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
+
+single = TypeAdapter(HintRequest)
+
+
+def models(requests: list[dict[str, object]]) -> list[HintRequest]:
+    return [single.validate_python(r) for r in requests]
+
+
+def counter(service: HintService, name: str, **labels: str) -> float:
+    value = service.metrics.registry.get_sample_value(name, labels or None)
+    return value or 0.0
+
+
+@pytest.fixture
+async def make_service() -> AsyncIterator[object]:
+    services: list[HintService] = []
+
+    async def factory(backend: RecordingBackend, **config: float) -> HintService:
+        service = HintService(
+            backend,
+            MemoryCache(1000),
+            Metrics(),
+            ServiceConfig(**{"max_wait_s": 0.01, **config}),  # type: ignore[arg-type]
+        )
+        await service.start()
+        services.append(service)
+        return service
+
+    yield factory
+    for service in services:
+        await service.stop(1)
+
+
+async def test_concurrent_requests_make_one_backend_call(make_service: object) -> None:
+    backend = RecordingBackend()
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    requests = models(distinct_requests(12))
+    answered = await asyncio.gather(*(service.hints([r]) for r in requests))
+    assert [len(b) for b in backend.batches] == [12]
+    assert all(h.source is HintSource.mock and h.available for (h,) in answered)
+    assert counter(service, "hintrl_backend_batch_size_sum") == 12
+
+
+async def test_duplicates_make_one_prompt_and_the_second_visit_hits(make_service: object) -> None:
+    backend = RecordingBackend()
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    same = models([minigrid_request(), minigrid_request(deadline_ms=900)])
+    first, again = await asyncio.gather(service.hints(same), service.hints(same[:1]))
+    assert backend.prompts == 1
+    assert [h.action_name for h in [*first, *again]] == ["forward"] * 3
+    (hit,) = await service.hints(same[:1])
+    assert hit.source is HintSource.cache
+    assert backend.prompts == 1
+    assert counter(service, "hintrl_cache_lookups_total", result="hit") == 1
+
+
+async def test_a_failing_backend_answers_every_waiter_and_caches_nothing(
+    make_service: object,
+) -> None:
+    backend = RecordingBackend(fail=True)
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    requests = models(distinct_requests(5))
+    hints = await service.hints(requests)
+    assert all(not h.available and h.reason is UnavailableReason.backend_error for h in hints)
+    assert all(h.action is None and h.source is HintSource.fallback for h in hints)
+    await service.hints(requests)
+    assert backend.prompts == 10  # nothing was cached
+    assert counter(service, "hintrl_backend_errors_total") == 2
+    assert counter(service, "hintrl_fallbacks_total", reason="backend_error") == 10
+
+
+async def test_past_the_deadline_the_answer_is_timeout_and_the_cache_fills_later(
+    make_service: object,
+) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    service: HintService = await make_service(backend, max_wait_s=0)  # type: ignore[operator]
+    request = models([minigrid_request(deadline_ms=1)])
+    (late,) = await service.hints(request)
+    assert late.available is False
+    assert late.reason is UnavailableReason.timeout
+    gate.set()
+    await backend.finished.wait()
+    (hit,) = await service.hints(request)
+    assert hit.source is HintSource.cache
+    assert hit.action_name == "forward"
+    assert backend.prompts == 1
+
+
+async def test_malformed_answers_become_neutral_are_counted_and_not_cached(
+    make_service: object,
+) -> None:
+    backend = RecordingBackend(answers={0: "I would go forward, probably"})
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    bad, good = await service.hints(models(distinct_requests(2)))
+    assert bad.reason is UnavailableReason.invalid_output
+    assert bad.action is None
+    assert good.available
+    assert counter(service, "hintrl_invalid_outputs_total") == 1
+    backend.answers = {}
+    (retried,) = await service.hints(models(distinct_requests(1)))
+    assert retried.source is HintSource.mock
+
+
+async def test_a_full_queue_refuses_at_once_and_takes_nothing(make_service: object) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    service: HintService = await make_service(backend, max_queue=4)  # type: ignore[operator]
+    first = asyncio.ensure_future(service.hints(models(distinct_requests(4))))
+    await backend.started.wait()
+    with pytest.raises(Overloaded) as info:
+        await service.hints(models(distinct_requests(6))[4:])
+    assert info.value.retry_after_s >= 1
+    assert counter(service, "hintrl_shed_requests_total") == 1
+    gate.set()
+    assert all(h.available for h in await first)
+    assert backend.prompts == 4
+
+
+async def test_an_invalid_state_is_found_when_it_misses(make_service: object) -> None:
+    import msgspec
+
+    from hintrl_schemas.domains import WireRequest
+
+    backend = RecordingBackend()
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    bad = minigrid_request()
+    bad["state"]["image"][1][1] = [42, 0, 0]
+    wire = [
+        msgspec.json.decode(msgspec.json.encode(r), type=WireRequest)
+        for r in (minigrid_request(), bad)
+    ]
+    with pytest.raises(InvalidRequest) as info:
+        await service.hints(wire)
+    assert info.value.index == 1
+    assert info.value.error.errors()[0]["loc"] == ("state", "image", 1, 1, 0)
+    assert backend.prompts == 0
+
+
+async def test_entries_live_for_the_ttl_less_its_jitter(make_service: object) -> None:
+    service: HintService = await make_service(  # type: ignore[operator]
+        RecordingBackend(), ttl_s=100.0, ttl_jitter=0.2
+    )
+    ttls = [service._ttl() for _ in range(200)]
+    assert 80.0 <= min(ttls) < max(ttls) <= 100.0

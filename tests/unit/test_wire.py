@@ -1,0 +1,70 @@
+"""The wire structs against the pydantic models they mirror (see hintrl_schemas.wire)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import msgspec
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydantic import TypeAdapter, ValidationError
+
+from hintrl_schemas import HintRequest, cache_key
+from hintrl_schemas.domains import WireRequest
+
+single = TypeAdapter(HintRequest)
+CONTEXT: dict[str, Any] = {"model_id": "m", "template_version": "v1", "decoding": {}}
+
+cells = st.tuples(st.integers(-1, 11), st.integers(-1, 6), st.integers(-1, 3)).map(list)
+images = st.integers(2, 5).flatmap(
+    lambda n: st.lists(st.lists(cells, min_size=n, max_size=n), min_size=n, max_size=n)
+)
+values = st.one_of(st.integers(-2, 5), st.booleans(), st.none(), st.text(max_size=3))
+requests = st.fixed_dictionaries(
+    {
+        "domain": st.sampled_from(["minigrid", "minigrid", "chess"]),
+        "state": st.fixed_dictionaries({"image": images, "direction": st.integers(-1, 4)}),
+    },
+    optional={
+        "goal": st.one_of(st.text(max_size=20), values),
+        "history": st.lists(st.sampled_from(["left", "forward", "done", "fly"]), max_size=4),
+        "options": st.fixed_dictionaries(
+            {},
+            optional={
+                "encoding": st.sampled_from(["ascii", "natural", "svg"]),
+                "prompting": st.sampled_from(["cot", "zero_shot"]),
+            },
+        ),
+        "deadline_ms": values,
+        "extra": values,
+    },
+)
+layouts = st.sampled_from([{}, {"indent": 2}, {"separators": (",", ":")}, {"indent": "\t"}])
+
+
+def _image_error(error: ValidationError) -> bool:
+    return all(e["loc"][:3] == ("minigrid", "state", "image") for e in error.errors())
+
+
+@settings(max_examples=400, deadline=None)
+@given(requests, layouts)
+def test_the_wire_accepts_a_subset_and_keys_agree(request: dict[str, Any], layout: Any) -> None:
+    text = json.dumps(request, **layout)
+    try:
+        model = single.validate_json(text)
+    except ValidationError as exc:
+        model_error: ValidationError | None = exc
+    else:
+        model_error = None
+    try:
+        wire = msgspec.json.decode(text, type=WireRequest)
+    except msgspec.ValidationError:
+        wire = None
+
+    if model_error is None:
+        assert wire is not None, "the fast path refused a valid request"
+        assert cache_key(wire, **CONTEXT) == cache_key(model, **CONTEXT)
+    elif wire is not None:
+        # Only the raw image may be wrong in what the wire accepted; full validation catches it.
+        assert _image_error(model_error)
