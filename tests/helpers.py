@@ -36,11 +36,12 @@ class RecordingBackend(MockBackend):
         self,
         *,
         gate: asyncio.Event | None = None,
+        ready_gate: asyncio.Event | None = None,
         fail: bool = False,
         answers: Mapping[int, str] | None = None,
         model_id: str = "recording-v1",
     ) -> None:
-        super().__init__()
+        super().__init__(ready_gate=ready_gate)
         self.model_id = model_id
         self.batches: list[list[BackendRequest]] = []
         self.gate = gate

@@ -14,9 +14,9 @@ from typing import Protocol, cast
 
 from cachetools import LRUCache
 from redis.asyncio import Redis
+from redis.asyncio.retry import Retry
 from redis.backoff import NoBackoff
 from redis.exceptions import RedisError
-from redis.retry import Retry
 
 from hint_server.metrics import Metrics
 

@@ -152,6 +152,11 @@ class HintService:
         else:
             log.info("backend ready", extra={"model_id": self.backend.model_id})
 
+    async def backend_started(self) -> None:
+        """Wait until the backend has loaded (or failed to)."""
+        if self._backend_start is not None:
+            await asyncio.shield(self._backend_start)
+
     async def stop(self, drain_timeout_s: float) -> None:
         """Answer everything accepted (within the timeout), then release the backend."""
         await self._batcher.stop(drain_timeout_s)

@@ -1,0 +1,120 @@
+"""The real ``hint-server`` command: its CLI, the example request, and graceful shutdown."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.helpers import distinct_requests, free_port
+
+ROOT = Path(__file__).parents[2]
+
+
+class ServerProcess:
+    def __init__(self, *args: str, env: dict[str, str] | None = None) -> None:
+        key = (env or {}).get("HINT_API_KEY")
+        headers = {"authorization": f"Bearer {key}"} if key else {}
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "hint_server.cli", "--port", str(self.port), *args],
+            env={**os.environ, **(env or {})},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                if httpx.get(f"{self.url}/readyz", headers=headers, timeout=1).status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                self.process.kill()
+                output = self.process.communicate()[0].decode(errors="replace")
+                raise RuntimeError(f"hint-server did not become ready:\n{output}")
+            time.sleep(0.05)
+
+    def stop(self) -> str:
+        if self.process.poll() is None:
+            self.process.kill()
+        return self.process.communicate()[0].decode(errors="replace")
+
+
+@pytest.fixture
+def server() -> Iterator[ServerProcess]:
+    process = ServerProcess()
+    yield process
+    process.stop()
+
+
+def test_the_readmes_curl_example_gets_a_mock_hint(server: ServerProcess) -> None:
+    body = (ROOT / "examples" / "minigrid_hint.json").read_bytes()
+    response = httpx.post(
+        f"{server.url}/v1/hint", content=body, headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 200
+    assert response.json()["source"] == "mock"
+    assert response.json()["action_name"] == "forward"
+
+
+def test_settings_come_from_flags_and_hint_variables() -> None:
+    process = ServerProcess("--max-batch-size", "3", env={"HINT_API_KEY": "k"})
+    try:
+        assert httpx.get(f"{process.url}/metrics").status_code == 401
+        metrics = httpx.get(f"{process.url}/metrics", headers={"authorization": "Bearer k"})
+        assert metrics.status_code == 200
+        response = httpx.post(
+            f"{process.url}/v1/hints",
+            json={"requests": distinct_requests(7)},
+            headers={"authorization": "Bearer k"},
+        )
+        assert response.status_code == 200
+        after = httpx.get(f"{process.url}/metrics", headers={"authorization": "Bearer k"}).text
+        assert "hintrl_backend_batch_size_count 3.0" in after  # 7 prompts in batches of 3
+    finally:
+        logs = process.stop()
+    assert '"level": "INFO"' in logs  # structured JSON logs
+    assert "Bearer k" not in logs
+
+
+def test_sigterm_during_a_burst_answers_every_accepted_request() -> None:
+    process = ServerProcess(
+        "--mock-latency-ms", "300", "--max-batch-size", "8", "--drain-timeout-s", "5"
+    )
+
+    async def burst() -> list[httpx.Response]:
+        async with httpx.AsyncClient(base_url=process.url, timeout=10) as client:
+            sent = [
+                asyncio.ensure_future(client.post("/v1/hint", json={**r, "deadline_ms": 5000}))
+                for r in distinct_requests(24)
+            ]
+            while True:  # wait until the server holds all of them
+                metrics = (await client.get("/metrics")).text
+                if "hintrl_queue_depth 24.0" in metrics:
+                    break
+                await asyncio.sleep(0.01)
+            process.process.send_signal(signal.SIGTERM)
+            return await asyncio.gather(*sent)
+
+    started = time.monotonic()
+    try:
+        responses = asyncio.run(burst())
+        code = process.process.wait(timeout=10)
+    finally:
+        logs = process.stop()
+    assert time.monotonic() - started < 8
+    assert [r.status_code for r in responses] == [200] * 24
+    assert all(r.json()["available"] for r in responses)
+    # uvicorn re-raises the signal once it has shut down, as a process killed by it would.
+    assert code in (0, -signal.SIGTERM)
+    assert "Application shutdown complete" in logs

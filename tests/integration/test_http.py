@@ -1,0 +1,234 @@
+"""The HTTP API in-process: routes, the error envelope, readiness, metrics, security."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from hint_server.settings import Settings
+from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
+
+EXAMPLES = Path(__file__).parents[2] / "examples"
+
+
+def assert_envelope(response: httpx.Response, status: int, type_: str) -> dict[str, Any]:
+    assert response.status_code == status, response.text
+    body = response.json()
+    assert set(body) == {"error"}
+    assert set(body["error"]) == {"type", "message", "param"}
+    assert body["error"]["type"] == type_
+    assert body["error"]["message"]
+    error: dict[str, Any] = body["error"]
+    return error
+
+
+async def test_the_example_gets_a_mock_hint_then_a_cached_one(make_client: Any) -> None:
+    body = (EXAMPLES / "minigrid_hint.json").read_bytes()
+    async with make_client() as client:
+        first = await client.post(
+            "/v1/hint", content=body, headers={"content-type": "application/json"}
+        )
+        second = await client.post("/v1/hint", content=body)
+    assert first.status_code == 200
+    assert first.json()["source"] == "mock"
+    assert first.json()["action_name"] == "forward"
+    assert first.json()["action"] == 2
+    assert first.json()["available"] is True
+    assert second.json()["source"] == "cache"
+
+
+async def test_a_batch_is_answered_in_order(make_client: Any) -> None:
+    requests = [
+        minigrid_request(goal=g)
+        for g in ("go to the red ball", "go to the blue key", "go to the red ball")
+    ]
+    requests[1]["state"]["image"][3][5] = [2, 5, 0]  # a wall right ahead: explore turns
+    async with make_client() as client:
+        response = await client.post("/v1/hints", json={"requests": requests})
+    assert response.status_code == 200
+    names = [h["action_name"] for h in response.json()["hints"]]
+    assert names == ["forward", "right", "forward"]
+
+
+async def test_prompt_shows_what_a_model_sees_without_calling_one(make_client: Any) -> None:
+    backend = RecordingBackend()
+    async with make_client(backend=backend) as client:
+        response = await client.post(
+            "/v1/prompt", json=minigrid_request(options={"prompting": "cot"})
+        )
+        hint = await client.post("/v1/hint", json=minigrid_request(options={"prompting": "cot"}))
+    body = response.json()
+    assert response.status_code == 200
+    assert "Goal: go to the red ball" in body["prompt"]
+    assert "Answer: " in body["prompt"]
+    assert body["allowed_actions"][2] == "forward"
+    assert body["model_id"] == "recording-v1"
+    assert backend.prompts == 1  # only the /v1/hint call reached the backend
+    assert body["cache_key"].startswith("hintrl:v1:")
+    assert hint.status_code == 200
+
+
+async def test_readiness_is_503_until_the_backend_has_loaded(make_client: Any) -> None:
+    loaded = asyncio.Event()
+    backend = RecordingBackend(ready_gate=loaded)
+    async with make_client(backend=backend) as client:
+        loading = await client.get("/readyz")
+        alive = await client.get("/healthz")
+        loaded.set()
+        await client.app.state.service.backend_started()
+        ready = await client.get("/readyz")
+    assert_envelope(loading, 503, "not_ready")
+    assert alive.status_code == 200
+    assert ready.status_code == 200
+    assert ready.json() == {"status": "ready", "backend": "ready", "cache": "ok"}
+
+
+async def test_metrics_count_requests_hints_and_the_cache(make_client: Any) -> None:
+    async with make_client() as client:
+        await client.post("/v1/hints", json={"requests": distinct_requests(3)})
+        await client.post("/v1/hints", json={"requests": distinct_requests(3)})
+        await client.post("/v1/hint", json={"domain": "nope"})
+        text = (await client.get("/metrics")).text
+    for line in (
+        'hintrl_http_requests_total{route="/v1/hints",status="200"} 2.0',
+        'hintrl_http_requests_total{route="/v1/hint",status="422"} 1.0',
+        'hintrl_hints_total{source="mock"} 3.0',
+        'hintrl_hints_total{source="cache"} 3.0',
+        'hintrl_cache_lookups_total{result="hit"} 3.0',
+        'hintrl_cache_lookups_total{result="miss"} 3.0',
+        "hintrl_backend_batch_size_count 1.0",
+        "hintrl_queue_depth 0.0",
+    ):
+        assert line in text
+
+
+@pytest.mark.parametrize(
+    ("body", "param", "words"),
+    [
+        (b"{not json", None, "Invalid JSON"),
+        (b"\xff\xfe{}", None, "JSON"),
+        (json.dumps({"requests": []}).encode(), "requests", "at least 1"),
+        (
+            json.dumps({"requests": [minigrid_request(domain="chess")]}).encode(),
+            "requests[0].domain",
+            "chess",
+        ),
+        (
+            json.dumps(
+                {"requests": [minigrid_request(), minigrid_request(history=["fly"])]}
+            ).encode(),
+            "requests[1].history[0]",
+            "'left'",
+        ),
+    ],
+)
+async def test_bad_batches_get_422_naming_the_field(
+    make_client: Any, body: bytes, param: str | None, words: str
+) -> None:
+    async with make_client() as client:
+        response = await client.post("/v1/hints", content=body)
+    error = assert_envelope(response, 422, "invalid_request")
+    assert error["param"] == param
+    assert words in error["message"]
+
+
+async def test_a_bad_image_found_on_a_miss_names_its_cell(make_client: Any) -> None:
+    bad = minigrid_request()
+    bad["state"]["image"][4][2] = [3, 9, 0]
+    backend = RecordingBackend()
+    async with make_client(backend=backend) as client:
+        response = await client.post("/v1/hints", json={"requests": [minigrid_request(), bad]})
+        single = await client.post("/v1/hint", json=bad)
+    error = assert_envelope(response, 422, "invalid_request")
+    assert error["param"] == "requests[1].state.image[4][2][1]"
+    assert assert_envelope(single, 422, "invalid_request")["param"] == "state.image[4][2][1]"
+    assert backend.prompts == 0
+
+
+async def test_unknown_routes_and_methods_use_the_envelope(make_client: Any) -> None:
+    async with make_client() as client:
+        assert_envelope(await client.get("/v2/hints"), 404, "not_found")
+        assert_envelope(await client.get("/v1/hints"), 405, "method_not_allowed")
+
+
+async def test_the_api_key_guards_everything_but_healthz(make_client: Any) -> None:
+    settings = Settings(api_key="s3cret")
+    async with make_client(settings) as client:
+        assert (await client.get("/healthz")).status_code == 200
+        for method, path in (
+            ("POST", "/v1/hint"),
+            ("GET", "/metrics"),
+            ("GET", "/readyz"),
+            ("GET", "/docs"),
+            ("GET", "/openapi.json"),
+        ):
+            response = await client.request(method, path, json=minigrid_request())
+            error = assert_envelope(response, 401, "unauthorized")
+            assert "s3cret" not in error["message"]
+            assert response.headers["www-authenticate"] == "Bearer"
+        wrong = await client.post(
+            "/v1/hint", json=minigrid_request(), headers={"authorization": "Bearer s3cre"}
+        )
+        assert_envelope(wrong, 401, "unauthorized")
+        right = await client.post(
+            "/v1/hint", json=minigrid_request(), headers={"authorization": "Bearer s3cret"}
+        )
+        assert right.status_code == 200
+
+
+async def test_metrics_can_be_public_while_hints_stay_guarded(make_client: Any) -> None:
+    async with make_client(Settings(api_key="k", metrics_public=True)) as client:
+        assert (await client.get("/metrics")).status_code == 200
+        assert (await client.post("/v1/hint", json=minigrid_request())).status_code == 401
+
+
+async def test_bodies_over_the_limit_get_413(make_client: Any) -> None:
+    big = json.dumps({"requests": distinct_requests(20)}).encode()
+    async with make_client(Settings(max_body_bytes=4096)) as client:
+        declared = await client.post("/v1/hints", content=big)
+
+        async def chunks() -> Any:
+            for i in range(0, len(big), 1000):
+                yield big[i : i + 1000]
+
+        streamed = await client.post("/v1/hints", content=chunks())
+        small = await client.post("/v1/hint", json=minigrid_request())
+    assert_envelope(declared, 413, "too_large")
+    assert_envelope(streamed, 413, "too_large")
+    assert small.status_code == 200
+
+
+async def test_a_full_queue_answers_503_with_retry_after(make_client: Any) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    async with make_client(Settings(max_queue=4), backend=backend) as client:
+        first = asyncio.ensure_future(
+            client.post("/v1/hints", json={"requests": distinct_requests(4)})
+        )
+        await backend.started.wait()
+        shed = await client.post("/v1/hints", json={"requests": distinct_requests(5)[4:]})
+        health = await client.get("/healthz")
+        gate.set()
+        accepted = await first
+    assert_envelope(shed, 503, "overloaded")
+    assert int(shed.headers["retry-after"]) >= 1
+    assert health.status_code == 200
+    assert accepted.status_code == 200
+    assert all(h["available"] for h in accepted.json()["hints"])
+
+
+async def test_openapi_documents_the_bodies_with_examples(make_client: Any) -> None:
+    async with make_client() as client:
+        spec = (await client.get("/openapi.json")).json()
+        docs = await client.get("/docs")
+    assert docs.status_code == 200
+    schemas = spec["components"]["schemas"]
+    assert {"HintBatchRequest", "HintRequest", "Hint", "ErrorResponse"} <= set(schemas)
+    body = spec["paths"]["/v1/hints"]["post"]["requestBody"]["content"]["application/json"]
+    assert body["example"]["requests"][0]["domain"] == "minigrid"
+    assert "422" in spec["paths"]["/v1/hints"]["post"]["responses"]
