@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import random
 import re
 import shutil
@@ -121,7 +120,10 @@ def wrk(url: str, route: str, bodies: Path, seconds: int, connections: int) -> t
     env = {**os.environ, "BODIES": str(bodies), "ROUTE": route}
     out = subprocess.run(
         ["wrk", "-t1", f"-c{connections}", f"-d{seconds}s", "--latency", "-s", script.name, url],
-        env=env, capture_output=True, text=True, check=True,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout
     os.unlink(script.name)
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))  # type: ignore[union-attr]
@@ -136,8 +138,9 @@ def wrk(url: str, route: str, bodies: Path, seconds: int, connections: int) -> t
     return rps, percentile("50"), percentile("99")
 
 
-def run_case(server: Server, case: str, cache: str, batch: int, seconds: int,
-             connections: int, workdir: Path) -> Result:
+def run_case(
+    server: Server, case: str, cache: str, batch: int, seconds: int, connections: int, workdir: Path
+) -> Result:
     route = "/v1/hint" if batch == 1 else "/v1/hints"
     bodies = workdir / f"{case}-{batch}.jsonl"
     hits_before = server.counter('hintrl_cache_lookups_total{result="hit"}')
@@ -158,7 +161,7 @@ def run_case(server: Server, case: str, cache: str, batch: int, seconds: int,
 
 def table(results: list[Result]) -> str:
     lines = [
-        "| case | cache | batch | connections | requests/s | hints/s | p50 ms | p99 ms | hit ratio |",
+        "| case | cache | batch | conns | requests/s | hints/s | p50 ms | p99 ms | hit ratio |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
@@ -191,11 +194,17 @@ def main() -> None:
             server = Server(args.port, url)
             try:
                 for batch in (1, 16, 64):
-                    results.append(run_case(server, "hit", cache, batch, args.seconds,
-                                            args.connections, workdir))
+                    results.append(
+                        run_case(
+                            server, "hit", cache, batch, args.seconds, args.connections, workdir
+                        )
+                    )
                     print(table(results[-1:]).splitlines()[-1], flush=True)
-                results.append(run_case(server, "miss (mock)", cache, 1, args.seconds,
-                                        args.connections, workdir))
+                results.append(
+                    run_case(
+                        server, "miss (mock)", cache, 1, args.seconds, args.connections, workdir
+                    )
+                )
                 print(table(results[-1:]).splitlines()[-1], flush=True)
             finally:
                 server.stop()

@@ -6,9 +6,10 @@ import os
 from collections.abc import Sequence
 
 import uvicorn
+from fastapi import FastAPI
 from pydantic import SecretStr
 
-from hint_server.app import create_app
+from hint_server.app import create_app, freeze_startup_objects
 from hint_server.logs import configure_logging
 from hint_server.settings import Settings
 
@@ -32,8 +33,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     many = settings.workers > 1
     if many:
         _export(settings)
+        app: str | FastAPI = "hint_server.app:app_from_env"
+    else:
+        app = create_app(settings)
+        freeze_startup_objects()
     uvicorn.run(
-        "hint_server.app:app_from_env" if many else create_app(settings),
+        app,
         factory=many,
         workers=settings.workers,
         host=settings.host,

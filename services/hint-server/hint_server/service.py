@@ -103,8 +103,8 @@ def _encode(proposal: Proposal) -> bytes:
 
 def _cached_hint(raw: bytes, latency_ms: float) -> Hint:
     entry = orjson.loads(raw)
-    # Written by _encode from a validated proposal, so construct without validating again.
-    return Hint.model_construct(
+    # Plain construction: pydantic's validator (Rust) beats model_construct (Python) here.
+    return Hint(
         action=entry["a"],
         action_name=entry["n"],
         distribution=entry["d"],
