@@ -97,3 +97,15 @@ async def test_redis_stopped_and_restarted_mid_run(
     assert errors >= 1
     assert bypassed >= 4
     assert {h["source"] for h in after} == {"cache"}
+
+
+async def test_redis_down_at_start_still_answers(make_client: Any) -> None:
+    from tests.helpers import free_port
+
+    settings = Settings(cache_url=f"redis://127.0.0.1:{free_port()}/0", cache_timeout_s=0.2)
+    async with make_client(settings, backend=unique_backend()) as client:
+        responses = [await client.post("/v1/hint", json=minigrid_request()) for _ in range(3)]
+        ready = await client.get("/readyz")
+    assert [r.json()["source"] for r in responses] == ["mock"] * 3  # nothing cached, all served
+    assert ready.status_code == 200
+    assert ready.json()["status"] == "degraded"

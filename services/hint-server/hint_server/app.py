@@ -15,6 +15,7 @@ from hint_server import __doc__ as DESCRIPTION
 from hint_server.backends import Backend, build_backend
 from hint_server.cache import HintCache, MemoryCache, RedisCache
 from hint_server.errors import install_error_handlers
+from hint_server.logs import configure_logging
 from hint_server.metrics import Metrics
 from hint_server.middleware import ApiKeyMiddleware, BodyLimitMiddleware, MetricsMiddleware
 from hint_server.routes import router
@@ -121,7 +122,12 @@ def freeze_startup_objects() -> None:
 
 
 def app_from_env() -> FastAPI:
-    """Factory for uvicorn workers: each reads the same ``HINT_*`` settings."""
-    app = create_app(Settings())
+    """Factory for uvicorn workers: each reads the same ``HINT_*`` settings.
+
+    Each worker has its own in-process cache; set ``HINT_CACHE_URL`` to share one.
+    """
+    settings = Settings()
+    configure_logging(settings.log_level)
+    app = create_app(settings)
     freeze_startup_objects()
     return app

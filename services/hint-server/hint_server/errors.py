@@ -48,28 +48,14 @@ class APIError(Exception):
         self.param = param
         self.headers = dict(headers or {})
 
-
-def error_response(
-    status: int,
-    message: str,
-    *,
-    type: str | None = None,
-    param: str | None = None,
-    headers: Mapping[str, str] | None = None,
-) -> Response:
-    body = {
-        "error": {
-            "type": type or _TYPE_BY_STATUS.get(status, "error"),
-            "message": message,
-            "param": param,
-        }
-    }
-    return Response(
-        orjson.dumps(body),
-        status_code=status,
-        media_type="application/json",
-        headers=dict(headers or {}),
-    )
+    def response(self) -> Response:
+        body = {"error": {"type": self.type, "message": self.message, "param": self.param}}
+        return Response(
+            orjson.dumps(body),
+            status_code=self.status,
+            media_type="application/json",
+            headers=self.headers,
+        )
 
 
 def field_path(loc: Sequence[int | str]) -> str:
@@ -113,32 +99,30 @@ def validation_error(
 def install_error_handlers(app: FastAPI) -> None:
     async def on_api_error(_: Request, exc: Exception) -> Response:
         assert isinstance(exc, APIError)
-        return error_response(
-            exc.status, exc.message, type=exc.type, param=exc.param, headers=exc.headers
-        )
+        return exc.response()
 
     async def on_request_validation(_: Request, exc: Exception) -> Response:
         assert isinstance(exc, RequestValidationError)
         error = validation_error(list(exc.errors()))
-        return error_response(422, error.message, param=error.param)
+        return error.response()
 
     async def on_validation(_: Request, exc: Exception) -> Response:
         assert isinstance(exc, ValidationError)
         error = validation_error(exc.errors(include_url=False, include_input=False))
-        return error_response(422, error.message, param=error.param)
+        return error.response()
 
     async def on_overloaded(_: Request, exc: Exception) -> Response:
         assert isinstance(exc, Overloaded)
         retry_after = str(max(1, round(exc.retry_after_s)))
-        return error_response(503, str(exc), headers={"Retry-After": retry_after})
+        return APIError(503, str(exc), headers={"Retry-After": retry_after}).response()
 
     async def on_http(_: Request, exc: Exception) -> Response:
         assert isinstance(exc, HTTPException)
-        return error_response(exc.status_code, str(exc.detail), headers=exc.headers)
+        return APIError(exc.status_code, str(exc.detail), headers=exc.headers).response()
 
     async def on_unexpected(_: Request, exc: Exception) -> Response:
         log.exception("unhandled error", exc_info=exc)
-        return error_response(500, "internal server error", type="internal_error")
+        return APIError(500, "internal server error", type="internal_error").response()
 
     app.add_exception_handler(APIError, on_api_error)
     app.add_exception_handler(RequestValidationError, on_request_validation)

@@ -8,7 +8,7 @@ from collections.abc import Collection
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from hint_server.errors import APIError, error_response
+from hint_server.errors import APIError
 from hint_server.metrics import Metrics
 
 
@@ -31,9 +31,7 @@ class BodyLimitMiddleware:
         for name, value in scope["headers"]:
             if name == b"content-length":
                 if not value.isdigit() or int(value) > self.max_bytes:
-                    await error_response(413, BodyTooLarge(self.max_bytes).message)(
-                        scope, receive, send
-                    )
+                    await BodyTooLarge(self.max_bytes).response()(scope, receive, send)
                     return
                 break
         received = 0
@@ -68,11 +66,11 @@ class ApiKeyMiddleware:
                 given = value
                 break
         if not secrets.compare_digest(given, self._expected):
-            response = error_response(
+            response = APIError(
                 401,
                 "missing or wrong API key: send 'Authorization: Bearer <key>'",
                 headers={"WWW-Authenticate": "Bearer"},
-            )
+            ).response()
             await response(scope, receive, send)
             return
         await self.app(scope, receive, send)

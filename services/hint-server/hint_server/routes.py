@@ -15,7 +15,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import TypeAdapter
 from starlette.responses import Response
 
-from hint_server.errors import error_response, validation_error
+from hint_server.errors import APIError, validation_error
 from hint_server.metrics import Metrics
 from hint_server.service import HintService, InvalidRequest
 from hintrl_schemas import (
@@ -169,9 +169,9 @@ async def healthz() -> dict[str, str]:
 async def readyz(service: ServiceDep) -> Response:
     readiness = await service.readiness()
     if not readiness.ready:
-        return error_response(
+        return APIError(
             503, f"backend {readiness.backend}; cache {readiness.cache}", type="not_ready"
-        )
+        ).response()
     status = "ready" if readiness.cache == "ok" else "degraded"
     return _json(
         TypeAdapter(dict[str, str]).dump_json(
