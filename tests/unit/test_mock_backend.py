@@ -7,17 +7,17 @@ from hint_server.backends import BackendRequest, MockBackend
 from hint_server.backends.mock import MALFORMED_ANSWER, MockBackendError
 from hint_server.domains.minigrid import mock_rule
 from hintrl_schemas import HintRequest, get_domain
-from hintrl_schemas.domains.minigrid import ACTIONS
+from hintrl_schemas.domains.minigrid import ACTIONS, MinigridHintRequest
 from tests.helpers import minigrid_request
 
 single = TypeAdapter(HintRequest)
 spec = get_domain("minigrid")
 
 
-def with_cell(x: int, y: int, cell: list[int], goal: str) -> object:
+def with_cell(x: int, y: int, cell: list[int], goal: str) -> MinigridHintRequest:
     request = minigrid_request(goal=goal)
     request["state"]["image"][x][y] = cell
-    return single.validate_python(request)
+    return MinigridHintRequest.model_validate(request)
 
 
 @pytest.mark.parametrize(
