@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import logging.config
 
+from pythonjsonlogger.core import RESERVED_ATTRS
+
 
 def configure_logging(level: str) -> None:
     logging.config.dictConfig(
@@ -15,6 +17,8 @@ def configure_logging(level: str) -> None:
                     "()": "pythonjsonlogger.json.JsonFormatter",
                     "fmt": "%(asctime)s %(levelname)s %(name)s %(message)s",
                     "rename_fields": {"asctime": "time", "levelname": "level", "name": "logger"},
+                    # uvicorn's copy of each message with terminal colour codes in it.
+                    "reserved_attrs": [*RESERVED_ATTRS, "color_message"],
                 }
             },
             "handlers": {

@@ -7,9 +7,10 @@ would take about four times as long per cached hint.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any
 
 import msgspec
+import orjson
 from fastapi import APIRouter, Depends, Request
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import TypeAdapter
@@ -31,8 +32,6 @@ from hintrl_schemas.domains import WireRequest
 from hintrl_schemas.protocol import EXAMPLE_REQUEST, WireBatchRequest
 from hintrl_schemas.wire import WireRequestBase
 
-M = TypeVar("M")
-
 _batch_request = TypeAdapter(HintBatchRequest)
 _wire_batch = msgspec.json.Decoder(WireBatchRequest)
 _wire_single = msgspec.json.Decoder(WireRequest)
@@ -53,7 +52,7 @@ ERRORS: dict[int | str, dict[str, Any]] = {
 
 
 def json_body(schema_name: str, example: object) -> dict[str, Any]:
-    """OpenAPI for a body the route parses itself (see ``app.openapi_schemas``)."""
+    """OpenAPI for a body the route parses itself (``create_app`` adds the schemas)."""
     return {
         "requestBody": {
             "required": True,
@@ -174,9 +173,7 @@ async def readyz(service: ServiceDep) -> Response:
         ).response()
     status = "ready" if readiness.cache == "ok" else "degraded"
     return _json(
-        TypeAdapter(dict[str, str]).dump_json(
-            {"status": status, "backend": readiness.backend, "cache": readiness.cache}
-        )
+        orjson.dumps({"status": status, "backend": readiness.backend, "cache": readiness.cache})
     )
 
 

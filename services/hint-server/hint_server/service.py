@@ -184,8 +184,7 @@ class HintService:
         )
 
     def prompt_for(self, request: HintRequestBase) -> tuple[RenderedPrompt, str]:
-        spec = _SPEC_BY_WIRE[type(to_wire(request))]
-        return render(spec, request), self.key_for(request)
+        return render(DOMAINS[request.domain], request), self.key_for(request)
 
     async def hints(self, requests: Sequence[WireRequestBase | HintRequestBase]) -> list[Hint]:
         """One hint per request, in order; pydantic requests are accepted for in-process use.

@@ -64,9 +64,11 @@ class HintOptions(BaseModel):
 
 
 class HintRequestBase(BaseModel):
-    """Fields every domain's request has; each domain adds `domain` and `state`."""
+    """Fields every domain's request has; each domain narrows `domain` and adds `state`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    domain: str
 
     goal: Annotated[str, Field(max_length=MAX_GOAL_CHARS)] = Field(
         default="", description="The task description, e.g. Minigrid's mission string."

@@ -29,8 +29,7 @@ def canonical_json(value: Any) -> bytes:
 
 def to_wire(request: HintRequestBase) -> WireRequestBase:
     """The wire struct of a validated pydantic request."""
-    spec = DOMAINS[getattr(request, "domain")]  # noqa: B009 - every domain's request has one
-    return msgspec.json.decode(request.model_dump_json(), type=spec.wire_model)
+    return msgspec.json.decode(request.model_dump_json(), type=DOMAINS[request.domain].wire_model)
 
 
 def cache_key(

@@ -1,0 +1,22 @@
+"""The examples in the modules' docstrings still run."""
+
+from __future__ import annotations
+
+import doctest
+from types import ModuleType
+
+import pytest
+
+import hint_server.domains.minigrid
+import hintrl_schemas.domains.minigrid
+
+
+@pytest.mark.parametrize(
+    "module",
+    [hintrl_schemas.domains.minigrid, hint_server.domains.minigrid],
+    ids=lambda m: m.__name__,
+)
+def test_docstring_examples(module: ModuleType) -> None:
+    result = doctest.testmod(module)
+    assert result.attempted > 0
+    assert result.failed == 0
