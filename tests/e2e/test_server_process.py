@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
 import signal
 import subprocess
@@ -30,6 +31,7 @@ class ServerProcess:
             env={**os.environ, **(env or {})},
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
+            start_new_session=True,  # its own process group: workers are stopped with it
         )
         deadline = time.monotonic() + 30
         while True:
@@ -39,15 +41,17 @@ class ServerProcess:
             except httpx.TransportError:
                 pass
             if self.process.poll() is not None or time.monotonic() > deadline:
-                self.process.kill()
-                output = self.process.communicate()[0].decode(errors="replace")
-                raise RuntimeError(f"hint-server did not become ready:\n{output}")
+                raise RuntimeError(f"hint-server did not become ready:\n{self.stop()}")
             time.sleep(0.05)
 
     def stop(self) -> str:
         if self.process.poll() is None:
-            self.process.kill()
-        return self.process.communicate()[0].decode(errors="replace")
+            self.process.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=15)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.process.pid, signal.SIGKILL)
+        return self.process.communicate(timeout=15)[0].decode(errors="replace")
 
 
 @pytest.fixture
@@ -118,3 +122,21 @@ def test_sigterm_during_a_burst_answers_every_accepted_request() -> None:
     # uvicorn re-raises the signal once it has shut down, as a process killed by it would.
     assert code in (0, -signal.SIGTERM)
     assert "Application shutdown complete" in logs
+
+
+def test_several_workers_serve_and_share_a_redis_cache(redis_url: str) -> None:
+    import uuid
+
+    # A goal of its own keeps this test's keys apart from other runs' in the shared Redis.
+    request = {**distinct_requests(1)[0], "goal": f"go to the red ball {uuid.uuid4().hex}"}
+    process = ServerProcess("--workers", "2", "--cache-url", redis_url, "--access-log")
+    try:
+        sources = [
+            httpx.post(f"{process.url}/v1/hint", json=request).json()["source"] for _ in range(6)
+        ]
+    finally:
+        logs = process.stop()
+    assert sources[0] == "mock"
+    assert set(sources[1:]) == {"cache"}
+    assert logs.count("backend ready") == 2
+    assert '"logger": "uvicorn.access"' in logs

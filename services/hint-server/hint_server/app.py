@@ -127,7 +127,7 @@ def app_from_env() -> FastAPI:
     Each worker has its own in-process cache; set ``HINT_CACHE_URL`` to share one.
     """
     settings = Settings()
-    configure_logging(settings.log_level)
+    configure_logging(settings.log_level, access_log=settings.access_log)
     app = create_app(settings)
     freeze_startup_objects()
     return app

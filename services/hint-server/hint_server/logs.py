@@ -7,7 +7,7 @@ import logging.config
 from pythonjsonlogger.core import RESERVED_ATTRS
 
 
-def configure_logging(level: str) -> None:
+def configure_logging(level: str, *, access_log: bool = False) -> None:
     logging.config.dictConfig(
         {
             "version": 1,
@@ -27,8 +27,8 @@ def configure_logging(level: str) -> None:
             "root": {"handlers": ["stderr"], "level": level.upper()},
             "loggers": {
                 "uvicorn": {"level": level.upper()},
-                # Per-request access lines would cost more than serving a cached hint.
-                "uvicorn.access": {"level": "WARNING"},
+                # Per-request access lines cost more than serving a cached hint: opt-in.
+                "uvicorn.access": {"level": level.upper() if access_log else "WARNING"},
             },
         }
     )

@@ -33,6 +33,9 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535)
     workers: int = Field(default=1, ge=1, description="uvicorn worker processes.")
     log_level: str = Field(default="info")
+    access_log: bool = Field(
+        default=False, description="One log line per request (off: it costs more than a hit)."
+    )
     drain_timeout_s: int = Field(
         default=10, gt=0, description="On SIGTERM, how long in-flight requests may finish."
     )
