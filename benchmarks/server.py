@@ -200,12 +200,14 @@ def main() -> None:
                         )
                     )
                     print(table(results[-1:]).splitlines()[-1], flush=True)
-                results.append(
-                    run_case(
-                        server, "miss (mock)", cache, 1, args.seconds, args.connections, workdir
+                # Misses wait up to max_wait_ms for company: more connections, fuller batches.
+                for connections in (args.connections, 8 * args.connections):
+                    results.append(
+                        run_case(
+                            server, "miss (mock)", cache, 1, args.seconds, connections, workdir
+                        )
                     )
-                )
-                print(table(results[-1:]).splitlines()[-1], flush=True)
+                    print(table(results[-1:]).splitlines()[-1], flush=True)
             finally:
                 server.stop()
 
