@@ -142,7 +142,7 @@ def run_case(
     server: Server, case: str, cache: str, batch: int, seconds: int, connections: int, workdir: Path
 ) -> Result:
     route = "/v1/hint" if batch == 1 else "/v1/hints"
-    bodies = workdir / f"{case}-{batch}.jsonl"
+    bodies = workdir / f"{case}-{batch}-{connections}.jsonl"
     hits_before = server.counter('hintrl_cache_lookups_total{result="hit"}')
     misses_before = server.counter('hintrl_cache_lookups_total{result="miss"}')
     if case == "hit":
@@ -152,7 +152,8 @@ def run_case(
         hits_before = server.counter('hintrl_cache_lookups_total{result="hit"}')
         misses_before = server.counter('hintrl_cache_lookups_total{result="miss"}')
     else:
-        write_bodies(bodies, batch, 4000 * seconds, seed=1000 + batch)
+        # Fresh states for every run (seeded by connections too), more than wrk can send.
+        write_bodies(bodies, batch, 8000 * seconds, seed=1000 + 100 * connections + batch)
     rps, p50, p99 = wrk(server.url, route, bodies, seconds, connections)
     hits = server.counter('hintrl_cache_lookups_total{result="hit"}') - hits_before
     misses = server.counter('hintrl_cache_lookups_total{result="miss"}') - misses_before
