@@ -33,6 +33,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 
+TARGETS = (
+    "Targets: at least 50,000 cached hints/s in batches of 64 with p99 under 20 ms, and at "
+    "least 2,000 single-hint requests/s. Misses are bounded by the micro-batcher's "
+    "`max_wait_ms` (5 ms): with few connections each batch waits out its window."
+)
+
 WRK_SCRIPT = """
 local bodies = {}
 for line in io.lines(os.getenv("BODIES")) do bodies[#bodies + 1] = line end
@@ -215,7 +221,7 @@ def main() -> None:
     report = (
         f"{machine()}\n\nCommand: `python benchmarks/server.py --seconds {args.seconds} "
         f"--connections {args.connections}`; one uvicorn worker, mock backend, wrk with one "
-        f"thread on the same machine.\n\n{table(results)}\n"
+        f"thread on the same machine.\n\n{table(results)}\n\n{TARGETS}\n"
     )
     print("\n" + report)
     if not args.no_write:
