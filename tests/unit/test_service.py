@@ -28,7 +28,9 @@ def counter(service: HintService, name: str, **labels: str) -> float:
 async def make_service() -> AsyncIterator[object]:
     services: list[HintService] = []
 
-    async def factory(backend: RecordingBackend, **config: float) -> HintService:
+    async def factory(
+        backend: RecordingBackend, *, wait_ready: bool = True, **config: float
+    ) -> HintService:
         service = HintService(
             backend,
             MemoryCache(1000),
@@ -37,6 +39,8 @@ async def make_service() -> AsyncIterator[object]:
         )
         await service.start()
         services.append(service)
+        if wait_ready:
+            await service.backend_started()
         return service
 
     yield factory
@@ -156,3 +160,24 @@ async def test_entries_live_for_the_ttl_less_its_jitter(make_service: object) ->
     )
     ttls = [service._ttl() for _ in range(200)]
     assert 80.0 <= min(ttls) < max(ttls) <= 100.0
+
+
+async def test_while_the_model_loads_hits_are_served_and_misses_do_not_queue(
+    make_service: object,
+) -> None:
+    loaded = asyncio.Event()
+    backend = RecordingBackend(ready_gate=loaded)
+    service: HintService = await make_service(backend, wait_ready=False)  # type: ignore[operator]
+    warm = models(distinct_requests(1))
+    await service.cache.set_many(
+        {service.key_for(warm[0]): (b'{"a":0,"n":"left","d":null,"c":null}', 60.0)}
+    )
+    hit, miss = await service.hints([*warm, *models(distinct_requests(2))[1:]])
+    assert hit.source is HintSource.cache
+    assert hit.action_name == "left"
+    assert miss.reason is UnavailableReason.not_ready
+    assert backend.prompts == 0
+    loaded.set()
+    await service.backend_started()
+    (served,) = await service.hints(models(distinct_requests(2))[1:])
+    assert served.source is HintSource.mock

@@ -201,8 +201,11 @@ class HintService:
         self.metrics.cache.labels("miss").inc(len(unique) - hits)
 
         misses = [lookup for lookup in lookups if cached[lookup.key] is None]
-        futures = self._join_or_start(misses) if misses else {}
-        in_time = await self._wait(misses, futures, started) if misses else {}
+        new = self._validate(misses)
+        # While the model loads, hits are served; misses answer at once instead of queueing.
+        ready = self.backend.ready
+        futures = self._join_or_start(misses, new) if misses and ready else {}
+        in_time = await self._wait(misses, futures, started) if futures else {}
 
         hints = []
         latency_ms = (time.perf_counter() - started) * 1000
@@ -210,6 +213,8 @@ class HintService:
             raw = cached[lookup.key]
             if raw is not None:
                 hints.append(_cached_hint(raw, latency_ms))
+            elif not ready:
+                hints.append(Hint.neutral(UnavailableReason.not_ready, latency_ms))
             else:
                 hints.append(self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms))
         self._count(hints)
@@ -227,7 +232,8 @@ class HintService:
         deadline_ms = wire.deadline_ms or self.config.default_deadline_ms
         return _Lookup(index, self.key_for(wire), _SPEC_BY_WIRE[type(wire)], wire, deadline_ms)
 
-    def _join_or_start(self, misses: list[_Lookup]) -> dict[str, asyncio.Future[Outcome]]:
+    def _validate(self, misses: list[_Lookup]) -> dict[str, _Computation]:
+        """Full validation of each state that no computation in flight already covers."""
         new: dict[str, _Computation] = {}
         for lookup in misses:
             if lookup.key in self._inflight or lookup.key in new:
@@ -239,6 +245,11 @@ class HintService:
             except ValidationError as exc:
                 raise InvalidRequest(lookup.index, exc) from None
             new[lookup.key] = _Computation(lookup.key, lookup.spec, model)
+        return new
+
+    def _join_or_start(
+        self, misses: list[_Lookup], new: dict[str, _Computation]
+    ) -> dict[str, asyncio.Future[Outcome]]:
         if len(new) > self._batcher.free():
             self.metrics.shed.inc()
             raise Overloaded(

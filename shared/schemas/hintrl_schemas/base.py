@@ -51,6 +51,8 @@ class UnavailableReason(StrEnum):
     timeout = "timeout"
     invalid_output = "invalid_output"
     backend_error = "backend_error"
+    not_ready = "not_ready"
+    """The backend is still loading: only cached hints can be answered."""
 
 
 class HintOptions(BaseModel):
