@@ -138,3 +138,9 @@ def test_every_domain_names_its_actions_and_encoders() -> None:
         assert spec.name == name
         assert len(set(spec.actions)) == len(spec.actions)
         assert spec.encoders
+
+
+def test_every_domain_is_known_to_the_server_too() -> None:
+    from hint_server.domains import SERVER_DOMAINS
+
+    assert set(SERVER_DOMAINS) == set(DOMAINS)

@@ -24,8 +24,6 @@ log = logging.getLogger(__name__)
 
 
 class HintCache(Protocol):
-    name: str
-
     async def get_many(self, keys: Sequence[str]) -> list[bytes | None]: ...
 
     async def set_many(self, entries: Mapping[str, tuple[bytes, float]]) -> None:
@@ -39,8 +37,6 @@ class HintCache(Protocol):
 
 class MemoryCache:
     """A bounded LRU whose entries expire at their own TTL (checked when read)."""
-
-    name = "memory"
 
     def __init__(self, max_entries: int) -> None:
         # (value, expiry on the monotonic clock); cheaper to read than cachetools' TLRUCache.
@@ -75,8 +71,6 @@ class MemoryCache:
 
 class RedisCache:
     """Redis behind a bypass: a failure skips Redis for ``retry_s``, then one call probes it."""
-
-    name = "redis"
 
     def __init__(self, url: str, *, timeout_s: float, retry_s: float, metrics: Metrics) -> None:
         # No client-side retries: a retry loop would hold requests while Redis is away.

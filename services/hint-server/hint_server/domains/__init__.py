@@ -6,42 +6,14 @@ by name and never name one.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from hint_server.domains import minigrid
+from hint_server.domains.base import ServerDomain, WorkedExample
 
-from hintrl_schemas import Encoding
-
-
-@dataclass(frozen=True)
-class WorkedExample:
-    request: Any
-    answer: str
-
-
-@dataclass(frozen=True)
-class ServerDomain:
-    name: str
-    task: str
-    """The task and the rules, the first section of every prompt."""
-    legends: Mapping[Encoding, str]
-    mock_rule: Callable[[Any], str]
-    """Request -> an action name: the mock backend's deterministic answer."""
-    examples: Callable[[], Sequence[WorkedExample]] = field(default=lambda: ())
-    """Fixed worked examples for few-shot prompts."""
-
-
-def _registry() -> dict[str, ServerDomain]:
-    from hint_server.domains import minigrid
-
-    return {d.name: d for d in (minigrid.DOMAIN,)}
-
-
-_DOMAINS: dict[str, ServerDomain] | None = None
+SERVER_DOMAINS: dict[str, ServerDomain] = {d.name: d for d in (minigrid.DOMAIN,)}
 
 
 def server_domain(name: str) -> ServerDomain:
-    global _DOMAINS
-    if _DOMAINS is None:
-        _DOMAINS = _registry()
-    return _DOMAINS[name]
+    return SERVER_DOMAINS[name]
+
+
+__all__ = ["SERVER_DOMAINS", "ServerDomain", "WorkedExample", "server_domain"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from functools import cache
 
-from hint_server.domains import ServerDomain, WorkedExample
+from hint_server.domains.base import ServerDomain, WorkedExample
 from hintrl_schemas import Encoding
 from hintrl_schemas.domains.minigrid import (
     ASCII_LEGEND,
