@@ -6,12 +6,12 @@ from pydantic import TypeAdapter
 from hint_server.backends import BackendRequest, MockBackend
 from hint_server.backends.mock import MALFORMED_ANSWER, MockBackendError
 from hint_server.domains.minigrid import mock_rule
-from hintrl_schemas import HintRequest, get_domain
+from hintrl_schemas import DOMAINS, HintRequest
 from hintrl_schemas.domains.minigrid import ACTIONS, MinigridHintRequest
 from tests.helpers import minigrid_request
 
 single = TypeAdapter(HintRequest)
-spec = get_domain("minigrid")
+spec = DOMAINS["minigrid"]
 
 
 def with_cell(x: int, y: int, cell: list[int], goal: str) -> MinigridHintRequest:

@@ -4,9 +4,9 @@ import pytest
 
 from hint_server.backends import BackendAnswer
 from hint_server.parsing import parse_answer
-from hintrl_schemas import get_domain
+from hintrl_schemas import DOMAINS
 
-spec = get_domain("minigrid")
+spec = DOMAINS["minigrid"]
 
 
 @pytest.mark.parametrize(

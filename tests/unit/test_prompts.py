@@ -6,11 +6,11 @@ import pytest
 from pydantic import TypeAdapter
 
 from hint_server.prompts import TEMPLATE_VERSION, render
-from hintrl_schemas import Abstraction, Encoding, HintRequest, Prompting, get_domain
+from hintrl_schemas import DOMAINS, Abstraction, Encoding, HintRequest, Prompting
 from tests.helpers import minigrid_request
 
 single = TypeAdapter(HintRequest)
-spec = get_domain("minigrid")
+spec = DOMAINS["minigrid"]
 
 
 @pytest.mark.parametrize(

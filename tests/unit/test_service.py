@@ -2,13 +2,16 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator
+from dataclasses import replace
 
 import pytest
 from pydantic import TypeAdapter
 
+from hint_server.app import service_config
 from hint_server.cache import MemoryCache
 from hint_server.metrics import Metrics
-from hint_server.service import HintService, InvalidRequest, Overloaded, ServiceConfig
+from hint_server.service import HintService, InvalidRequest, Overloaded
+from hint_server.settings import Settings
 from hintrl_schemas import HintRequest, HintSource, UnavailableReason
 from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
 
@@ -35,7 +38,7 @@ async def make_service() -> AsyncIterator[object]:
             backend,
             MemoryCache(1000),
             Metrics(),
-            ServiceConfig(**{"max_wait_s": 0.01, **config}),  # type: ignore[arg-type]
+            replace(service_config(Settings()), **{"max_wait_s": 0.01, **config}),  # type: ignore[arg-type]
         )
         await service.start()
         services.append(service)

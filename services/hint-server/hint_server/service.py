@@ -58,13 +58,15 @@ class InvalidRequest(Exception):
 
 @dataclass(frozen=True)
 class ServiceConfig:
-    max_batch_size: int = 32
-    max_wait_s: float = 0.005
-    max_concurrent_batches: int = 1
-    max_queue: int = 4096
-    default_deadline_ms: int = 1000
-    ttl_s: float = 24 * 3600.0
-    ttl_jitter: float = 0.1
+    """The service's part of the settings; its defaults live in ``Settings`` alone."""
+
+    max_batch_size: int
+    max_wait_s: float
+    max_concurrent_batches: int
+    max_queue: int
+    default_deadline_ms: int
+    ttl_s: float
+    ttl_jitter: float
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from hintrl_schemas.base import (
     UnavailableReason,
 )
 from hintrl_schemas.cache_key import cache_key
-from hintrl_schemas.domains import DOMAINS, DomainSpec, HintRequest, get_domain
+from hintrl_schemas.domains import DOMAINS, DomainSpec, HintRequest
 from hintrl_schemas.protocol import (
     ErrorDetail,
     ErrorResponse,
@@ -42,5 +42,4 @@ __all__ = [
     "Prompting",
     "UnavailableReason",
     "cache_key",
-    "get_domain",
 ]

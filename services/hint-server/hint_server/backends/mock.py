@@ -43,7 +43,6 @@ class MockBackend:
         self._rng = random.Random(seed)
         self._ready_gate = ready_gate
         self._ready = False
-        self.calls = 0
 
     @property
     def decoding(self) -> Mapping[str, Any]:
@@ -59,7 +58,6 @@ class MockBackend:
         self._ready = True
 
     async def propose(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
-        self.calls += 1
         if self.latency_s:
             await asyncio.sleep(self.latency_s)
         if self.failure_rate and self._rng.random() < self.failure_rate:

@@ -24,8 +24,4 @@ WireRequest = MinigridWireRequest
 DOMAINS: dict[str, DomainSpec] = {spec.name: spec for spec in (minigrid.SPEC,)}
 
 
-def get_domain(name: str) -> DomainSpec:
-    return DOMAINS[name]
-
-
-__all__ = ["DOMAINS", "DomainSpec", "HintRequest", "WireRequest", "get_domain"]
+__all__ = ["DOMAINS", "DomainSpec", "HintRequest", "WireRequest"]
