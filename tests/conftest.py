@@ -22,6 +22,15 @@ SHARED_REDIS = "redis://127.0.0.1:6379/0"
 IN_CI = os.environ.get("CI") == "true"
 
 
+@pytest.fixture(autouse=True)
+def _mock_backend_by_default(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Servers built in tests (in-process or as processes) use the mock unless told otherwise.
+
+    The product's default is the embedded model; a test that wants it says so.
+    """
+    monkeypatch.setenv("HINT_BACKEND", "mock")
+
+
 def _redis_answers(url: str) -> bool:
     try:
         return bool(redis.Redis.from_url(url, socket_connect_timeout=0.5).ping())

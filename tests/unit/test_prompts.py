@@ -24,7 +24,8 @@ def test_every_variant_renders_in_the_papers_order(
     prompt = render(spec, single.validate_python(minigrid_request(options=options)))
     text = prompt.text
     assert prompt.template_version == TEMPLATE_VERSION
-    assert prompt.allowed_actions == spec.actions
+    assert text == prompt.prefix + prompt.suffix
+    assert "Goal:" not in prompt.prefix.split("Example")[0]  # the prefix holds no state
     positions = [
         text.rindex(s)
         for s in (
@@ -35,8 +36,31 @@ def test_every_variant_renders_in_the_papers_order(
     ]
     assert positions == sorted(positions)
     assert text.index("You guide an agent") == 0
-    assert "left, right, forward, pickup, drop, toggle, done" in text
-    assert ("Answer: " in text) == (prompting is not Prompting.zero_shot)
+    assert ", ".join(prompt.allowed_answers) in text
+    if abstraction is Abstraction.primitive:
+        assert prompt.allowed_answers == spec.actions
+    else:
+        # The ball is in view: the allowed subgoals or instructions name it.
+        assert any("red ball" in answer for answer in prompt.allowed_answers)
+    assert ("\nAnswer: " in text) == (prompting is Prompting.few_shot)
+    assert text.endswith("Answer:") == (prompting is not Prompting.cot)
+
+
+def test_requests_with_the_same_options_share_the_prefix() -> None:
+    options = {"prompting": "few_shot"}
+    a = render(spec, single.validate_python(minigrid_request(options=options)))
+    b = render(spec, single.validate_python(minigrid_request(options=options, goal="open a door")))
+    assert a.prefix == b.prefix
+    assert a.suffix != b.suffix
+    zero_shot = render(spec, single.validate_python(minigrid_request()))
+    assert zero_shot.prefix != a.prefix
+
+
+def test_few_shot_examples_answer_in_the_requests_abstraction() -> None:
+    options = {"prompting": "few_shot", "abstraction": "subgoal"}
+    prompt = render(spec, single.validate_python(minigrid_request(options=options)))
+    assert "Answer: GoTo(red ball)" in prompt.prefix
+    assert "Answer: Open(blue door)" in prompt.prefix
 
 
 def test_the_ascii_grid_shows_the_agent_and_the_ball() -> None:

@@ -1,4 +1,8 @@
-"""Turn a backend's raw answer into an allowed action, or say it is not one."""
+"""Turn a backend's raw answer into an allowed action, or say it is not one.
+
+The answer is the last non-empty line (after ``Answer:`` when it says so), in the request's
+abstraction; the domain maps it to a primitive action. Anything else is not an action.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +11,13 @@ import re
 from dataclasses import dataclass
 
 from hint_server.backends.base import BackendAnswer
-from hintrl_schemas import DomainSpec
+from hint_server.domains import server_domain
+from hintrl_schemas import Abstraction, DomainSpec
+from hintrl_schemas.base import HintRequestBase
 
 _ANSWER_LINE = re.compile(r"answer\s*:\s*(.+)$", re.IGNORECASE)
-_STRIP = " \t\r\n'\"`.*()[]<>"
+_QUOTES = " \t\r\n'\"`*"
+_BRACKETS = "()[]<>"
 
 
 @dataclass(frozen=True)
@@ -21,7 +28,7 @@ class Proposal:
     confidence: float | None = None
 
 
-def _normalise(text: str) -> str:
+def final_answer(text: str, abstraction: Abstraction) -> str:
     lines = [line for line in text.strip().splitlines() if line.strip()]
     if not lines:
         return ""
@@ -29,25 +36,32 @@ def _normalise(text: str) -> str:
     match = _ANSWER_LINE.search(last)
     if match:
         last = match.group(1)
-    return last.strip(_STRIP).lower()
+    last = last.strip(_QUOTES).removesuffix(".").strip(_QUOTES)
+    if abstraction is Abstraction.primitive:
+        last = last.strip(_QUOTES + _BRACKETS + ".")
+    return last.lower()
 
 
-def parse_answer(spec: DomainSpec, answer: BackendAnswer) -> Proposal | None:
-    """The proposal, or None when the answer is not exactly one allowed action."""
-    name = _normalise(answer.text)
-    index = spec.action_index(name)
-    if index is None:
+def _valid_distribution(spec: DomainSpec, dist: dict[str, float]) -> bool:
+    if set(dist) - set(spec.actions):
+        return False
+    return all(isinstance(p, float | int) and math.isfinite(p) and p >= 0 for p in dist.values())
+
+
+def parse_answer(
+    spec: DomainSpec, request: HintRequestBase, answer: BackendAnswer
+) -> Proposal | None:
+    """The proposal, or None when the answer does not mean exactly one allowed action."""
+    text = final_answer(answer.text, request.options.abstraction)
+    name = server_domain(spec.name).to_action(request, text) if text else None
+    index = spec.action_index(name) if name is not None else None
+    if name is None or index is None:
         return None
     distribution = None
     confidence = None
     if answer.distribution is not None:
-        dist = answer.distribution
-        if set(dist) - set(spec.actions):
+        if not _valid_distribution(spec, dict(answer.distribution)):
             return None
-        if not all(
-            isinstance(p, float | int) and math.isfinite(p) and p >= 0 for p in dist.values()
-        ):
-            return None
-        distribution = {a: float(p) for a, p in dist.items()}
+        distribution = {a: float(p) for a, p in answer.distribution.items()}
         confidence = distribution.get(name)
     return Proposal(index, name, distribution, confidence)

@@ -1,37 +1,42 @@
 """Prompt rendering: the sections of thesis Figure 4.2, in that order.
 
 Task, legend and goal first (priming the model with intent before the state), then the state,
-the recent actions, and the question, which always lists the allowed answers.
+the recent actions, and the question, which always lists the allowed answers. The sections
+that do not depend on the state (task, legend, worked examples) form the prompt's static
+``prefix``: a backend may compute it once and reuse it for every prompt that shares it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hint_server.domains import server_domain
+from hint_server.domains import ServerDomain, server_domain
 from hintrl_schemas import Abstraction, DomainSpec, Prompting
 from hintrl_schemas.base import HintRequestBase
 
-TEMPLATE_VERSION = "v1"
+TEMPLATE_VERSION = "v2"
 """Bump whenever a template's wording changes: it is part of the cache key."""
 
-_ANSWER_FORMAT = {
-    Abstraction.primitive: "one action from this list: {actions}",
-    Abstraction.subgoal: (
-        "one subgoal such as GoTo(red key), Pickup(red key), Open(blue door) or Drop(); "
-        "the primitive actions are: {actions}"
-    ),
-    Abstraction.instruction: (
-        "one short instruction such as 'go to the red key'; the primitive actions are: {actions}"
-    ),
-}
+ANSWER_LEAD = "Answer:"
+"""Where the answer starts. A direct prompt ends with it; after a chain of thought a scoring
+backend appends it; either way the answer is what follows it."""
+
+_SEPARATOR = "\n\n"
 
 
 @dataclass(frozen=True)
 class RenderedPrompt:
-    text: str
-    allowed_actions: tuple[str, ...]
+    prefix: str
+    """The static part, shared by every request of the domain with the same options."""
+    suffix: str
+    """The rest: goal, state, recent actions and the question."""
+    allowed_answers: tuple[str, ...]
+    """What the question allows, in the request's abstraction."""
     template_version: str
+
+    @property
+    def text(self) -> str:
+        return self.prefix + self.suffix
 
 
 def _state(spec: DomainSpec, request: HintRequestBase) -> str:
@@ -44,33 +49,53 @@ def _history(request: HintRequestBase) -> str:
     return ", ".join(history) if history else "(none yet)"
 
 
-def _question(spec: DomainSpec, request: HintRequestBase) -> str:
-    answer = _ANSWER_FORMAT[request.options.abstraction].format(actions=", ".join(spec.actions))
+def _answer_format(request: HintRequestBase, answers: tuple[str, ...]) -> str:
+    listed = ", ".join(answers)
+    abstraction = request.options.abstraction
+    if abstraction is Abstraction.subgoal:
+        return f"one subgoal from this list: {listed}"
+    if abstraction is Abstraction.instruction:
+        return f"one instruction from this list: {listed}"
+    return f"one action from this list: {listed}"
+
+
+def _question(request: HintRequestBase, answers: tuple[str, ...]) -> str:
+    answer = _answer_format(request, answers)
     if request.options.prompting is Prompting.cot:
         return (
             "Think step by step: where is the target relative to the agent, what is in the "
-            f"way, what should happen next. Then write the final line as 'Answer: ' and {answer}."
+            f"way, what should happen next. Then write the final line as '{ANSWER_LEAD} ' and "
+            f"{answer}."
         )
-    return f"What should the agent do next? Reply with {answer}, and nothing else."
+    return f"What should the agent do next? Reply with {answer}, and nothing else.\n{ANSWER_LEAD}"
+
+
+def _example(domain: ServerDomain, spec: DomainSpec, i: int, request: HintRequestBase) -> str:
+    example = domain.examples()[i].model_copy(update={"options": request.options})
+    return (
+        f"Example {i + 1}.\nGoal: {example.goal}\nState:\n{_state(spec, example)}\n"
+        f"{ANSWER_LEAD} {domain.mock_rule(example)}"
+    )
 
 
 def render(spec: DomainSpec, request: HintRequestBase) -> RenderedPrompt:
     domain = server_domain(spec.name)
     encoding = request.options.encoding
-    sections = [domain.task]
+    static = [domain.task]
     if encoding in domain.legends:
-        sections.append(domain.legends[encoding])
+        static.append(domain.legends[encoding])
     if request.options.prompting is Prompting.few_shot:
-        for i, example in enumerate(domain.examples(), start=1):
-            sections.append(
-                f"Example {i}.\nGoal: {example.request.goal}\nState:\n"
-                f"{_state(spec, example.request.model_copy(update={'options': request.options}))}"
-                f"\nAnswer: {example.answer}"
-            )
-    sections += [
+        static += [_example(domain, spec, i, request) for i in range(len(domain.examples()))]
+    answers = tuple(domain.candidates(request))
+    sections = [
         f"Goal: {request.goal or '(none given)'}",
         f"State:\n{_state(spec, request)}",
         f"Recent actions (oldest first): {_history(request)}",
-        _question(spec, request),
+        _question(request, answers),
     ]
-    return RenderedPrompt("\n\n".join(sections), spec.actions, TEMPLATE_VERSION)
+    return RenderedPrompt(
+        prefix=_SEPARATOR.join(static) + _SEPARATOR,
+        suffix=_SEPARATOR.join(sections),
+        allowed_answers=answers,
+        template_version=TEMPLATE_VERSION,
+    )

@@ -20,6 +20,7 @@ from hint_server.errors import APIError, validation_error
 from hint_server.metrics import Metrics
 from hint_server.service import HintService, InvalidRequest
 from hintrl_schemas import (
+    DOMAINS,
     ErrorResponse,
     Hint,
     HintBatchRequest,
@@ -147,7 +148,9 @@ async def render_prompt(request: Request, service: ServiceDep) -> Response:
     prompt, key = service.prompt_for(hint_request)
     body = PromptResponse(
         prompt=prompt.text,
-        allowed_actions=list(prompt.allowed_actions),
+        allowed_actions=list(DOMAINS[hint_request.domain].actions),
+        allowed_answers=list(prompt.allowed_answers),
+        prefix_chars=len(prompt.prefix),
         template_version=prompt.template_version,
         model_id=service.backend.model_id,
         cache_key=key,

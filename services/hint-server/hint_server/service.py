@@ -323,7 +323,7 @@ class HintService:
     async def _compute(self, computations: list[_Computation]) -> list[Outcome]:
         needs_prompt = self.backend.needs_prompt
         batch = [
-            BackendRequest(c.model, c.spec, render(c.spec, c.model).text if needs_prompt else None)
+            BackendRequest(c.model, c.spec, render(c.spec, c.model) if needs_prompt else None)
             for c in computations
         ]
         self.metrics.batch_size.observe(len(batch))
@@ -342,7 +342,12 @@ class HintService:
         outcomes: list[Outcome] = []
         to_cache: dict[str, tuple[bytes, float]] = {}
         for computation, answer in zip(computations, answers, strict=True):
-            proposal = parse_answer(computation.spec, answer)
+            if answer.error is not None:
+                self.metrics.backend_errors.inc()
+                log.warning("backend prompt failed", extra={"error": answer.error[:200]})
+                outcomes.append(UnavailableReason.backend_error)
+                continue
+            proposal = parse_answer(computation.spec, computation.model, answer)
             if proposal is None:
                 self.metrics.invalid_outputs.inc()
                 log.warning(

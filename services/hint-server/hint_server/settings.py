@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from enum import StrEnum
+from pathlib import Path
 
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -10,6 +11,14 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 class BackendName(StrEnum):
     mock = "mock"
+    transformers = "transformers"
+    openai = "openai"
+    vllm = "vllm"
+
+
+class OpenAIMode(StrEnum):
+    completions = "completions"
+    chat = "chat"
 
 
 class Settings(BaseSettings):
@@ -48,7 +57,49 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(default=4 * 1024 * 1024, gt=0)
 
     # Backend
-    backend: BackendName = BackendName.mock
+    backend: BackendName = Field(
+        default=BackendName.transformers,
+        description="transformers (in-process; the embedded Gemma 3 270M unless --model), "
+        "openai (any OpenAI-compatible server), vllm (in-process, GPU) or mock (rules).",
+    )
+    model: str | None = Field(
+        default=None,
+        description="transformers/vllm: a local Hugging Face folder or GGUF file; unset means "
+        "the embedded Gemma 3 270M. openai: the served model's name.",
+    )
+    model_cache_dir: Path = Field(
+        default=Path("~/.cache/hintrl/models").expanduser(),
+        description="Where a GGUF is converted once, so that later starts load fast.",
+    )
+    torch_dtype: str = Field(default="auto", description="auto: float32 on CPU, bfloat16 on GPU.")
+    torch_device: str = Field(default="auto", description="auto: cuda when there is one.")
+    torch_threads: int | None = Field(default=None, ge=1, description="CPU threads for torch.")
+    prefix_reuse: bool = Field(
+        default=True, description="Compute the static prompt prefix's KV cache once and reuse it."
+    )
+    cot_max_tokens: int = Field(
+        default=64, ge=1, le=1024, description="Chain of thought: reasoning tokens at most."
+    )
+    openai_base_url: str = Field(
+        default="http://127.0.0.1:8080/v1", description="openai: the server's /v1 URL."
+    )
+    openai_api_key: SecretStr | None = Field(default=None, description="openai: bearer token.")
+    openai_mode: OpenAIMode = Field(default=OpenAIMode.completions)
+    openai_choice: bool = Field(
+        default=False,
+        description="openai: constrain the answer to the allowed ones (vLLM structured outputs).",
+    )
+    openai_timeout_s: float = Field(default=10.0, gt=0, description="openai: per request.")
+    openai_retries: int = Field(default=2, ge=0, description="openai: retries with backoff.")
+    openai_max_connections: int = Field(default=32, ge=1)
+    openai_breaker_failures: int = Field(
+        default=5, ge=1, description="openai: consecutive failures that open the breaker."
+    )
+    openai_breaker_reset_s: float = Field(
+        default=10.0, gt=0, description="openai: how long the breaker stays open."
+    )
+    vllm_gpu_memory_utilization: float = Field(default=0.5, gt=0, le=1)
+    vllm_max_model_len: int = Field(default=4096, ge=256)
     mock_latency_ms: float = Field(default=0.0, ge=0, description="Mock: delay per batch call.")
     mock_failure_rate: float = Field(
         default=0.0, ge=0, le=1, description="Mock: share of batch calls that raise."

@@ -59,7 +59,13 @@ class PromptResponse(BaseModel):
     """What a model would be asked for one request (``POST /v1/prompt``)."""
 
     prompt: str
-    allowed_actions: list[str]
+    allowed_actions: list[str] = Field(description="The domain's primitive actions.")
+    allowed_answers: list[str] = Field(
+        description="What the model may answer in the request's abstraction, in this state."
+    )
+    prefix_chars: int = Field(
+        description="Length of the static prefix a backend computes once and reuses."
+    )
     template_version: str
     model_id: str
     cache_key: str

@@ -1,4 +1,8 @@
-"""Backends and the one place that builds one from the settings."""
+"""Backends and the one place that builds one from the settings.
+
+Each backend module imports its heavy dependencies only when it is built or started, so the
+server with the mock backend never loads torch.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +19,26 @@ def build_backend(settings: Settings) -> Backend:
             malformed_rate=settings.mock_malformed_rate,
             seed=settings.mock_seed,
         )
+    if settings.backend is BackendName.transformers:
+        from hint_server.backends.transformers import TransformersBackend
+
+        return TransformersBackend(
+            model=settings.model,
+            cache_dir=settings.model_cache_dir,
+            dtype=settings.torch_dtype,
+            device=settings.torch_device,
+            threads=settings.torch_threads,
+            cot_max_tokens=settings.cot_max_tokens,
+            prefix_reuse=settings.prefix_reuse,
+        )
+    if settings.backend is BackendName.openai:
+        from hint_server.backends.openai import OpenAIBackend
+
+        return OpenAIBackend.from_settings(settings)
+    if settings.backend is BackendName.vllm:
+        from hint_server.backends.vllm import VLLMBackend
+
+        return VLLMBackend.from_settings(settings)
     raise ValueError(f"unknown backend {settings.backend!r}")
 
 

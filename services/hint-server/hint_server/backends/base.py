@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from hint_server.prompts import RenderedPrompt
 from hintrl_schemas import DomainSpec, HintSource
 from hintrl_schemas.base import HintRequestBase
 
@@ -14,7 +15,7 @@ from hintrl_schemas.base import HintRequestBase
 class BackendRequest:
     request: HintRequestBase
     domain: DomainSpec
-    prompt: str | None
+    prompt: RenderedPrompt | None
     """The rendered prompt; None for backends that do not read one (``needs_prompt``)."""
 
 
@@ -24,13 +25,17 @@ class BackendAnswer:
 
     text: str
     distribution: Mapping[str, float] | None = field(default=None)
+    error: str | None = None
+    """Set when this prompt alone failed (the others of the batch did not)."""
 
 
 class Backend(Protocol):
-    model_id: str
-    """Identifies the model and its weights; part of the cache key."""
     source: HintSource
     needs_prompt: bool
+
+    @property
+    def model_id(self) -> str:
+        """Identifies the model and its weights; part of the cache key."""
 
     @property
     def decoding(self) -> Mapping[str, Any]:

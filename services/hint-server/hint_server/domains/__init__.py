@@ -1,4 +1,4 @@
-"""Server-side parts of each domain: prompt wording, worked examples and the mock's rule.
+"""Server-side parts of each domain: prompt wording, examples, answers and the mock's rule.
 
 One module per domain, registered here; the service and the prompt renderer look domains up
 by name and never name one.
@@ -7,7 +7,7 @@ by name and never name one.
 from __future__ import annotations
 
 from hint_server.domains import minigrid
-from hint_server.domains.base import ServerDomain, WorkedExample
+from hint_server.domains.base import ServerDomain
 
 SERVER_DOMAINS: dict[str, ServerDomain] = {d.name: d for d in (minigrid.DOMAIN,)}
 
@@ -16,4 +16,4 @@ def server_domain(name: str) -> ServerDomain:
     return SERVER_DOMAINS[name]
 
 
-__all__ = ["SERVER_DOMAINS", "ServerDomain", "WorkedExample", "server_domain"]
+__all__ = ["SERVER_DOMAINS", "ServerDomain", "server_domain"]

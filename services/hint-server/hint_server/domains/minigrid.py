@@ -1,27 +1,43 @@
-"""Minigrid on the server: the prompt's wording and the mock backend's rule.
+"""Minigrid on the server: the prompt's wording, the answers each abstraction allows, their
+mapping to a primitive action, and the mock backend's rule.
 
-The rule turns toward the mission's object and walks to it when it is in view, acts on it
-when it is directly ahead, and otherwise explores (forward while the way is free, else turn
-right).
+A subgoal (``GoTo(red key)``, ``Pickup(red key)``, ``Open(blue door)``, ``Drop()``,
+``Explore()``) or an instruction (``go to the red key``) becomes a primitive action by one
+deterministic step rule: turn toward the object and walk to it when it is in view, act on it
+when it is directly ahead, and otherwise explore (forward while the way is free, else turn
+right). The mock backend applies the same rule to the mission.
 
 >>> from hintrl_schemas.protocol import EXAMPLE_REQUEST
 >>> from hintrl_schemas.domains.minigrid import MinigridHintRequest
->>> mock_rule(MinigridHintRequest.model_validate(EXAMPLE_REQUEST))
+>>> request = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
+>>> mock_rule(request)
 'forward'
+>>> from hintrl_schemas import HintOptions
+>>> subgoal = request.model_copy(update={"options": HintOptions(abstraction="subgoal")})
+>>> mock_rule(subgoal), to_action(subgoal, "Pickup(red ball)")
+('GoTo(red ball)', 'forward')
+>>> to_action(subgoal, "GoTo(purple box)") is None  # nothing of the kind in view
+True
 """
 
 from __future__ import annotations
 
+import re
 from functools import cache
 
-from hint_server.domains.base import ServerDomain, WorkedExample
-from hintrl_schemas import Encoding
+from hint_server.domains.base import ServerDomain
+from hintrl_schemas import Abstraction, Encoding
 from hintrl_schemas.domains.minigrid import (
+    ACTIONS,
     ASCII_LEGEND,
+    COLORS,
     OBJECTS,
     MinigridHintRequest,
     MinigridState,
+    SeenObject,
+    Target,
     agent_cell,
+    carried,
     parse_mission,
     visible_objects,
 )
@@ -29,6 +45,7 @@ from hintrl_schemas.protocol import EXAMPLE_REQUEST
 
 _PASSABLE = {"empty", "floor", "goal"}
 _ACT_ON = {"goto": "done", "open": "toggle", "pickup": "pickup", "put": "drop"}
+_PICKABLE = {"key", "ball", "box"}
 
 
 def _front_is_free(state: MinigridState) -> bool:
@@ -38,29 +55,150 @@ def _front_is_free(state: MinigridState) -> bool:
     return kind in _PASSABLE or (kind == "door" and door_state == 0)
 
 
-def mock_rule(request: MinigridHintRequest) -> str:
-    state = request.state
-    target = parse_mission(request.goal)
-    if target is not None:
-        ax, ay = agent_cell(state)
-        for seen in visible_objects(state):
-            if target.kind not in ("object", seen.kind):
-                continue
-            if target.color is not None and seen.color != target.color:
-                continue
-            ahead, side = ay - seen.y, seen.x - ax
-            if side == 0 and ahead == 1:
-                return _ACT_ON[target.verb]
-            if ahead == 0:
-                return "left" if side < 0 else "right"
-            if _front_is_free(state):
-                return "forward"
-            return "left" if side < 0 else "right"
+def _matches(target: Target, seen: SeenObject) -> bool:
+    if target.kind not in ("object", seen.kind):
+        return False
+    return target.color is None or seen.color == target.color
+
+
+def explore(state: MinigridState) -> str:
     return "forward" if _front_is_free(state) else "right"
 
 
+def step_toward(state: MinigridState, target: Target | None) -> str:
+    """The next primitive action toward ``target``; exploration when it is not in view."""
+    if target is None:
+        return explore(state)
+    ax, ay = agent_cell(state)
+    for seen in visible_objects(state):
+        if not _matches(target, seen):
+            continue
+        ahead, side = ay - seen.y, seen.x - ax
+        if side == 0 and ahead == 1:
+            return _ACT_ON[target.verb]
+        if ahead == 0:
+            return "left" if side < 0 else "right"
+        if _front_is_free(state):
+            return "forward"
+        return "left" if side < 0 else "right"
+    return explore(state)
+
+
+# Answers in each abstraction ----------------------------------------------------------------
+
+_SUBGOAL = re.compile(
+    r"^(?P<verb>goto|pickup|open|drop|explore)\(\s*"
+    rf"(?:(?:the\s+)?(?:(?P<color>{'|'.join(COLORS)})\s+)?(?P<kind>key|ball|box|door|goal))?"
+    r"\s*\)$"
+)
+_SUBGOAL_VERBS = {"goto": "goto", "pickup": "pickup", "open": "open"}
+
+
+def _named(seen: SeenObject) -> str:
+    return f"{seen.color} {seen.kind}"
+
+
+def _distinct_objects(state: MinigridState) -> list[SeenObject]:
+    unique: dict[str, SeenObject] = {}
+    for seen in visible_objects(state):
+        unique.setdefault(_named(seen), seen)
+    return list(unique.values())
+
+
+def subgoals(state: MinigridState) -> list[str]:
+    answers = []
+    for seen in _distinct_objects(state):
+        answers.append(f"GoTo({_named(seen)})")
+        if seen.kind in _PICKABLE:
+            answers.append(f"Pickup({_named(seen)})")
+        if seen.kind == "door":
+            answers.append(f"Open({_named(seen)})")
+    if carried(state) is not None:
+        answers.append("Drop()")
+    answers.append("Explore()")
+    return answers
+
+
+def instructions(state: MinigridState) -> list[str]:
+    answers = []
+    for seen in _distinct_objects(state):
+        answers.append(f"go to the {_named(seen)}")
+        if seen.kind in _PICKABLE:
+            answers.append(f"pick up the {_named(seen)}")
+        if seen.kind == "door":
+            answers.append(f"open the {_named(seen)}")
+    if carried(state) is not None:
+        answers.append("drop what you carry")
+    answers.append("explore")
+    return answers
+
+
+def candidates(request: MinigridHintRequest) -> list[str]:
+    abstraction = request.options.abstraction
+    if abstraction is Abstraction.subgoal:
+        return subgoals(request.state)
+    if abstraction is Abstraction.instruction:
+        return instructions(request.state)
+    return list(ACTIONS)
+
+
+def _in_view(state: MinigridState, target: Target) -> bool:
+    return any(_matches(target, seen) for seen in visible_objects(state))
+
+
+def to_action(request: MinigridHintRequest, answer: str) -> str | None:
+    """The primitive action an answer means in this state; None when it names nothing here."""
+    text = " ".join(answer.strip().lower().split())
+    state = request.state
+    abstraction = request.options.abstraction
+    if abstraction is Abstraction.primitive:
+        return text if text in ACTIONS else None
+    if abstraction is Abstraction.subgoal:
+        match = _SUBGOAL.match(text.replace(" (", "("))
+        if match is None:
+            return None
+        verb = match["verb"]
+        if verb in ("drop", "explore"):
+            if match["kind"] is not None:
+                return None
+            return "drop" if verb == "drop" else explore(state)
+        if match["kind"] is None:
+            return None
+        target: Target | None = Target(
+            _SUBGOAL_VERBS[verb],  # type: ignore[arg-type]
+            match["kind"],
+            match["color"],
+        )
+    elif text.startswith("drop"):
+        return "drop"
+    elif text == "explore":
+        return explore(state)
+    else:
+        target = parse_mission(text)
+    if target is None:
+        return None
+    # A subgoal about something out of view is not a plan for this state.
+    return step_toward(state, target) if _in_view(state, target) else None
+
+
+def mock_rule(request: MinigridHintRequest) -> str:
+    """The mission's next step, said in the request's abstraction."""
+    target = parse_mission(request.goal)
+    abstraction = request.options.abstraction
+    if abstraction is Abstraction.primitive:
+        return step_toward(request.state, target)
+    if target is None or not _in_view(request.state, target):
+        return "Explore()" if abstraction is Abstraction.subgoal else "explore"
+    name = " ".join(p for p in (target.color, target.kind) if p)
+    if abstraction is Abstraction.subgoal:
+        verb = {"goto": "GoTo", "open": "Open", "pickup": "Pickup", "put": "GoTo"}[target.verb]
+        return f"{verb}({name})"
+    verb = {"goto": "go to", "open": "open", "pickup": "pick up", "put": "go to"}[target.verb]
+    return f"{verb} the {name}"
+
+
 @cache
-def _examples() -> tuple[WorkedExample, ...]:
+def _examples() -> tuple[MinigridHintRequest, ...]:
     near = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
     image = [list(column) for column in near.state.image]
     image[3][5] = (4, 2, 1)  # a closed blue door right in front
@@ -71,7 +209,7 @@ def _examples() -> tuple[WorkedExample, ...]:
             "goal": "open the blue door",
         }
     )
-    return tuple(WorkedExample(r, mock_rule(r)) for r in (near, door))
+    return (near, door)
 
 
 DOMAIN = ServerDomain(
@@ -85,5 +223,7 @@ DOMAIN = ServerDomain(
     ),
     legends={Encoding.ascii: ASCII_LEGEND},
     mock_rule=mock_rule,
+    candidates=candidates,
+    to_action=to_action,
     examples=_examples,
 )

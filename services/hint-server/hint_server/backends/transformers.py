@@ -1,0 +1,292 @@
+"""The transformers backend: an in-process causal LM that answers by scoring.
+
+It never generates an answer to parse. Each allowed answer (the actions, or in the request's
+abstraction its subgoals or instructions) is scored by the log-probability the model gives
+its tokens after the prompt's ``Answer:``; the best one is the answer, and the softmax over
+them, summed per primitive action, is the distribution. So every answer is valid.
+
+Batches are left-padded, so each row's answer position is the last column and only the
+last few positions' logits are computed. The prompt's static prefix (task, legend, worked
+examples) is run once; its KV cache is kept and copied under every batch that shares it.
+Chain-of-thought prompts first generate a bounded reasoning, then are scored the same way.
+
+torch and transformers are imported in ``start``, so the server with another backend never
+loads them.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import copy
+import logging
+import threading
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from cachetools import LRUCache
+
+from hint_server.backends.base import BackendAnswer, BackendRequest
+from hint_server.backends.model_store import converted_folder, resolve
+from hint_server.domains import server_domain
+from hint_server.prompts import ANSWER_LEAD
+from hintrl_schemas import HintSource, Prompting
+
+if TYPE_CHECKING:
+    import torch
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _Row:
+    """One sequence to run after the prefix: a prompt's suffix and an answer's first tokens."""
+
+    ids: tuple[int, ...]
+    answer_tokens: int
+    """How many of the last positions predict the answer's tokens."""
+
+
+@dataclass
+class _Item:
+    prefix: str
+    suffix_ids: list[int]
+    candidates: list[str]
+    candidate_ids: list[list[int]]
+    reasoning: str = ""
+
+
+class TransformersBackend:
+    source = HintSource.model
+    needs_prompt = True
+
+    def __init__(
+        self,
+        *,
+        model: str | None = None,
+        cache_dir: Path,
+        dtype: str = "auto",
+        device: str = "auto",
+        threads: int | None = None,
+        cot_max_tokens: int = 64,
+        prefix_reuse: bool = True,
+        max_rows: int = 64,
+    ) -> None:
+        self._model_arg = model
+        self._cache_dir = cache_dir
+        self._dtype_name = dtype
+        self._device_name = device
+        self._threads = threads
+        self.cot_max_tokens = cot_max_tokens
+        self.prefix_reuse = prefix_reuse
+        self.max_rows = max_rows
+        self.model_id = resolve(model).model_id
+        self._ready = False
+        self._lock = threading.Lock()  # one forward pass at a time, whatever the batcher does
+        self._prefixes: LRUCache[str, tuple[int, Any]] = LRUCache(maxsize=32)
+        self._model: Any = None
+        self._tokenizer: Any = None
+
+    @property
+    def decoding(self) -> Mapping[str, Any]:
+        # How answers are chosen; prefix reuse is left out: it changes speed, not answers.
+        return {"method": "score", "cot_max_tokens": self.cot_max_tokens}
+
+    @property
+    def ready(self) -> bool:
+        return self._ready
+
+    async def start(self) -> None:
+        await asyncio.to_thread(self._load)
+        self._ready = True
+
+    async def close(self) -> None:
+        self._ready = False
+        self._model = None
+        self._prefixes.clear()
+
+    async def propose(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
+        return await asyncio.to_thread(self.answer, batch)
+
+    # Loading ---------------------------------------------------------------------------------
+
+    def _load(self) -> None:
+        import torch
+        from transformers import AutoModelForCausalLM, AutoTokenizer
+
+        if self._threads:
+            torch.set_num_threads(self._threads)
+        device = self._device_name
+        if device == "auto":
+            device = "cuda" if torch.cuda.is_available() else "cpu"
+        dtype = {"auto": torch.float32 if device == "cpu" else torch.bfloat16}.get(
+            self._dtype_name, getattr(torch, self._dtype_name, None)
+        )
+        if not isinstance(dtype, torch.dtype):
+            raise ValueError(f"unknown dtype {self._dtype_name!r}")
+        folder = converted_folder(resolve(self._model_arg), self._cache_dir)
+        self._tokenizer = AutoTokenizer.from_pretrained(folder)
+        model: Any = AutoModelForCausalLM.from_pretrained(folder, dtype=dtype)
+        self._model = model.to(device).eval()
+        self._device = torch.device(device)
+        self._pad_id = self._tokenizer.pad_token_id or self._tokenizer.eos_token_id or 0
+        log.info("model loaded", extra={"model_id": self.model_id, "device": device})
+
+    # Answering -------------------------------------------------------------------------------
+
+    def answer(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
+        import torch
+
+        with self._lock, torch.inference_mode():
+            items = [self._item(request) for request in batch]
+            cot = [i for i, r in enumerate(batch) if r.request.options.prompting is Prompting.cot]
+            if cot:
+                self._reason([items[i] for i in cot])
+            scores: list[list[float]] = [[] for _ in items]
+            by_prefix: dict[str, list[int]] = {}
+            for i, item in enumerate(items):
+                by_prefix.setdefault(item.prefix, []).append(i)
+            for prefix, members in by_prefix.items():
+                for i, item_scores in zip(
+                    members, self._score(prefix, [items[i] for i in members]), strict=True
+                ):
+                    scores[i] = item_scores
+            return [
+                self._answer_of(request, item, s)
+                for request, item, s in zip(batch, items, scores, strict=True)
+            ]
+
+    def _item(self, request: BackendRequest) -> _Item:
+        prompt = request.prompt
+        if prompt is None:
+            raise ValueError("the transformers backend needs the rendered prompt")
+        candidates = list(prompt.allowed_answers)
+        return _Item(
+            prefix=prompt.prefix,
+            suffix_ids=self._tokens(prompt.suffix),
+            candidates=candidates,
+            candidate_ids=[self._tokens(" " + c) for c in candidates],
+        )
+
+    def _tokens(self, text: str) -> list[int]:
+        return list(self._tokenizer(text, add_special_tokens=False).input_ids)
+
+    def _answer_of(
+        self, request: BackendRequest, item: _Item, scores: list[float]
+    ) -> BackendAnswer:
+        import torch
+
+        probs = torch.tensor(scores).softmax(0).tolist()
+        best = max(range(len(probs)), key=probs.__getitem__)
+        to_action = server_domain(request.domain.name).to_action
+        distribution: dict[str, float] = {}
+        for candidate, p in zip(item.candidates, probs, strict=True):
+            action = to_action(request.request, candidate.lower())
+            if action is not None:
+                distribution[action] = distribution.get(action, 0.0) + p
+        text = item.candidates[best]
+        if item.reasoning:
+            text = f"{item.reasoning}\n{ANSWER_LEAD} {text}"
+        return BackendAnswer(text, distribution)
+
+    def _reason(self, items: list[_Item]) -> None:
+        """A bounded greedy chain of thought for each item, then the answer lead."""
+        sequences = [self._prefix_ids(item.prefix) + item.suffix_ids for item in items]
+        ids, mask = self._left_pad(sequences)
+        out = self._model.generate(
+            input_ids=ids,
+            attention_mask=mask,
+            max_new_tokens=self.cot_max_tokens,
+            do_sample=False,
+            pad_token_id=self._pad_id,
+        )
+        for item, new in zip(items, out[:, ids.shape[1] :], strict=True):
+            text = self._tokenizer.decode(new, skip_special_tokens=True)
+            reasoning = text.split(ANSWER_LEAD)[0].strip()
+            item.reasoning = reasoning
+            item.suffix_ids = item.suffix_ids + self._tokens(
+                f"\n{reasoning}\n{ANSWER_LEAD}" if reasoning else f"\n{ANSWER_LEAD}"
+            )
+
+    def _prefix_ids(self, prefix: str) -> list[int]:
+        return list(self._tokenizer(prefix, add_special_tokens=True).input_ids)
+
+    def _prefix_cache(self, prefix: str) -> tuple[int, Any]:
+        import torch
+
+        cached = self._prefixes.get(prefix)
+        if cached is None:
+            ids = torch.tensor([self._prefix_ids(prefix)], device=self._device)
+            out = self._model(input_ids=ids, use_cache=True, logits_to_keep=1)
+            cached = (ids.shape[1], out.past_key_values)
+            self._prefixes[prefix] = cached
+        return cached
+
+    def _left_pad(self, sequences: Sequence[Sequence[int]]) -> tuple[torch.Tensor, torch.Tensor]:
+        import torch
+
+        width = max(len(s) for s in sequences)
+        ids = torch.full((len(sequences), width), self._pad_id, dtype=torch.long)
+        mask = torch.zeros((len(sequences), width), dtype=torch.long)
+        for row, seq in enumerate(sequences):
+            if seq:
+                ids[row, width - len(seq) :] = torch.tensor(seq)
+                mask[row, width - len(seq) :] = 1
+        return ids.to(self._device), mask.to(self._device)
+
+    def _score(self, prefix: str, items: list[_Item]) -> list[list[float]]:
+        """Each candidate's total log-probability, per item."""
+        rows: dict[tuple[int, tuple[int, ...]], int] = {}
+        unique: list[_Row] = []
+        where: list[list[tuple[int, int]]] = []  # per item, per candidate: (row, n tokens)
+        for i, item in enumerate(items):
+            placed = []
+            for tokens in item.candidate_ids:
+                key = (i, tuple(tokens[:-1]))
+                if key not in rows:
+                    rows[key] = len(unique)
+                    unique.append(_Row(tuple(item.suffix_ids) + key[1], len(tokens)))
+                placed.append((rows[key], len(tokens)))
+            where.append(placed)
+        logprobs: list[Any] = []
+        for start in range(0, len(unique), self.max_rows):
+            logprobs += self._forward(prefix, unique[start : start + self.max_rows])
+        scores = []
+        for item, placed in zip(items, where, strict=True):
+            item_scores = []
+            for tokens, (row, _) in zip(item.candidate_ids, placed, strict=True):
+                lp = logprobs[row]  # (len(tokens), vocab): the positions predicting them
+                item_scores.append(float(sum(lp[t, token] for t, token in enumerate(tokens))))
+            scores.append(item_scores)
+        return scores
+
+    def _forward(self, prefix: str, rows: list[_Row]) -> list[Any]:
+        """Per row, log-softmax over the vocabulary at its last ``answer_tokens`` positions."""
+        import torch
+
+        keep = max(r.answer_tokens for r in rows)
+        if self.prefix_reuse:
+            prefix_len, prefix_cache = self._prefix_cache(prefix)
+            ids, mask = self._left_pad([r.ids for r in rows])
+            cache = copy.deepcopy(prefix_cache)
+            cache.batch_repeat_interleave(len(rows))
+            ones = torch.ones((len(rows), prefix_len), dtype=mask.dtype, device=mask.device)
+            positions = prefix_len + (mask.cumsum(1) - 1).clamp(min=0)
+            logits = self._model(
+                input_ids=ids,
+                attention_mask=torch.cat([ones, mask], dim=1),
+                position_ids=positions,
+                past_key_values=cache,
+                use_cache=True,
+                logits_to_keep=keep,
+            ).logits
+        else:
+            prefix_ids = self._prefix_ids(prefix)
+            ids, mask = self._left_pad([prefix_ids + list(r.ids) for r in rows])
+            positions = (mask.cumsum(1) - 1).clamp(min=0)
+            logits = self._model(
+                input_ids=ids, attention_mask=mask, position_ids=positions, logits_to_keep=keep
+            ).logits
+        logprobs = logits.float().log_softmax(-1)
+        return [logprobs[k, keep - r.answer_tokens :] for k, r in enumerate(rows)]
