@@ -7,13 +7,14 @@ from types import ModuleType
 
 import pytest
 
+import hint_server.backends.openai
 import hint_server.domains.minigrid
 import hintrl_schemas.domains.minigrid
 
 
 @pytest.mark.parametrize(
     "module",
-    [hintrl_schemas.domains.minigrid, hint_server.domains.minigrid],
+    [hintrl_schemas.domains.minigrid, hint_server.domains.minigrid, hint_server.backends.openai],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module: ModuleType) -> None:

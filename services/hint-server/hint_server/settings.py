@@ -21,6 +21,12 @@ class OpenAIMode(StrEnum):
     chat = "chat"
 
 
+class AnswerConstraint(StrEnum):
+    none = "none"
+    choice = "choice"
+    grammar = "grammar"
+
+
 class Settings(BaseSettings):
     """The server's settings.
 
@@ -85,9 +91,10 @@ class Settings(BaseSettings):
     )
     openai_api_key: SecretStr | None = Field(default=None, description="openai: bearer token.")
     openai_mode: OpenAIMode = Field(default=OpenAIMode.completions)
-    openai_choice: bool = Field(
-        default=False,
-        description="openai: constrain the answer to the allowed ones (vLLM structured outputs).",
+    openai_constraint: AnswerConstraint = Field(
+        default=AnswerConstraint.none,
+        description="openai: constrain the answer to the allowed ones: choice (vLLM's "
+        "structured outputs) or grammar (llama.cpp's GBNF).",
     )
     openai_timeout_s: float = Field(default=10.0, gt=0, description="openai: per request.")
     openai_retries: int = Field(default=2, ge=0, description="openai: retries with backoff.")

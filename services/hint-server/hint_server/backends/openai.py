@@ -3,14 +3,15 @@
 One pooled ``httpx.AsyncClient``; each prompt of a batch is one request, all in flight at
 once. Transport errors, 429 and 5xx are retried with exponential backoff (tenacity); after
 ``breaker_failures`` failed prompts in a row the circuit breaker (pybreaker) opens and
-prompts fail at once for ``breaker_reset_s``, then one probe decides. With ``choice`` on,
-the answer is constrained to the allowed ones (vLLM's structured outputs); whatever comes
-back is validated by the parser all the same.
+prompts fail at once for ``breaker_reset_s``, then one probe decides. A constraint can
+hold the answer to the allowed ones (vLLM's structured outputs ``choice``, or a llama.cpp
+GBNF grammar); whatever comes back is validated by the parser all the same.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -27,13 +28,23 @@ from tenacity import (
 
 from hint_server.backends.base import BackendAnswer, BackendRequest
 from hint_server.prompts import RenderedPrompt
-from hint_server.settings import OpenAIMode, Settings
+from hint_server.settings import AnswerConstraint, OpenAIMode, Settings
 from hintrl_schemas import HintSource, Prompting
 
 log = logging.getLogger(__name__)
 
 DIRECT_MAX_TOKENS = 16
 """Enough for any allowed answer; a direct prompt's answer is one line."""
+
+
+def gbnf_choice(answers: Sequence[str]) -> str:
+    """A GBNF grammar (llama.cpp) that admits exactly one of ``answers``, after one space.
+
+    >>> gbnf_choice(["left", 'say "hi"'])
+    'root ::= " "? ("left" | "say \\"hi\\"")'
+    """
+    quoted = " | ".join(json.dumps(a) for a in answers)
+    return f'root ::= " "? ({quoted})'
 
 
 class UpstreamError(RuntimeError):
@@ -59,7 +70,7 @@ class OpenAIBackend:
         model: str | None = None,
         api_key: str | None = None,
         mode: OpenAIMode = OpenAIMode.completions,
-        choice: bool = False,
+        constraint: AnswerConstraint = AnswerConstraint.none,
         timeout_s: float = 10.0,
         retries: int = 2,
         max_connections: int = 32,
@@ -72,7 +83,7 @@ class OpenAIBackend:
         self.base_url = base_url.rstrip("/")
         self.model = model
         self.mode = mode
-        self.choice = choice
+        self.constraint = constraint
         self.retries = retries
         self.cot_max_tokens = cot_max_tokens
         self.start_timeout_s = start_timeout_s
@@ -99,7 +110,7 @@ class OpenAIBackend:
             model=settings.model,
             api_key=key.get_secret_value() if key else None,
             mode=settings.openai_mode,
-            choice=settings.openai_choice,
+            constraint=settings.openai_constraint,
             timeout_s=settings.openai_timeout_s,
             retries=settings.openai_retries,
             max_connections=settings.openai_max_connections,
@@ -117,7 +128,7 @@ class OpenAIBackend:
     def decoding(self) -> Mapping[str, Any]:
         return {
             "mode": self.mode.value,
-            "choice": self.choice,
+            "constraint": self.constraint.value,
             "temperature": 0,
             "cot_max_tokens": self.cot_max_tokens,
         }
@@ -183,8 +194,11 @@ class OpenAIBackend:
         }
         if not cot:
             body["stop"] = ["\n"]
-            if self.choice:
-                body["structured_outputs"] = {"choice": list(prompt.allowed_answers)}
+            answers = list(prompt.allowed_answers)
+            if self.constraint is AnswerConstraint.choice:
+                body["structured_outputs"] = {"choice": answers}
+            elif self.constraint is AnswerConstraint.grammar:
+                body["grammar"] = gbnf_choice(answers)
         if self.mode is OpenAIMode.chat:
             body["messages"] = [{"role": "user", "content": prompt.text}]
             return "/chat/completions", body

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import copy
+import inspect
 import logging
 import threading
 from collections.abc import Mapping, Sequence
@@ -131,6 +132,9 @@ class TransformersBackend:
         self._model = model.to(device).eval()
         self._device = torch.device(device)
         self._pad_id = self._tokenizer.pad_token_id or self._tokenizer.eos_token_id or 0
+        # transformers 5.x renamed past_key_values to cache (the old name warns, then goes).
+        forward = inspect.signature(self._model.forward).parameters
+        self._cache_arg = "cache" if "cache" in forward else "past_key_values"
         log.info("model loaded", extra={"model_id": self.model_id, "device": device})
 
     # Answering -------------------------------------------------------------------------------
@@ -219,7 +223,7 @@ class TransformersBackend:
         if cached is None:
             ids = torch.tensor([self._prefix_ids(prefix)], device=self._device)
             out = self._model(input_ids=ids, use_cache=True, logits_to_keep=1)
-            cached = (ids.shape[1], out.past_key_values)
+            cached = (ids.shape[1], getattr(out, self._cache_arg))
             self._prefixes[prefix] = cached
         return cached
 
@@ -277,8 +281,8 @@ class TransformersBackend:
                 input_ids=ids,
                 attention_mask=torch.cat([ones, mask], dim=1),
                 position_ids=positions,
-                past_key_values=cache,
                 use_cache=True,
+                **{self._cache_arg: cache},
                 logits_to_keep=keep,
             ).logits
         else:

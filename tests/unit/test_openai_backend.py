@@ -1,0 +1,150 @@
+"""The openai backend's requests, retries and circuit breaker, over an in-memory transport."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+
+import httpx
+import pybreaker
+import pytest
+from pydantic import TypeAdapter
+
+from hint_server.backends.base import BackendRequest
+from hint_server.backends.openai import OpenAIBackend, UpstreamError
+from hint_server.prompts import render
+from hint_server.settings import AnswerConstraint, OpenAIMode
+from hintrl_schemas import DOMAINS, HintRequest
+from tests.helpers import minigrid_request
+
+single = TypeAdapter(HintRequest)
+spec = DOMAINS["minigrid"]
+Handler = Callable[[httpx.Request], httpx.Response]
+
+
+def backend_request(**changes: object) -> BackendRequest:
+    request = single.validate_python(minigrid_request(**changes))
+    return BackendRequest(request, spec, render(spec, request))
+
+
+def completion(text: str) -> httpx.Response:
+    return httpx.Response(200, json={"choices": [{"text": text, "index": 0}]})
+
+
+def backend(handler: Handler, **kwargs: object) -> OpenAIBackend:
+    return OpenAIBackend(
+        base_url="http://peer/v1",
+        model="gemma",
+        transport=httpx.MockTransport(handler),
+        **kwargs,  # type: ignore[arg-type]
+    )
+
+
+async def test_a_completion_request_carries_the_prompt_and_the_allowed_choices() -> None:
+    seen: list[dict[str, object]] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        seen.append(json.loads(request.content))
+        assert request.url.path == "/v1/completions"
+        return completion(" left")
+
+    answers = await backend(handler, constraint=AnswerConstraint.choice).propose(
+        [backend_request()]
+    )
+    assert answers[0].text == " left"
+    body = seen[0]
+    assert str(body["prompt"]).endswith("Answer:")
+    assert body["temperature"] == 0
+    assert body["stop"] == ["\n"]
+    assert body["structured_outputs"] == {"choice": list(spec.actions)}
+
+
+async def test_chat_mode_sends_one_user_message_and_cot_is_not_constrained() -> None:
+    seen: list[dict[str, object]] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        seen.append(json.loads(request.content))
+        assert request.url.path == "/v1/chat/completions"
+        return httpx.Response(
+            200, json={"choices": [{"message": {"role": "assistant", "content": "Answer: left"}}]}
+        )
+
+    b = backend(
+        handler, mode=OpenAIMode.chat, constraint=AnswerConstraint.choice, cot_max_tokens=50
+    )
+    answers = await b.propose([backend_request(options={"prompting": "cot"})])
+    assert answers[0].text == "Answer: left"
+    body = seen[0]
+    assert body["messages"][0]["role"] == "user"  # type: ignore[index]
+    assert "structured_outputs" not in body
+    assert "stop" not in body
+    assert body["max_tokens"] == 66
+
+
+async def test_server_errors_are_retried_with_backoff() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        return httpx.Response(503) if calls < 3 else completion("forward")
+
+    answers = await backend(handler, retries=2).propose([backend_request()])
+    assert answers[0].text == "forward"
+    assert calls == 3
+
+
+async def test_a_client_error_is_not_retried_and_fails_only_its_prompt() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        if "open the door" in json.loads(request.content)["prompt"]:
+            return httpx.Response(400, json={"error": "bad"})
+        return completion("left")
+
+    answers = await backend(handler, retries=3).propose(
+        [backend_request(), backend_request(goal="open the door")]
+    )
+    assert answers[0].error is None
+    assert answers[1].error is not None
+    assert calls == 2
+
+
+async def test_a_whole_failed_batch_raises() -> None:
+    b = backend(lambda r: httpx.Response(200, json={"unexpected": True}))
+    with pytest.raises(UpstreamError, match="every prompt failed"):
+        await b.propose([backend_request()])
+
+
+async def test_the_breaker_opens_after_consecutive_failures_and_stops_calling() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        raise httpx.ConnectError("refused")
+
+    b = backend(handler, retries=0, breaker_failures=2, breaker_reset_s=60)
+    for _ in range(2):
+        with pytest.raises(UpstreamError):
+            await b.propose([backend_request()])
+    assert b.breaker.current_state == pybreaker.STATE_OPEN
+    before = calls
+    with pytest.raises(UpstreamError, match="CircuitBreakerError"):
+        await b.propose([backend_request()])
+    assert calls == before
+
+
+async def test_start_takes_the_served_model_or_refuses_a_missing_one() -> None:
+    def handler(request: httpx.Request) -> httpx.Response:
+        return httpx.Response(200, json={"data": [{"id": "gemma-3"}]})
+
+    b = OpenAIBackend(base_url="http://peer/v1", transport=httpx.MockTransport(handler))
+    await b.start()
+    assert b.ready
+    assert b.model_id == "openai:gemma-3"
+    wrong = backend(handler)
+    with pytest.raises(UpstreamError, match="not 'gemma'"):
+        await wrong.start()
