@@ -8,13 +8,19 @@ from types import ModuleType
 import pytest
 
 import hint_server.backends.openai
+import rl_trainer.minigrid_env
 import hint_server.domains.minigrid
 import hintrl_schemas.domains.minigrid
 
 
 @pytest.mark.parametrize(
     "module",
-    [hintrl_schemas.domains.minigrid, hint_server.domains.minigrid, hint_server.backends.openai],
+    [
+        hintrl_schemas.domains.minigrid,
+        hint_server.domains.minigrid,
+        hint_server.backends.openai,
+        rl_trainer.minigrid_env,
+    ],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module: ModuleType) -> None:

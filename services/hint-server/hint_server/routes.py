@@ -151,6 +151,7 @@ async def render_prompt(request: Request, service: ServiceDep) -> Response:
         allowed_actions=list(DOMAINS[hint_request.domain].actions),
         allowed_answers=list(prompt.allowed_answers),
         prefix_chars=len(prompt.prefix),
+        prompt_tokens=service.backend.count_tokens(prompt.text),
         template_version=prompt.template_version,
         model_id=service.backend.model_id,
         cache_key=key,

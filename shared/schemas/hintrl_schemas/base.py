@@ -45,6 +45,10 @@ class HintSource(StrEnum):
     model = "model"
     mock = "mock"
     fallback = "fallback"
+    # The trainer's own sources (never from the server):
+    oracle = "oracle"
+    random = "random"
+    noisy = "noisy"
 
 
 class UnavailableReason(StrEnum):
@@ -53,6 +57,10 @@ class UnavailableReason(StrEnum):
     backend_error = "backend_error"
     not_ready = "not_ready"
     """The backend is still loading: only cached hints can be answered."""
+    unreachable = "unreachable"
+    """Client side: the server did not answer (down, refused, or the breaker is open)."""
+    not_due = "not_due"
+    """Client side: no hint was asked for at this step (between queries of cadence k)."""
 
 
 class HintOptions(BaseModel):

@@ -63,6 +63,9 @@ class PromptResponse(BaseModel):
     allowed_answers: list[str] = Field(
         description="What the model may answer in the request's abstraction, in this state."
     )
+    prompt_tokens: int | None = Field(
+        default=None, description="Tokens the model reads, when the backend has a tokenizer."
+    )
     prefix_chars: int = Field(
         description="Length of the static prefix a backend computes once and reuses."
     )

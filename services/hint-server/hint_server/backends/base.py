@@ -51,3 +51,6 @@ class Backend(Protocol):
         """One answer per request, in order; raise when the whole call failed."""
 
     async def close(self) -> None: ...
+
+    def count_tokens(self, text: str) -> int | None:
+        """How many tokens the model reads for ``text``; None when it cannot tell."""

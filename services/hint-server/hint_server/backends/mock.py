@@ -73,3 +73,6 @@ class MockBackend:
 
     async def close(self) -> None:
         self._ready = False
+
+    def count_tokens(self, text: str) -> int | None:
+        return None

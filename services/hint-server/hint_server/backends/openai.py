@@ -38,10 +38,10 @@ DIRECT_MAX_TOKENS = 16
 
 
 def gbnf_choice(answers: Sequence[str]) -> str:
-    """A GBNF grammar (llama.cpp) that admits exactly one of ``answers``, after one space.
+    r"""A GBNF grammar (llama.cpp) that admits exactly one of ``answers``, after one space.
 
-    >>> gbnf_choice(["left", 'say "hi"'])
-    'root ::= " "? ("left" | "say \\"hi\\"")'
+    >>> print(gbnf_choice(["left", 'say "hi"']))
+    root ::= " "? ("left" | "say \"hi\"")
     """
     quoted = " | ".join(json.dumps(a) for a in answers)
     return f'root ::= " "? ({quoted})'
@@ -214,3 +214,6 @@ class OpenAIBackend:
         if not isinstance(text, str):
             raise UpstreamError(f"the completion's text is {type(text).__name__}")
         return text
+
+    def count_tokens(self, text: str) -> int | None:
+        return None

@@ -107,6 +107,11 @@ class TransformersBackend:
         self._model = None
         self._prefixes.clear()
 
+    def count_tokens(self, text: str) -> int | None:
+        if self._tokenizer is None:
+            return None
+        return len(self._tokenizer(text, add_special_tokens=True).input_ids)
+
     async def propose(self, batch: Sequence[BackendRequest]) -> list[BackendAnswer]:
         return await asyncio.to_thread(self.answer, batch)
 

@@ -148,3 +148,6 @@ class VLLMBackend:
             )
         texts = await asyncio.to_thread(self._engine.generate, generations)
         return [BackendAnswer(text) for text in texts]
+
+    def count_tokens(self, text: str) -> int | None:
+        return None

@@ -1,0 +1,56 @@
+"""``rl-trainer train | sweep | report``: one CLI for every algorithm and hint source."""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from rl_trainer.train import TrainArgs, train
+
+
+@dataclass
+class SweepArgs:
+    """Run a grid of env × method × seed from a YAML config (finished runs are skipped)."""
+
+    config: tyro.conf.Positional[Path]
+
+
+@dataclass
+class ReportArgs:
+    """Tables (final success, frames to thresholds) and plots for a folder of runs."""
+
+    runs_dir: tyro.conf.Positional[Path]
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    command = tyro.cli(
+        Annotated[TrainArgs, tyro.conf.subcommand("train")]
+        | Annotated[SweepArgs, tyro.conf.subcommand("sweep")]
+        | Annotated[ReportArgs, tyro.conf.subcommand("report")]
+    )
+    if isinstance(command, TrainArgs):
+        for result in train(command):
+            print(json.dumps(result.summary, indent=2))
+            plot = result.run_dir / "learning_curve.png"
+            if plot.exists():
+                print(f"plot: {plot}")
+    elif isinstance(command, SweepArgs):
+        from rl_trainer.report import report
+        from rl_trainer.sweep import sweep
+
+        runs = sweep(command.config)
+        print(report(runs[0].parents[2]) if runs else "no runs")
+    else:
+        from rl_trainer.report import report
+
+        print(report(command.runs_dir))
+
+
+if __name__ == "__main__":
+    main()

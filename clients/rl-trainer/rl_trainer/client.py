@@ -1,0 +1,119 @@
+"""The trainer's HTTP client for the hint server: it never raises into the training loop.
+
+One pooled synchronous ``httpx.Client`` (on this hot path an async client with many
+requests in flight was over ten times slower). Each call has a deadline; any failure (refused,
+timed out, a 4xx/5xx, a body that is not hints) answers every request with the neutral hint
+and is counted. After ``breaker_failures`` failed calls in a row the circuit breaker opens:
+for ``breaker_reset_s`` no request is sent at all, then one probe decides whether it closes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import httpx
+import pybreaker
+from pydantic import TypeAdapter, ValidationError
+
+from hintrl_schemas import Hint, UnavailableReason
+
+log = logging.getLogger(__name__)
+
+_hints = TypeAdapter(list[Hint])
+
+
+@dataclass
+class ClientStats:
+    calls: int = 0
+    hints: int = 0
+    failures: Counter[str] = field(default_factory=Counter)
+    """Failed calls, by what went wrong."""
+    fallbacks: Counter[str] = field(default_factory=Counter)
+    """Neutral hints handed out, by reason (server-side ones included)."""
+    latency_ms: list[float] = field(default_factory=list)
+    """Wall time of each call that reached the server."""
+
+
+class HintClient:
+    def __init__(
+        self,
+        base_url: str,
+        *,
+        timeout_s: float = 1.0,
+        breaker_failures: int = 3,
+        breaker_reset_s: float = 2.0,
+        api_key: str | None = None,
+        client_id: str | None = None,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        headers = {}
+        if api_key:
+            headers["authorization"] = f"Bearer {api_key}"
+        if client_id:
+            headers["x-client-id"] = client_id
+        self.timeout_s = timeout_s
+        self._http = httpx.Client(
+            base_url=base_url,
+            headers=headers,
+            timeout=timeout_s,
+            limits=httpx.Limits(max_connections=4, max_keepalive_connections=4),
+            transport=transport,
+        )
+        self.breaker = pybreaker.CircuitBreaker(
+            fail_max=breaker_failures, reset_timeout=breaker_reset_s
+        )
+        self.stats = ClientStats()
+
+    def hints(self, requests: Sequence[dict[str, Any]]) -> list[Hint]:
+        """One hint per request, in order; the neutral hint for each on any failure."""
+        if not requests:
+            return []
+        self.stats.calls += 1
+        started = time.perf_counter()
+        try:
+            with self.breaker.calling():
+                response = self._http.post("/v1/hints", json={"requests": list(requests)})
+                response.raise_for_status()
+                hints = _hints.validate_python(response.json()["hints"])
+                if len(hints) != len(requests):
+                    raise ValueError(f"{len(hints)} hints for {len(requests)} requests")
+        except pybreaker.CircuitBreakerError:
+            return self._neutral(requests, "breaker_open", UnavailableReason.unreachable)
+        except httpx.TimeoutException:
+            return self._neutral(requests, "timeout", UnavailableReason.timeout)
+        except httpx.TransportError as exc:
+            return self._neutral(requests, type(exc).__name__, UnavailableReason.unreachable)
+        except httpx.HTTPStatusError as exc:
+            status = exc.response.status_code
+            return self._neutral(requests, f"http_{status}", UnavailableReason.backend_error)
+        except (ValueError, KeyError, TypeError, ValidationError) as exc:
+            log.warning("the hint server's answer is not hints: %s", exc)
+            return self._neutral(requests, "bad_body", UnavailableReason.backend_error)
+        self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
+        self.stats.hints += len(hints)
+        for hint in hints:
+            if hint.reason is not None:
+                self.stats.fallbacks[hint.reason.value] += 1
+        return hints
+
+    def _neutral(
+        self, requests: Sequence[dict[str, Any]], failure: str, reason: UnavailableReason
+    ) -> list[Hint]:
+        self.stats.failures[failure] += 1
+        self.stats.fallbacks[reason.value] += len(requests)
+        self.stats.hints += len(requests)
+        return [Hint.neutral(reason)] * len(requests)
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> HintClient:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()

@@ -1,0 +1,70 @@
+"""A hint server of our own, for when the user names none: started, awaited, stopped.
+
+It runs the ``hint-server`` command in its own process group on a free loopback port, with
+the server's own defaults (the embedded model, an in-process cache) unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+
+import httpx
+
+
+class ServerDidNotStart(RuntimeError):
+    pass
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def local_server_args(backend: str | None) -> list[str]:
+    return ["--backend", backend] if backend else []
+
+
+@contextlib.contextmanager
+def local_hint_server(args: Sequence[str] = (), *, ready_timeout_s: float = 600) -> Iterator[str]:
+    """The base URL of a ready local hint server, stopped when the block ends.
+
+    ``ready_timeout_s`` covers a first start that converts the embedded model (a minute).
+    """
+    port = _free_port()
+    log = tempfile.NamedTemporaryFile(prefix="hint-server-", suffix=".log", delete=False)  # noqa: SIM115 - kept for the user
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hint_server.cli", "--port", str(port), *args],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + ready_timeout_s
+        while True:
+            with contextlib.suppress(httpx.TransportError):
+                if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
+                    break
+            if process.poll() is not None or time.monotonic() > deadline:
+                raise ServerDidNotStart(
+                    f"the local hint server did not become ready; see {log.name}"
+                )
+            time.sleep(0.2)
+        yield url
+    finally:
+        if process.poll() is None:
+            process.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                process.wait(timeout=15)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        log.close()

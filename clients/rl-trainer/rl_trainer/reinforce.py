@@ -1,0 +1,137 @@
+"""REINFORCE with a learned baseline (the thesis's supplementary evaluation), in plain torch.
+
+Each update uses ``n_steps`` steps of every env: the return of each step is the discounted
+sum of the rewards that follow it in its episode, bootstrapped from the baseline where the
+rollout cuts an episode short. The policy gradient weights each log-probability by the
+return less the baseline; the baseline regresses on the return; an entropy bonus keeps the
+policy exploring. It reuses SB3's VecEnv and observation preprocessing, so the hint wrapper
+and the logging are the same as for PPO, A2C and DQN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.preprocessing import preprocess_obs
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecEnv
+from torch import nn
+
+from rl_trainer.features import MinigridFeatures
+
+StepCallback = Callable[[int, list[dict[str, Any]]], None]
+"""Called after every vector step with the frames so far and the step's infos."""
+
+
+@dataclass(frozen=True)
+class ReinforceConfig:
+    learning_rate: float = 7e-4
+    gamma: float = 0.99
+    n_steps: int = 128
+    ent_coef: float = 0.01
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+
+
+class PolicyWithBaseline(nn.Module):
+    def __init__(self, observation_space: spaces.Dict, n_actions: int) -> None:
+        super().__init__()
+        self.features = MinigridFeatures(observation_space)
+        dim = self.features.features_dim
+        self.policy = nn.Sequential(nn.Linear(dim, 64), nn.Tanh(), nn.Linear(64, n_actions))
+        self.baseline = nn.Sequential(nn.Linear(dim, 64), nn.Tanh(), nn.Linear(64, 1))
+
+    def forward(
+        self, obs: dict[str, torch.Tensor]
+    ) -> tuple[torch.distributions.Categorical, torch.Tensor]:
+        features = self.features(obs)
+        logits = self.policy(features)
+        return torch.distributions.Categorical(logits=logits), self.baseline(features).squeeze(-1)
+
+
+class Reinforce:
+    def __init__(
+        self, env: VecEnv, *, seed: int, config: ReinforceConfig = ReinforceConfig()
+    ) -> None:
+        set_random_seed(seed)
+        assert isinstance(env.observation_space, spaces.Dict)
+        assert isinstance(env.action_space, spaces.Discrete)
+        self.env = env
+        self.config = config
+        self.observation_space = env.observation_space
+        self.model = PolicyWithBaseline(env.observation_space, int(env.action_space.n))
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate)
+        self.num_timesteps = 0
+        self.updates = 0
+
+    def _tensor(self, obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        as_tensors = {k: torch.as_tensor(v) for k, v in obs.items()}
+        processed = preprocess_obs(as_tensors, self.observation_space, normalize_images=False)
+        assert isinstance(processed, dict)
+        return processed
+
+    def predict(self, obs: dict[str, np.ndarray], deterministic: bool = True) -> np.ndarray:
+        with torch.no_grad():
+            dist, _ = self.model(self._tensor(obs))
+            action = dist.probs.argmax(-1) if deterministic else dist.sample()
+        result: np.ndarray = action.numpy()
+        return result
+
+    def learn(
+        self,
+        total_timesteps: int,
+        on_step: StepCallback | None = None,
+        on_update: Callable[[dict[str, float]], None] | None = None,
+    ) -> Reinforce:
+        cfg = self.config
+        n_envs = self.env.num_envs
+        obs = self.env.reset()
+        assert isinstance(obs, dict)
+        while self.num_timesteps < total_timesteps:
+            log_probs, values, entropies, rewards, dones = [], [], [], [], []
+            for _ in range(cfg.n_steps):
+                dist, value = self.model(self._tensor(obs))
+                action = dist.sample()
+                next_obs, reward, done, infos = self.env.step(action.numpy())
+                assert isinstance(next_obs, dict)
+                obs = next_obs
+                log_probs.append(dist.log_prob(action))
+                values.append(value)
+                entropies.append(dist.entropy())
+                rewards.append(torch.as_tensor(reward, dtype=torch.float32))
+                dones.append(torch.as_tensor(done, dtype=torch.float32))
+                self.num_timesteps += n_envs
+                if on_step is not None:
+                    on_step(self.num_timesteps, list(infos))
+            with torch.no_grad():
+                _, running = self.model(self._tensor(obs))
+            returns = []
+            for step_reward, step_done in zip(reversed(rewards), reversed(dones), strict=True):
+                running = step_reward + cfg.gamma * running * (1 - step_done)
+                returns.append(running)
+            returns_t = torch.stack(returns[::-1])
+            values_t = torch.stack(values)
+            advantage = returns_t - values_t.detach()
+            policy_loss = -(torch.stack(log_probs) * advantage).mean()
+            value_loss = (returns_t - values_t).pow(2).mean()
+            entropy = torch.stack(entropies).mean()
+            loss = policy_loss + cfg.value_coef * value_loss - cfg.ent_coef * entropy
+            self.optimizer.zero_grad()
+            loss.backward()  # type: ignore[no-untyped-call]
+            nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+            self.optimizer.step()
+            self.updates += 1
+            if on_update is not None:
+                on_update(
+                    {
+                        "train/policy_loss": policy_loss.item(),
+                        "train/value_loss": value_loss.item(),
+                        "train/entropy": entropy.item(),
+                    }
+                )
+        return self

@@ -1,0 +1,181 @@
+"""``rl-trainer report RUNS_DIR``: tables like the thesis's 5.4 and 5.5, and plots.
+
+Every ``summary.json`` under the folder is one run; runs are grouped by env, algorithm and
+method, and seeds are summarised as mean ± standard deviation. Learning curves show the
+rolling success (mean over seeds, with a band of one standard deviation) against frames;
+the bars show the frames each method needed to reach each success threshold.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rl_trainer.runlog import THRESHOLDS, read_episodes, rolling_success
+
+
+@dataclass(frozen=True)
+class Group:
+    env: str
+    algo: str
+    method: str
+    runs: tuple[Path, ...]
+    summaries: tuple[dict[str, Any], ...]
+
+
+def load_groups(runs_dir: Path) -> list[Group]:
+    found: dict[tuple[str, str, str], list[tuple[Path, dict[str, Any]]]] = {}
+    for path in sorted(runs_dir.rglob("summary.json")):
+        summary = json.loads(path.read_text())
+        key = (summary["env"], summary["algo"], summary["method"])
+        found.setdefault(key, []).append((path.parent, summary))
+    return [
+        Group(*key, tuple(p for p, _ in runs), tuple(s for _, s in runs))
+        for key, runs in found.items()
+    ]
+
+
+def _mean_std(values: Sequence[float | None], scale: float = 1.0, digits: int = 1) -> str:
+    known = [v * scale for v in values if v is not None]
+    if not known:
+        return "–"
+    missing = len(values) - len(known)
+    text = f"{np.mean(known):.{digits}f} ± {np.std(known):.{digits}f}"
+    return text + (f" ({missing} never)" if missing else "")
+
+
+def success_table(groups: Sequence[Group]) -> str:
+    lines = [
+        "| env | algo | method | seeds | final success % | hint available % | followed % |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for g in groups:
+        s = g.summaries
+        lines.append(
+            f"| {g.env} | {g.algo} | {g.method} | {len(s)} "
+            f"| {_mean_std([x['final_success'] for x in s], 100)} "
+            f"| {_mean_std([x['hint_available'] for x in s], 100)} "
+            f"| {_mean_std([x['hint_followed'] for x in s], 100)} |"
+        )
+    return "\n".join(lines)
+
+
+def frames_table(groups: Sequence[Group]) -> str:
+    heads = " | ".join(f"frames to {round(t * 100)}%" for t in THRESHOLDS)
+    lines = [f"| env | algo | method | {heads} |", "|---|---|---|" + "---:|" * len(THRESHOLDS)]
+    for g in groups:
+        cells = []
+        for t in THRESHOLDS:
+            key = f"{round(t * 100)}"
+            cells.append(_mean_std([x["frames_to_success"][key] for x in g.summaries], 1, 0))
+        lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _curves(runs: Sequence[Path], grid: np.ndarray) -> np.ndarray | None:
+    curves = []
+    for run in runs:
+        frames, rolling = rolling_success(read_episodes(run / "episodes.csv"))
+        if len(frames):
+            curves.append(np.interp(grid, frames, rolling, left=np.nan, right=rolling[-1]))
+    return np.array(curves) if curves else None
+
+
+def plot_learning_curves(groups: Sequence[Group], path: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frames = max(int(s["frames"]) for g in groups for s in g.summaries)
+    grid = np.linspace(0, frames, 200)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for g in groups:
+        curves = _curves(g.runs, grid)
+        if curves is None:
+            continue
+        seen = ~np.all(np.isnan(curves), axis=0)  # before a run's first window: no value
+        mean = np.nanmean(curves[:, seen], axis=0)
+        std = np.nanstd(curves[:, seen], axis=0)
+        ax.plot(grid[seen], mean, label=f"{g.method} ({g.algo})")
+        ax.fill_between(grid[seen], mean - std, mean + std, alpha=0.2)
+    ax.set_xlabel("frames")
+    ax.set_ylabel("rolling success (last 100 episodes)")
+    ax.set_ylim(0, 1)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "fewer episodes than one window", ha="center", transform=ax.transAxes)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_frames_to_threshold(groups: Sequence[Group], path: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    width = 0.8 / max(len(groups), 1)
+    x = np.arange(len(THRESHOLDS))
+    for i, g in enumerate(groups):
+        means = []
+        for t in THRESHOLDS:
+            values = [s["frames_to_success"][f"{round(t * 100)}"] for s in g.summaries]
+            known = [v for v in values if v is not None]
+            means.append(np.mean(known) if len(known) == len(values) else np.nan)
+        ax.bar(x + i * width, means, width, label=f"{g.method} ({g.algo})")
+    ax.set_xticks(x + width * (len(groups) - 1) / 2, [f"{round(t * 100)}%" for t in THRESHOLDS])
+    ax.set_ylabel("frames to reach (all seeds; missing: not reached)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_run(run_dir: Path) -> Path:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    group = Group(summary["env"], summary["algo"], summary["method"], (run_dir,), (summary,))
+    title = f"{summary['env']}, seed {summary['seed']}"
+    return plot_learning_curves([group], run_dir / "learning_curve.png", title)
+
+
+def report(runs_dir: Path) -> str:
+    """Writes report.md and the plots into ``runs_dir``; returns the markdown."""
+    groups = load_groups(runs_dir)
+    if not groups:
+        raise FileNotFoundError(f"no summary.json under {runs_dir}")
+    parts = [f"# Report: {runs_dir}", "", "## Final success (rolling, last 100 episodes)", ""]
+    parts += [
+        success_table(groups),
+        "",
+        "## Frames to success thresholds",
+        "",
+        frames_table(groups),
+    ]
+    for env in sorted({g.env for g in groups}):
+        env_groups = [g for g in groups if g.env == env]
+        curve = plot_learning_curves(env_groups, runs_dir / f"{env}_curves.png", env)
+        bars = plot_frames_to_threshold(env_groups, runs_dir / f"{env}_frames.png", env)
+        parts += [
+            "",
+            f"## {env}",
+            "",
+            f"![learning curves]({curve.name})",
+            f"![frames]({bars.name})",
+        ]
+    text = "\n".join(parts) + "\n"
+    (runs_dir / "report.md").write_text(text)
+    return text

@@ -1,0 +1,116 @@
+"""A run's record: one CSV row per finished episode, and the summary computed from them.
+
+The summary's success figures are over a rolling window of the last 100 episodes (fewer
+at the start, but never fewer than ``MIN_EPISODES``): the final rolling success, and the
+frames at which it first reached 25, 50, 75 and 90% (null when it never did).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+WINDOW = 100
+MIN_EPISODES = 10
+THRESHOLDS = (0.25, 0.5, 0.75, 0.9)
+
+
+@dataclass(frozen=True)
+class Episode:
+    frames: int
+    """Environment frames (all envs) when the episode ended."""
+    episode_return: float
+    length: int
+    success: bool
+    hint_available: float | None
+    """Share of the episode's steps taken under a hint; None without hints."""
+    hint_followed: float | None
+    """Share of those steps where the action was the hint's."""
+
+
+FIELDS = [f for f in Episode.__dataclass_fields__]
+
+
+class EpisodeLog:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.episodes: list[Episode] = []
+        self._file: TextIO = path.open("w", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
+        self._writer.writeheader()
+
+    def on_step(self, frames: int, infos: Iterable[dict[str, Any]]) -> None:
+        for info in infos:
+            episode = info.get("episode")
+            if episode is None:
+                continue
+            hints = info.get("hint_episode") or {}
+            row = Episode(
+                frames=frames,
+                episode_return=round(float(episode["r"]), 4),
+                length=int(episode["l"]),
+                success=float(episode["r"]) > 0,  # BabyAI rewards only success
+                hint_available=hints.get("available"),
+                hint_followed=hints.get("followed"),
+            )
+            self.episodes.append(row)
+            self._writer.writerow(asdict(row))
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def read_episodes(path: Path) -> list[Episode]:
+    def opt(value: str) -> float | None:
+        return float(value) if value not in ("", "None") else None
+
+    with path.open() as f:
+        return [
+            Episode(
+                frames=int(r["frames"]),
+                episode_return=float(r["episode_return"]),
+                length=int(r["length"]),
+                success=r["success"] == "True",
+                hint_available=opt(r["hint_available"]),
+                hint_followed=opt(r["hint_followed"]),
+            )
+            for r in csv.DictReader(f)
+        ]
+
+
+def rolling_success(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray]:
+    """(frames, rolling success) at each episode from the ``MIN_EPISODES``-th on."""
+    success = np.array([e.success for e in episodes], dtype=np.float64)
+    frames = np.array([e.frames for e in episodes], dtype=np.int64)
+    if len(success) < MIN_EPISODES:
+        return frames[:0], success[:0]
+    cumulative = np.concatenate([[0.0], np.cumsum(success)])
+    ends = np.arange(1, len(success) + 1)
+    starts = np.maximum(0, ends - WINDOW)
+    rolling = (cumulative[ends] - cumulative[starts]) / (ends - starts)
+    return frames[MIN_EPISODES - 1 :], rolling[MIN_EPISODES - 1 :]
+
+
+def summarize(episodes: Sequence[Episode]) -> dict[str, Any]:
+    frames, rolling = rolling_success(episodes)
+    to_threshold: dict[str, int | None] = {}
+    for t in THRESHOLDS:
+        reached = np.nonzero(rolling >= t)[0]
+        to_threshold[f"{round(t * 100)}"] = int(frames[reached[0]]) if len(reached) else None
+    available = [e.hint_available for e in episodes if e.hint_available is not None]
+    followed = [e.hint_followed for e in episodes if e.hint_followed is not None]
+    return {
+        "episodes": len(episodes),
+        "final_success": round(float(rolling[-1]), 4) if len(rolling) else None,
+        "frames_to_success": to_threshold,
+        "mean_return": round(float(np.mean([e.episode_return for e in episodes])), 4)
+        if episodes
+        else None,
+        "hint_available": round(float(np.mean(available)), 4) if available else None,
+        "hint_followed": round(float(np.mean(followed)), 4) if followed else None,
+    }

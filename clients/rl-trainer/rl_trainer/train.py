@@ -1,0 +1,286 @@
+"""One training run per seed: env, hint source, wrapper, algorithm, logs and summary."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import platform
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from rl_trainer.client import HintClient
+from rl_trainer.hint_sources import (
+    HintProvider,
+    NoisyOracleHints,
+    OracleHints,
+    RandomHints,
+    ServerHints,
+)
+from rl_trainer.local_server import local_hint_server, local_server_args
+from rl_trainer.runlog import EpisodeLog, summarize
+
+log = logging.getLogger(__name__)
+
+Algo = Literal["ppo", "a2c", "dqn", "reinforce"]
+Hints = Literal["none", "oracle", "random", "noisy", "llm"]
+
+
+@dataclass
+class TrainArgs:
+    """Train agents on a Minigrid/BabyAI env, with hints as soft observations."""
+
+    env: str = "BabyAI-GoToObj-v0"
+    """A Minigrid or BabyAI env id."""
+    algo: Algo = "ppo"
+    """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline)."""
+    hints: Hints = "none"
+    """none (the baseline), oracle (the BabyAI bot), random, noisy (the oracle, wrong with
+    probability --noise) or llm (the hint server)."""
+    hint_every: int = 1
+    """k: a hint is asked for at every k-th step of an episode; neutral in between."""
+    history: int = 4
+    """p: the last p actions go into each hint request."""
+    hint_encoding: Literal["onehot", "index"] = "onehot"
+    """How the hint enters the observation (thesis Figure 5.7)."""
+    hint_mode: Literal["neutral", "hold"] = "neutral"
+    """Between queries: the neutral hint (the thesis), or hold the last one."""
+    noise: float = 0.2
+    """q for --hints noisy."""
+    mission_tokens: bool = False
+    """Add the mission as word ids to the observation (the thesis's "+Text")."""
+    frames: int = 50_000
+    """Environment frames per run (all envs together)."""
+    seeds: tuple[int, ...] = (0,)
+    """One run per seed."""
+    n_envs: int = 8
+    vec: Literal["dummy", "subproc"] = "dummy"
+    """DummyVecEnv (one process) or SubprocVecEnv (one process per env)."""
+    server: str | None = None
+    """Hint server URL for --hints llm; unset starts a local one on its defaults."""
+    backend: str | None = None
+    """The local server's backend (unset: the embedded model)."""
+    api_key: str | None = None
+    client_id: str | None = None
+    """Sent as X-Client-Id, so a shared server can tell trainers apart."""
+    deadline_ms: int = 2500
+    """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
+    encoding: str = "ascii"
+    prompting: str = "zero_shot"
+    abstraction: str = "primitive"
+    out: Path = Path("runs")
+    """Each run gets a folder under it."""
+    name: str | None = None
+    """The method's label in reports (default: from the hint settings)."""
+    progress: bool = True
+    """Show a progress bar."""
+    plot: bool = True
+    """Write learning_curve.png in each run's folder."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    run_dir: Path
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def method_label(args: TrainArgs) -> str:
+    if args.name:
+        return args.name
+    label = "baseline" if args.hints == "none" else f"{args.hints} f={args.hint_every}"
+    if args.hints == "noisy":
+        label += f" q={args.noise}"
+    return label + (" +text" if args.mission_tokens else "")
+
+
+def run_dir_for(args: TrainArgs, seed: int) -> Path:
+    slug = method_label(args).replace(" ", "_").replace("=", "").replace("+", "")
+    return args.out / args.env / f"{args.algo}-{slug}" / f"seed{seed}"
+
+
+def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from rl_trainer.minigrid_env import make_env
+
+    def factory() -> Any:
+        return make_env(args.env, mission_tokens=args.mission_tokens, oracle=oracle)
+
+    vec_cls = SubprocVecEnv if args.vec == "subproc" else DummyVecEnv
+    venv = vec_cls([factory] * args.n_envs)
+    venv.seed(seed)
+    return venv
+
+
+def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProvider | None:
+    if args.hints == "none":
+        return None
+    if args.hints == "oracle":
+        return OracleHints()
+    if args.hints == "noisy":
+        return NoisyOracleHints(args.noise, seed)
+    if args.hints == "random":
+        return RandomHints(seed)
+    assert server_url is not None
+    client = HintClient(
+        server_url,
+        timeout_s=args.deadline_ms / 1000 + 0.5,
+        api_key=args.api_key,
+        client_id=args.client_id,
+    )
+    options = {"encoding": args.encoding, "prompting": args.prompting}
+    options["abstraction"] = args.abstraction
+    return ServerHints(client, options=options, deadline_ms=args.deadline_ms)
+
+
+def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
+    from stable_baselines3 import A2C, DQN, PPO
+
+    from rl_trainer.features import MinigridFeatures
+    from rl_trainer.reinforce import Reinforce
+
+    if args.algo == "reinforce":
+        return Reinforce(venv, seed=seed)
+    policy_kwargs = {"features_extractor_class": MinigridFeatures, "normalize_images": False}
+    common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
+    common["device"] = "cpu"
+    if args.algo == "ppo":
+        return PPO(
+            "MultiInputPolicy",
+            venv,
+            n_steps=128,
+            batch_size=256,
+            n_epochs=4,
+            learning_rate=2.5e-4,
+            ent_coef=0.01,
+            policy_kwargs=policy_kwargs,
+            **common,
+        )
+    if args.algo == "a2c":
+        return A2C(
+            "MultiInputPolicy",
+            venv,
+            n_steps=8,
+            learning_rate=7e-4,
+            ent_coef=0.01,
+            policy_kwargs=policy_kwargs,
+            **common,
+        )
+    return DQN(
+        "MultiInputPolicy",
+        venv,
+        buffer_size=100_000,
+        learning_starts=1_000,
+        train_freq=4,
+        target_update_interval=1_000,
+        exploration_fraction=0.3,
+        learning_rate=2.5e-4,
+        policy_kwargs=policy_kwargs,
+        **common,
+    )
+
+
+@contextlib.contextmanager
+def hint_server_for(args: TrainArgs) -> Iterator[str | None]:
+    """The URL LLM hints come from: the given one, or a local server for this block."""
+    if args.hints != "llm":
+        yield None
+    elif args.server is not None:
+        yield args.server
+    else:
+        with local_hint_server(local_server_args(args.backend)) as url:
+            yield url
+
+
+def train(args: TrainArgs) -> list[RunResult]:
+    with hint_server_for(args) as url:
+        return [run_one(args, seed, url) for seed in args.seeds]
+
+
+def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from rl_trainer.wrappers import HintObservation
+
+    run_dir = run_dir_for(args, seed)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
+    config["method"] = method_label(args)
+    config["python"] = platform.python_version()
+    (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
+
+    provider = provider_for(args, seed, server_url)
+    venv = make_vec_env(args, seed, oracle=provider is not None and provider.needs_oracle)
+    if provider is not None:
+        venv = HintObservation(
+            venv,
+            provider,
+            hint_every=args.hint_every,
+            history=args.history,
+            encoding=args.hint_encoding,
+            mode=args.hint_mode,
+        )
+    venv = VecMonitor(venv)
+    episodes = EpisodeLog(run_dir / "episodes.csv")
+    try:
+        model = build_model(args, venv, seed, run_dir / "tb")
+        _learn(model, args, episodes, run_dir)
+    finally:
+        episodes.close()
+        venv.close()
+    summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
+    summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
+    summary |= summarize(episodes.episodes)
+    if isinstance(provider, ServerHints):
+        stats = provider.client.stats
+        latency = stats.latency_ms or [0.0]
+        summary["client"] = {
+            "calls": stats.calls,
+            "hints": stats.hints,
+            "fallbacks": dict(stats.fallbacks),
+            "failures": dict(stats.failures),
+            "latency_ms_p50": round(float(np.percentile(latency, 50)), 2),
+            "latency_ms_p99": round(float(np.percentile(latency, 99)), 2),
+        }
+        provider.client.close()
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.plot:
+        from rl_trainer.report import plot_run
+
+        plot_run(run_dir)
+    return RunResult(run_dir, summary)
+
+
+def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> None:
+    from rl_trainer.reinforce import Reinforce
+
+    if isinstance(model, Reinforce):
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        writer = SummaryWriter(str(run_dir / "tb" / "reinforce"))
+        with tqdm(total=args.frames, disable=not args.progress, unit="frames") as bar:
+
+            def on_step(frames: int, infos: list[dict[str, Any]]) -> None:
+                episodes.on_step(frames, infos)
+                bar.update(frames - bar.n)
+
+            def on_update(scalars: dict[str, float]) -> None:
+                for key, value in scalars.items():
+                    writer.add_scalar(key, value, model.num_timesteps)
+
+            model.learn(args.frames, on_step=on_step, on_update=on_update)
+        writer.close()
+        return
+    from rl_trainer.callbacks import EpisodeLogCallback
+
+    model.learn(
+        total_timesteps=args.frames,
+        callback=EpisodeLogCallback(episodes),
+        progress_bar=args.progress,
+        tb_log_name=args.algo,
+    )

@@ -1,0 +1,199 @@
+"""The hint wrapper: o'_t = {o_t, h_t, h_avail} for every env of a VecEnv (thesis 4.4).
+
+At every k-th step of an episode (``hint_every``) an env is due; one batched call asks the
+hint source for all envs that are due. In between, an env shows the neutral hint (all zeros,
+``hint_available=0``), as in the thesis; ``hold`` mode repeats the last hint instead. Any
+failure of the source is the neutral hint. The terminal observation in ``infos`` gets the
+same keys, with the neutral hint (no hint is asked for a state that ends the episode).
+
+Each step's info says whether the action was taken under a hint and whether it followed it;
+the info of an episode's last step carries the episode's shares in ``hint_episode``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
+from hintrl_schemas import Hint, UnavailableReason
+from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.hint_sources import HintProvider, HintQuery
+
+log = logging.getLogger(__name__)
+
+HintEncoding = Literal["onehot", "index"]
+HintMode = Literal["neutral", "hold"]
+
+
+class HintObservation(VecEnvWrapper):
+    """Adds ``hint`` and ``hint_available`` to a Dict-observation VecEnv.
+
+    ``hint`` is one-hot over the actions (all zeros when none), or with ``encoding="index"``
+    the action's index, ``len(actions)`` meaning none (thesis Figure 5.7).
+    Wrap the DummyVecEnv/SubprocVecEnv itself: the reset infos are read from it.
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        provider: HintProvider,
+        *,
+        hint_every: int = 1,
+        history: int = 0,
+        encoding: HintEncoding = "onehot",
+        mode: HintMode = "neutral",
+        actions: Sequence[str] = ACTIONS,
+    ) -> None:
+        if hint_every < 1:
+            raise ValueError(f"hint_every must be at least 1, got {hint_every}")
+        inner = venv.observation_space
+        if not isinstance(inner, spaces.Dict):
+            raise TypeError(f"HintObservation needs a Dict observation space, got {inner}")
+        self.n_actions = len(actions)
+        hint_space: spaces.Space[Any] = (
+            spaces.Box(0.0, 1.0, (self.n_actions,), dtype=np.float32)
+            if encoding == "onehot"
+            else spaces.Discrete(self.n_actions + 1)
+        )
+        observation_space = spaces.Dict(
+            {
+                **inner.spaces,
+                "hint": hint_space,
+                "hint_available": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
+            }
+        )
+        super().__init__(venv, observation_space=observation_space)
+        self.provider = provider
+        self.hint_every = hint_every
+        self.encoding = encoding
+        self.mode = mode
+        self.actions = tuple(actions)
+        n = venv.num_envs
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._history: list[deque[str]] = [deque(maxlen=history) for _ in range(n)]
+        self._shown: list[int | None] = [None] * n
+        self._last: list[int | None] = [None] * n
+        self._episode = np.zeros((n, 3), dtype=np.int64)  # steps, under a hint, followed
+        self._actions: np.ndarray | None = None
+        self.queries = 0
+
+    # VecEnv ----------------------------------------------------------------------------------
+
+    def reset(self) -> VecEnvObs:
+        obs = self.venv.reset()
+        self._steps[:] = 0
+        for h in self._history:
+            h.clear()
+        self._last = [None] * self.num_envs
+        self._episode[:] = 0
+        return self._with_hints(obs, self._contexts([False] * self.num_envs, []))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        assert self._actions is not None
+        for i, info in enumerate(infos):
+            action = int(self._actions[i])
+            shown = self._shown[i]
+            followed = shown is not None and action == shown
+            info["hint"] = {"available": shown is not None, "followed": followed}
+            self._episode[i] += (1, shown is not None, followed)
+            self._history[i].append(self.actions[action])
+            if dones[i]:
+                steps, hinted, n_followed = self._episode[i]
+                info["hint_episode"] = {
+                    "available": hinted / max(steps, 1),
+                    "followed": n_followed / hinted if hinted else None,
+                }
+                if "terminal_observation" in info:
+                    info["terminal_observation"] = self._neutral_one(info["terminal_observation"])
+                self._steps[i] = 0
+                self._history[i].clear()
+                self._last[i] = None
+                self._episode[i] = 0
+            else:
+                self._steps[i] += 1
+        return self._with_hints(obs, self._contexts(list(dones), infos)), rewards, dones, infos
+
+    # Hints -----------------------------------------------------------------------------------
+
+    def _contexts(
+        self, dones: Sequence[bool], infos: Sequence[dict[str, Any]]
+    ) -> list[dict[str, Any]]:
+        # After an auto-reset the observation is the new episode's first: its info is the
+        # reset info, which SB3 keeps on the base VecEnv.
+        reset_infos = self.venv.unwrapped.reset_infos
+        return [reset_infos[i] if not infos or dones[i] else infos[i] for i in range(self.num_envs)]
+
+    def _with_hints(self, obs: VecEnvObs, contexts: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+        assert isinstance(obs, dict)
+        due = [i for i in range(self.num_envs) if self._steps[i] % self.hint_every == 0]
+        hints = self._ask(obs, due, contexts) if due else []
+        shown: list[int | None] = (
+            list(self._last) if self.mode == "hold" else [None] * self.num_envs
+        )
+        for i, hint in zip(due, hints, strict=True):
+            shown[i] = hint.action if hint.available else None
+            self._last[i] = shown[i]
+        self._shown = shown
+        out = dict(obs)
+        out["hint"] = self._encode(shown)
+        out["hint_available"] = np.array(
+            [[1.0 if s is not None else 0.0] for s in shown], dtype=np.float32
+        )
+        return out
+
+    def _ask(
+        self, obs: dict[str, np.ndarray], due: list[int], contexts: list[dict[str, Any]]
+    ) -> list[Hint]:
+        queries = [
+            HintQuery(
+                env_index=i,
+                observation={"image": obs["image"][i], "direction": obs["direction"][i]},
+                mission=str(contexts[i].get("mission", "")),
+                history=tuple(self._history[i]),
+                oracle_action=contexts[i].get("oracle_action"),
+            )
+            for i in due
+        ]
+        self.queries += 1
+        try:
+            hints = self.provider.hints(queries)
+        except Exception:
+            # A source must never stop training: its failure is the neutral hint.
+            log.exception("the hint source failed")
+            return [Hint.neutral(UnavailableReason.backend_error)] * len(queries)
+        for k, hint in enumerate(hints):
+            if hint.available and not (
+                hint.action is not None and 0 <= hint.action < self.n_actions
+            ):
+                hints[k] = Hint.neutral(UnavailableReason.invalid_output)
+        return hints
+
+    def _encode(self, shown: Sequence[int | None]) -> np.ndarray:
+        if self.encoding == "index":
+            return np.array([self.n_actions if s is None else s for s in shown], dtype=np.int64)
+        onehot = np.zeros((len(shown), self.n_actions), dtype=np.float32)
+        for i, s in enumerate(shown):
+            if s is not None:
+                onehot[i, s] = 1.0
+        return onehot
+
+    def _neutral_one(self, observation: dict[str, Any]) -> dict[str, Any]:
+        out = dict(observation)
+        if self.encoding == "index":
+            out["hint"] = np.int64(self.n_actions)
+        else:
+            out["hint"] = np.zeros(self.n_actions, dtype=np.float32)
+        out["hint_available"] = np.zeros(1, dtype=np.float32)
+        return out

@@ -1,0 +1,45 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rl_trainer.runlog import Episode, EpisodeLog, read_episodes, summarize
+
+
+def episodes(successes: list[bool]) -> list[Episode]:
+    return [Episode((i + 1) * 10, float(s), 5, s, None, None) for i, s in enumerate(successes)]
+
+
+def test_frames_to_threshold_are_where_the_rolling_success_first_reaches_it() -> None:
+    # 10 failures, then only successes: the rolling mean over the last 100 (fewer at first)
+    # passes 25% at episode 14 (4/14), 50% at 20, 75% at 40, 90% at 100.
+    summary = summarize(episodes([False] * 10 + [True] * 190))
+    assert summary["frames_to_success"] == {"25": 140, "50": 200, "75": 400, "90": 1000}
+    assert summary["final_success"] == 1.0
+
+
+def test_thresholds_never_reached_are_null() -> None:
+    summary = summarize(episodes([True, False, False, False] * 30))
+    assert summary["frames_to_success"]["25"] is not None
+    assert summary["frames_to_success"]["50"] is None
+    assert summary["final_success"] == pytest.approx(0.25)
+
+
+def test_too_few_episodes_give_no_success_figures() -> None:
+    summary = summarize(episodes([True] * 5))
+    assert summary["final_success"] is None
+    assert summary["frames_to_success"]["25"] is None
+
+
+def test_the_log_round_trips_through_its_csv(tmp_path: Path) -> None:
+    log = EpisodeLog(tmp_path / "episodes.csv")
+    log.on_step(
+        80,
+        [
+            {"episode": {"r": 0.9, "l": 12}, "hint_episode": {"available": 0.5, "followed": None}},
+            {},
+        ],
+    )
+    log.close()
+    assert read_episodes(tmp_path / "episodes.csv") == [Episode(80, 0.9, 12, True, 0.5, None)]
