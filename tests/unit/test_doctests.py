@@ -8,9 +8,9 @@ from types import ModuleType
 import pytest
 
 import hint_server.backends.openai
-import rl_trainer.minigrid_env
 import hint_server.domains.minigrid
 import hintrl_schemas.domains.minigrid
+import rl_trainer.minigrid_env
 
 
 @pytest.mark.parametrize(
