@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
 from hintrl_schemas.protocol import EXAMPLE_REQUEST
+from rl_trainer.local_server import free_port
 
 
 def minigrid_request(**changes: Any) -> dict[str, Any]:
@@ -71,8 +71,4 @@ class RecordingBackend(MockBackend):
             self.finished.set()
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
+__all__ = ["RecordingBackend", "distinct_requests", "free_port", "minigrid_request"]

@@ -8,14 +8,9 @@ skipped, saying so, without it.
 from __future__ import annotations
 
 import asyncio
-import importlib.util
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from typing import Any
 
-import httpx
 import pytest
 from pydantic import TypeAdapter
 
@@ -25,7 +20,8 @@ from hint_server.backends.transformers import TransformersBackend
 from hint_server.prompts import render
 from hint_server.settings import AnswerConstraint, BackendName, Settings
 from hintrl_schemas import DOMAINS, HintRequest
-from tests.helpers import distinct_requests, free_port, minigrid_request
+from tests.helpers import distinct_requests, minigrid_request
+from tests.peers import LLAMA_CPP_MISSING, llama_cpp_installed, llama_cpp_server
 
 pytestmark = pytest.mark.slow
 single = TypeAdapter(HintRequest)
@@ -120,40 +116,13 @@ async def test_the_server_with_the_transformers_backend_answers_from_gemma(
 
 # llama.cpp's server ---------------------------------------------------------------------------
 
-needs_llama_cpp = pytest.mark.skipif(
-    importlib.util.find_spec("llama_cpp") is None,
-    reason="llama.cpp's server is not installed: pip install 'hintrl[peer]' (see pyproject.toml)",
-)
+needs_llama_cpp = pytest.mark.skipif(not llama_cpp_installed(), reason=LLAMA_CPP_MISSING)
 
 
 @pytest.fixture(scope="module")
 def llama_server() -> Iterator[str]:
-    port = free_port()
-    gguf = resolve(None).path
-    process = subprocess.Popen(
-        [
-            *(sys.executable, "-m", "llama_cpp.server", "--model", str(gguf)),
-            *("--port", str(port), "--n_ctx", "2048", "--model_alias", "gemma"),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    url = f"http://127.0.0.1:{port}/v1"
-    deadline = time.monotonic() + 120
-    try:
-        while True:
-            try:
-                if httpx.get(f"{url}/models", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if process.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError("llama.cpp's server did not start")
-            time.sleep(0.2)
+    with llama_cpp_server(resolve(None).path) as url:
         yield url
-    finally:
-        process.terminate()
-        process.wait(timeout=15)
 
 
 @pytest.mark.peer

@@ -154,6 +154,7 @@ def _row(r: VariantResult) -> dict[str, Any]:
         "valid_pct": round(100 * r.valid / r.n, 1),
         "agree_pct": round(100 * r.agree / r.n, 1),
         "top_actions": top,
+        "unavailable": ", ".join(f"{k} {v}" for k, v in r.reasons.most_common()),
         "latency_ms_p50": round(statistics.median(r.latency_ms), 1),
         "prompt_tokens": round(statistics.mean(r.prompt_tokens)) if r.prompt_tokens else "",
     }
@@ -161,9 +162,9 @@ def _row(r: VariantResult) -> dict[str, Any]:
 
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
     head = ["encoding", "prompting", "abstraction", "states", "valid %", "agree %"]
-    head += ["top actions", "latency p50 ms", "prompt tokens"]
+    head += ["top actions", "unavailable", "latency p50 ms", "prompt tokens"]
     keys = ["encoding", "prompting", "abstraction", "states", "valid_pct", "agree_pct"]
-    keys += ["top_actions", "latency_ms_p50", "prompt_tokens"]
+    keys += ["top_actions", "unavailable", "latency_ms_p50", "prompt_tokens"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(str(row[k]) for k in keys) + " |" for row in rows]
     return "\n".join(lines)

@@ -23,7 +23,7 @@ class ServerDidNotStart(RuntimeError):
     pass
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -39,7 +39,7 @@ def local_hint_server(args: Sequence[str] = (), *, ready_timeout_s: float = 600)
 
     ``ready_timeout_s`` covers a first start that converts the embedded model (a minute).
     """
-    port = _free_port()
+    port = free_port()
     log = tempfile.NamedTemporaryFile(prefix="hint-server-", suffix=".log", delete=False)  # noqa: SIM115 - kept for the user
     process = subprocess.Popen(
         [sys.executable, "-m", "hint_server.cli", "--port", str(port), *args],

@@ -5,9 +5,10 @@ abstraction its subgoals or instructions) is scored by the log-probability the m
 its tokens after the prompt's ``Answer:``; the best one is the answer, and the softmax over
 them, summed per primitive action, is the distribution. So every answer is valid.
 
-Batches are left-padded, so each row's answer position is the last column and only the
-last few positions' logits are computed. The prompt's static prefix (task, legend, worked
-examples) is run once; its KV cache is kept and copied under every batch that shares it.
+Batches are left-padded, so each prompt's answer position is the last column and only its
+logits are computed; answers of several tokens continue from the prompt's own KV cache.
+The prompt's static prefix (task, legend, worked examples) is run once; its KV cache is
+kept and copied under every batch that shares it.
 Chain-of-thought prompts first generate a bounded reasoning, then are scored the same way.
 
 torch and transformers are imported in ``start``, so the server with another backend never
@@ -38,15 +39,6 @@ if TYPE_CHECKING:
     import torch
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class _Row:
-    """One sequence to run after the prefix: a prompt's suffix and an answer's first tokens."""
-
-    ids: tuple[int, ...]
-    answer_tokens: int
-    """How many of the last positions predict the answer's tokens."""
 
 
 @dataclass
@@ -245,57 +237,77 @@ class TransformersBackend:
         return ids.to(self._device), mask.to(self._device)
 
     def _score(self, prefix: str, items: list[_Item]) -> list[list[float]]:
-        """Each candidate's total log-probability, per item."""
-        rows: dict[tuple[int, tuple[int, ...]], int] = {}
-        unique: list[_Row] = []
-        where: list[list[tuple[int, int]]] = []  # per item, per candidate: (row, n tokens)
-        for i, item in enumerate(items):
-            placed = []
-            for tokens in item.candidate_ids:
-                key = (i, tuple(tokens[:-1]))
-                if key not in rows:
-                    rows[key] = len(unique)
-                    unique.append(_Row(tuple(item.suffix_ids) + key[1], len(tokens)))
-                placed.append((rows[key], len(tokens)))
-            where.append(placed)
-        logprobs: list[Any] = []
-        for start in range(0, len(unique), self.max_rows):
-            logprobs += self._forward(prefix, unique[start : start + self.max_rows])
-        scores = []
-        for item, placed in zip(items, where, strict=True):
-            item_scores = []
-            for tokens, (row, _) in zip(item.candidate_ids, placed, strict=True):
-                lp = logprobs[row]  # (len(tokens), vocab): the positions predicting them
-                item_scores.append(float(sum(lp[t, token] for t, token in enumerate(tokens))))
-            scores.append(item_scores)
-        return scores
+        """Each candidate's total log-probability, per item.
 
-    def _forward(self, prefix: str, rows: list[_Row]) -> list[Any]:
-        """Per row, log-softmax over the vocabulary at its last ``answer_tokens`` positions."""
+        One pass runs every prompt's suffix (on the prefix's KV cache) and scores each
+        candidate's first token at the last position. Candidates of several tokens then
+        continue from their prompt's KV cache, so a prompt is never run twice.
+        """
         import torch
 
-        keep = max(r.answer_tokens for r in rows)
-        if self.prefix_reuse:
-            prefix_len, prefix_cache = self._prefix_cache(prefix)
-            ids, mask = self._left_pad([r.ids for r in rows])
-            cache = copy.deepcopy(prefix_cache)
-            cache.batch_repeat_interleave(len(rows))
-            ones = torch.ones((len(rows), prefix_len), dtype=mask.dtype, device=mask.device)
-            positions = prefix_len + (mask.cumsum(1) - 1).clamp(min=0)
+        first, cache, mask = self._run_suffixes(prefix, items)
+        scores = [
+            [float(first[i, c[0]]) for c in item.candidate_ids] for i, item in enumerate(items)
+        ]
+        longer = [
+            (i, j)
+            for i, item in enumerate(items)
+            for j, tokens in enumerate(item.candidate_ids)
+            if len(tokens) > 1
+        ]
+        for start in range(0, len(longer), self.max_rows):
+            chunk = longer[start : start + self.max_rows]
+            rows = torch.tensor([i for i, _ in chunk], device=self._device)
+            inputs = [items[i].candidate_ids[j][:-1] for i, j in chunk]
+            width = max(len(t) for t in inputs)
+            ids = torch.full((len(chunk), width), self._pad_id, dtype=torch.long)
+            tail = torch.zeros((len(chunk), width), dtype=torch.long)
+            for k, tokens in enumerate(inputs):  # right-padded: pads come after, unseen
+                ids[k, : len(tokens)] = torch.tensor(tokens)
+                tail[k, : len(tokens)] = 1
+            row_cache = copy.deepcopy(cache)
+            row_cache.batch_select_indices(rows)
+            row_mask = torch.cat([mask[rows], tail.to(self._device)], dim=1)
+            positions = mask[rows].sum(1, keepdim=True) + torch.arange(width, device=self._device)
             logits = self._model(
-                input_ids=ids,
-                attention_mask=torch.cat([ones, mask], dim=1),
+                input_ids=ids.to(self._device),
+                attention_mask=row_mask,
                 position_ids=positions,
                 use_cache=True,
-                **{self._cache_arg: cache},
-                logits_to_keep=keep,
+                **{self._cache_arg: row_cache},
             ).logits
+            logprobs = logits.float().log_softmax(-1)
+            for k, (i, j) in enumerate(chunk):
+                targets = items[i].candidate_ids[j][1:]
+                scores[i][j] += float(sum(logprobs[k, t, tok] for t, tok in enumerate(targets)))
+        return scores
+
+    def _run_suffixes(self, prefix: str, items: list[_Item]) -> tuple[Any, Any, torch.Tensor]:
+        """Log-softmax at each prompt's last position, the KV cache, and its attention mask."""
+        import torch
+
+        if self.prefix_reuse:
+            prefix_len, prefix_cache = self._prefix_cache(prefix)
+            ids, suffix_mask = self._left_pad([item.suffix_ids for item in items])
+            cache = copy.deepcopy(prefix_cache)
+            cache.batch_repeat_interleave(len(items))
+            ones = torch.ones(
+                (len(items), prefix_len), dtype=suffix_mask.dtype, device=self._device
+            )
+            mask = torch.cat([ones, suffix_mask], dim=1)
+            positions = prefix_len + (suffix_mask.cumsum(1) - 1).clamp(min=0)
         else:
             prefix_ids = self._prefix_ids(prefix)
-            ids, mask = self._left_pad([prefix_ids + list(r.ids) for r in rows])
+            ids, mask = self._left_pad([prefix_ids + item.suffix_ids for item in items])
+            cache = None
             positions = (mask.cumsum(1) - 1).clamp(min=0)
-            logits = self._model(
-                input_ids=ids, attention_mask=mask, position_ids=positions, logits_to_keep=keep
-            ).logits
-        logprobs = logits.float().log_softmax(-1)
-        return [logprobs[k, keep - r.answer_tokens :] for k, r in enumerate(rows)]
+        kwargs = {self._cache_arg: cache} if cache is not None else {}
+        out = self._model(
+            input_ids=ids,
+            attention_mask=mask,
+            position_ids=positions,
+            use_cache=True,
+            logits_to_keep=1,
+            **kwargs,
+        )
+        return out.logits[:, -1].float().log_softmax(-1), getattr(out, self._cache_arg), mask
