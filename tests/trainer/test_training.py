@@ -102,3 +102,13 @@ def test_a_sweep_config_with_an_unknown_setting_is_refused(tmp_path: Path) -> No
     config.write_text("frames: 512\nmethods:\n  - {hints: oracle, hint_evry: 5}\n")
     with pytest.raises(SweepConfigError, match="hint_evry"):
         load_runs(config)
+
+
+CONFIGS = sorted((Path(__file__).parents[2] / "configs").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
+def test_the_shipped_sweep_configs_load(config: Path) -> None:
+    runs, processes = load_runs(config)
+    assert runs
+    assert processes >= 1

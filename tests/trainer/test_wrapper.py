@@ -187,3 +187,10 @@ def test_following_the_oracle_solves_the_episode(env_id: str) -> None:
                 solved += rewards[0] > 0
                 break
     assert solved == 5
+
+
+def test_pickuploc_resets_keep_the_terminal_quiet(capsys: pytest.CaptureFixture[str]) -> None:
+    env = make_env("BabyAI-PickupLoc-v0")
+    for seed in range(30):  # seeds 0-29 make BabyAI print "Sampling rejected" a few times
+        env.reset(seed=seed)
+    assert "Sampling rejected" not in capsys.readouterr().out

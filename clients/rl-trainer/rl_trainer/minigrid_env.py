@@ -71,8 +71,8 @@ def make_env(
     """The env as the trainer sees it; ``oracle`` adds the bot's action to every info."""
     import minigrid  # noqa: F401 - registers the Minigrid and BabyAI ids
 
-    env = QuietReset(gym.make(env_id))
-    return MissionObservation(HintInfo(env, oracle=oracle), mission=mission_tokens)
+    env = gym.make(env_id)
+    return MissionObservation(HintInfo(QuietReset(env), oracle=oracle), mission=mission_tokens)
 
 
 def mission_of(env: gym.Env[Any, Any]) -> str:

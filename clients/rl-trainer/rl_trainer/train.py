@@ -13,6 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from hintrl_schemas import Abstraction, Encoding, Prompting
 from rl_trainer.client import HintClient
 from rl_trainer.hint_sources import (
     HintProvider,
@@ -58,6 +59,7 @@ class TrainArgs:
     seeds: tuple[int, ...] = (0,)
     """One run per seed."""
     n_envs: int = 8
+    """Environments stepped together (one batched hint request per step for those due)."""
     vec: Literal["dummy", "subproc"] = "dummy"
     """DummyVecEnv (one process) or SubprocVecEnv (one process per env)."""
     server: str | None = None
@@ -65,13 +67,16 @@ class TrainArgs:
     backend: str | None = None
     """The local server's backend (unset: the embedded model)."""
     api_key: str | None = None
+    """The server's API key, if it has one."""
     client_id: str | None = None
     """Sent as X-Client-Id, so a shared server can tell trainers apart."""
     deadline_ms: int = 2500
     """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
-    encoding: str = "ascii"
-    prompting: str = "zero_shot"
-    abstraction: str = "primitive"
+    encoding: Encoding = Encoding.ascii
+    """How the server writes the state into the prompt (thesis Table 5.2)."""
+    prompting: Prompting = Prompting.zero_shot
+    abstraction: Abstraction = Abstraction.primitive
+    """What the model answers with (thesis Table 5.3); always mapped to an action."""
     out: Path = Path("runs")
     """Each run gets a folder under it."""
     name: str | None = None
@@ -132,8 +137,11 @@ def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProv
         api_key=args.api_key,
         client_id=args.client_id,
     )
-    options = {"encoding": args.encoding, "prompting": args.prompting}
-    options["abstraction"] = args.abstraction
+    options = {  # a sweep's YAML gives plain strings
+        "encoding": Encoding(args.encoding).value,
+        "prompting": Prompting(args.prompting).value,
+        "abstraction": Abstraction(args.abstraction).value,
+    }
     return ServerHints(client, options=options, deadline_ms=args.deadline_ms)
 
 
