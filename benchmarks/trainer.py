@@ -1,6 +1,7 @@
 """Trainer throughput: PPO frames/s on BabyAI-GoToObj with 8 envs, with and without hints.
 
-In one run, on one machine: no hints; oracle hints (the BabyAI bot in every env, every
+In one run, on one machine, after an untimed warm-up: no hints (first and last, so that
+drift shows); oracle hints (the BabyAI bot in every env, every
 step); and hints from a hint server (mock backend) at f=1 and f=5 with a warm cache: each
 server case is trained twice with the same seed against the same server, and the second,
 whose states all hit the cache, is the one timed. The server runs as its own process, as
@@ -66,6 +67,7 @@ def main() -> None:
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
     base = TrainArgs(frames=args_cli.frames, out=out, progress=False, plot=False, n_envs=8)
     cases = []
+    timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     fps, summary = timed(replace(base, name="none"), None)
     cases.append(Case("no hints", fps, None))
     print(cases[-1])
@@ -92,9 +94,14 @@ def main() -> None:
                 )
             )
             print(cases[-1])
-    base_fps = cases[0].frames_per_s
+    fps, _ = timed(replace(base, name="none-again"), None)
+    cases.append(Case("no hints, again at the end", fps, None))
+    print(cases[-1])
+    # The machine drifts over a run: compare with the mean of the two unhinted runs.
+    base_fps = (cases[0].frames_per_s + cases[-1].frames_per_s) / 2
     lines = [
-        "| case | frames/s | vs no hints | hint available | cache hits | request p50 ms |",
+        "| case | frames/s | vs no hints (mean of both) | hint available | cache hits "
+        "| request p50 ms |",
         "|---|---:|---:|---:|---:|---:|",
     ]
     for c in cases:
