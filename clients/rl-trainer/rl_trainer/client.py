@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
+import orjson
 import pybreaker
 from pydantic import TypeAdapter, ValidationError
 
@@ -25,6 +26,7 @@ from hintrl_schemas import Hint, UnavailableReason
 log = logging.getLogger(__name__)
 
 _hints = TypeAdapter(list[Hint])
+_JSON = {"content-type": "application/json"}
 
 
 @dataclass
@@ -77,9 +79,11 @@ class HintClient:
         started = time.perf_counter()
         try:
             with self.breaker.calling():
-                response = self._http.post("/v1/hints", json={"requests": list(requests)})
+                # orjson: a tenth of the stdlib's time for Minigrid's image lists.
+                body = orjson.dumps({"requests": list(requests)})
+                response = self._http.post("/v1/hints", content=body, headers=_JSON)
                 response.raise_for_status()
-                hints = _hints.validate_python(response.json()["hints"])
+                hints = _hints.validate_python(orjson.loads(response.content)["hints"])
                 if len(hints) != len(requests):
                     raise ValueError(f"{len(hints)} hints for {len(requests)} requests")
         except pybreaker.CircuitBreakerError:
@@ -91,7 +95,7 @@ class HintClient:
         except httpx.HTTPStatusError as exc:
             status = exc.response.status_code
             return self._neutral(requests, f"http_{status}", UnavailableReason.backend_error)
-        except (ValueError, KeyError, TypeError, ValidationError) as exc:
+        except (ValueError, KeyError, TypeError, ValidationError, orjson.JSONDecodeError) as exc:
             log.warning("the hint server's answer is not hints: %s", exc)
             return self._neutral(requests, "bad_body", UnavailableReason.backend_error)
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
