@@ -27,7 +27,14 @@ from benchmarks.report import machine, update_section  # noqa: E402
 from rl_trainer.local_server import local_hint_server  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
 
-TARGETS = "Targets: hinted / unhinted frames/s at least 0.95 at f=5 and at least 0.90 at f=1."
+TARGETS = (
+    "Targets: hinted / unhinted frames/s at least 0.95 at f=5 and at least 0.90 at f=1. "
+    "A hinted vector step waits for one loopback round trip (pooled httpx client, server "
+    "on the same two cores). The cadence counts each env's own episode steps, so the envs "
+    "fall out of step after their first episodes and at f=5 some env is due at most vector "
+    "steps (1 − (4/5)^8 ≈ 83% of them with 8 envs): f=5 costs nearly as many round trips "
+    "as f=1."
+)
 
 
 @dataclass(frozen=True)
