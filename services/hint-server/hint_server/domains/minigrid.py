@@ -105,41 +105,44 @@ def _distinct_objects(state: MinigridState) -> list[SeenObject]:
     return list(unique.values())
 
 
-def subgoals(state: MinigridState) -> list[str]:
-    answers = []
-    for seen in _distinct_objects(state):
-        answers.append(f"GoTo({_named(seen)})")
-        if seen.kind in _PICKABLE:
-            answers.append(f"Pickup({_named(seen)})")
-        if seen.kind == "door":
-            answers.append(f"Open({_named(seen)})")
-    if carried(state) is not None:
-        answers.append("Drop()")
-    answers.append("Explore()")
-    return answers
+# How each abstraction says each step; "{}" is the object ("red key").
+_PHRASES: dict[Abstraction, dict[str, str]] = {
+    Abstraction.subgoal: {
+        "goto": "GoTo({})",
+        "pickup": "Pickup({})",
+        "open": "Open({})",
+        "drop": "Drop()",
+        "explore": "Explore()",
+    },
+    Abstraction.instruction: {
+        "goto": "go to the {}",
+        "pickup": "pick up the {}",
+        "open": "open the {}",
+        "drop": "drop what you carry",
+        "explore": "explore",
+    },
+}
 
 
-def instructions(state: MinigridState) -> list[str]:
+def _allowed(state: MinigridState, phrases: dict[str, str]) -> list[str]:
     answers = []
     for seen in _distinct_objects(state):
-        answers.append(f"go to the {_named(seen)}")
+        answers.append(phrases["goto"].format(_named(seen)))
         if seen.kind in _PICKABLE:
-            answers.append(f"pick up the {_named(seen)}")
+            answers.append(phrases["pickup"].format(_named(seen)))
         if seen.kind == "door":
-            answers.append(f"open the {_named(seen)}")
+            answers.append(phrases["open"].format(_named(seen)))
     if carried(state) is not None:
-        answers.append("drop what you carry")
-    answers.append("explore")
+        answers.append(phrases["drop"])
+    answers.append(phrases["explore"])
     return answers
 
 
 def candidates(request: MinigridHintRequest) -> list[str]:
     abstraction = request.options.abstraction
-    if abstraction is Abstraction.subgoal:
-        return subgoals(request.state)
-    if abstraction is Abstraction.instruction:
-        return instructions(request.state)
-    return list(ACTIONS)
+    if abstraction is Abstraction.primitive:
+        return list(ACTIONS)
+    return _allowed(request.state, _PHRASES[abstraction])
 
 
 def _in_view(state: MinigridState, target: Target) -> bool:
@@ -187,14 +190,12 @@ def mock_rule(request: MinigridHintRequest) -> str:
     abstraction = request.options.abstraction
     if abstraction is Abstraction.primitive:
         return step_toward(request.state, target)
+    phrases = _PHRASES[abstraction]
     if target is None or not _in_view(request.state, target):
-        return "Explore()" if abstraction is Abstraction.subgoal else "explore"
+        return phrases["explore"]
     name = " ".join(p for p in (target.color, target.kind) if p)
-    if abstraction is Abstraction.subgoal:
-        verb = {"goto": "GoTo", "open": "Open", "pickup": "Pickup", "put": "GoTo"}[target.verb]
-        return f"{verb}({name})"
-    verb = {"goto": "go to", "open": "open", "pickup": "pick up", "put": "go to"}[target.verb]
-    return f"{verb} the {name}"
+    # "put X next to Y" starts by going to X.
+    return phrases["goto" if target.verb == "put" else target.verb].format(name)
 
 
 @cache
