@@ -59,8 +59,6 @@ class UnavailableReason(StrEnum):
     """The backend is still loading: only cached hints can be answered."""
     unreachable = "unreachable"
     """Client side: the server did not answer (down, refused, or the breaker is open)."""
-    not_due = "not_due"
-    """Client side: no hint was asked for at this step (between queries of cadence k)."""
 
 
 class HintOptions(BaseModel):
