@@ -194,3 +194,24 @@ def test_pickuploc_resets_keep_the_terminal_quiet(capsys: pytest.CaptureFixture[
     for seed in range(30):  # seeds 0-29 make BabyAI print "Sampling rejected" a few times
         env.reset(seed=seed)
     assert "Sampling rejected" not in capsys.readouterr().out
+
+
+def test_mission_words_get_the_same_ids_in_every_env() -> None:
+    first, second = (
+        make_env("BabyAI-GoToObj-v0", mission_tokens=True),
+        make_env("BabyAI-OpenDoor-v0", mission_tokens=True),
+    )
+    second.reset(seed=5)  # another env has seen other missions first
+    a, info_a = first.reset(seed=1)
+    b, info_b = make_env("BabyAI-GoToObj-v0", mission_tokens=True).reset(seed=1)
+    assert info_a["mission"] == info_b["mission"]
+    assert np.array_equal(a["mission"], b["mission"])
+    assert first.observation_space.contains(a)
+    words = info_a["mission"].split()
+    assert np.count_nonzero(a["mission"]) == len(words)
+    c, info_c = second.reset(seed=0)
+    shared = set(words) & set(info_c["mission"].split())
+    for word in shared:  # e.g. "the"
+        assert (
+            a["mission"][words.index(word)] == c["mission"][info_c["mission"].split().index(word)]
+        )

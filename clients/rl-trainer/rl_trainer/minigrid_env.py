@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import zlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,6 +25,26 @@ from hintrl_schemas.domains.minigrid import ACTIONS
 
 MISSION_TOKENS = 32
 """Mission length in words for the "+Text" observation; longer missions are cut."""
+
+# BabyAI's mission grammar (minigrid.envs.babyai.core.verifier), colours and object types.
+_BABYAI_WORDS = (  # noqa: SIM905 - a sentence of words reads better than 33 list items
+    "go to the a pick up open put next and then after you your on left right in front of "
+    "behind door key ball box goal object red green blue purple yellow grey"
+).split()
+_WORD_IDS = {word: i + 1 for i, word in enumerate(_BABYAI_WORDS)}
+
+
+def word_id(word: str) -> int:
+    """A word's id in 1..255: fixed for BabyAI's words, a stable hash for any other.
+
+    >>> word_id("go"), word_id("key") == word_id("key")
+    (1, True)
+    """
+    known = _WORD_IDS.get(word)
+    if known is not None:
+        return known
+    free = 255 - len(_WORD_IDS)
+    return len(_WORD_IDS) + 1 + zlib.crc32(word.encode()) % free
 
 
 class QuietReset(gym.Wrapper[Any, Any, Any, Any]):
@@ -37,7 +58,8 @@ class QuietReset(gym.Wrapper[Any, Any, Any, Any]):
 class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
     """Image and direction, plus the mission as word ids when asked (the thesis's "+Text").
 
-    The vocabulary grows as missions are seen; BabyAI's are short and from a small grammar.
+    The ids are the same in every env and process: BabyAI's words (a small grammar) have
+    fixed ids, any other word a stable hash into the ids left.
     """
 
     def __init__(self, env: gym.Env[Any, Any], *, mission: bool) -> None:
@@ -52,7 +74,6 @@ class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
             fields["mission"] = spaces.Box(0, 255, (MISSION_TOKENS,), dtype=np.int64)
         self.observation_space = spaces.Dict(fields)
         self._mission = mission
-        self._vocab: dict[str, int] = {}
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         out = {"image": observation["image"], "direction": observation["direction"]}
@@ -60,7 +81,7 @@ class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
             ids = np.zeros(MISSION_TOKENS, dtype=np.int64)
             words = str(observation["mission"]).lower().replace(",", "").split()
             for i, word in enumerate(words[:MISSION_TOKENS]):
-                ids[i] = self._vocab.setdefault(word, min(len(self._vocab) + 1, 255))
+                ids[i] = word_id(word)
             out["mission"] = ids
         return out
 

@@ -182,7 +182,7 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         "MultiInputPolicy",
         venv,
         buffer_size=100_000,
-        learning_starts=1_000,
+        learning_starts=min(1_000, args.frames // 10),  # short runs update too
         train_freq=4,
         target_update_interval=1_000,
         exploration_fraction=0.3,
