@@ -46,6 +46,15 @@ def test_each_local_hint_source_trains(tmp_path: Path, hints: str) -> None:
         assert result.summary["hint_available"] == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("algo", ["ppo", "reinforce"])
+def test_the_text_variant_trains_with_the_mission_in_the_observation(
+    tmp_path: Path, algo: str
+) -> None:
+    [result] = train(short(tmp_path, algo=algo, hints="oracle", mission_tokens=True))
+    assert result.summary["method"] == "oracle f=1 +text"
+    assert result.summary["episodes"] > 0
+
+
 def test_llm_hints_come_from_a_local_server_started_and_stopped_for_the_run(
     tmp_path: Path,
 ) -> None:
