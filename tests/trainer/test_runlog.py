@@ -12,11 +12,18 @@ def episodes(successes: list[bool]) -> list[Episode]:
 
 
 def test_frames_to_threshold_are_where_the_rolling_success_first_reaches_it() -> None:
-    # 10 failures, then only successes: the rolling mean over the last 100 (fewer at first)
-    # passes 25% at episode 14 (4/14), 50% at 20, 75% at 40, 90% at 100.
-    summary = summarize(episodes([False] * 10 + [True] * 190))
-    assert summary["frames_to_success"] == {"25": 140, "50": 200, "75": 400, "90": 1000}
+    # 100 failures, then only successes: the last 100 episodes' success passes 25% at
+    # episode 125, 50% at 150, 75% at 175 and 90% at 190.
+    summary = summarize(episodes([False] * 100 + [True] * 100))
+    assert summary["frames_to_success"] == {"25": 1250, "50": 1500, "75": 1750, "90": 1900}
     assert summary["final_success"] == 1.0
+
+
+def test_thresholds_wait_for_a_full_window() -> None:
+    # Early luck (5 of the first 10) crosses 50% over a short window, but not over 100.
+    summary = summarize(episodes([True] * 5 + [False] * 145))
+    assert summary["frames_to_success"]["50"] is None
+    assert summary["frames_to_success"]["25"] is None
 
 
 def test_thresholds_never_reached_are_null() -> None:

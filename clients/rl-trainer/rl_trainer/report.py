@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from rl_trainer.runlog import THRESHOLDS, read_episodes, rolling_success
+from rl_trainer.runlog import THRESHOLDS, read_episodes, rolling_success, summarize
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,10 @@ class Group:
 def load_groups(runs_dir: Path) -> list[Group]:
     found: dict[tuple[str, str, str], list[tuple[Path, dict[str, Any]]]] = {}
     for path in sorted(runs_dir.rglob("summary.json")):
+        # Success figures are recomputed from the episodes, so that runs summarised by an
+        # older version still compare.
         summary = json.loads(path.read_text())
+        summary |= summarize(read_episodes(path.parent / "episodes.csv"))
         key = (summary["env"], summary["algo"], summary["method"])
         found.setdefault(key, []).append((path.parent, summary))
     return [

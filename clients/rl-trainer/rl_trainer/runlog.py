@@ -1,8 +1,10 @@
 """A run's record: one CSV row per finished episode, and the summary computed from them.
 
-The summary's success figures are over a rolling window of the last 100 episodes (fewer
-at the start, but never fewer than ``MIN_EPISODES``): the final rolling success, and the
-frames at which it first reached 25, 50, 75 and 90% (null when it never did).
+The summary's success figures are over a rolling window of the last 100 episodes: the final
+rolling success (over fewer when the run had fewer, but at least ``MIN_EPISODES``), and the
+frames at which the full window's success first reached 25, 50, 75 and 90% (null when it
+never did). Thresholds wait for a full window: over the first few episodes luck alone
+crosses them.
 """
 
 from __future__ import annotations
@@ -98,10 +100,11 @@ def rolling_success(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray
 
 def summarize(episodes: Sequence[Episode]) -> dict[str, Any]:
     frames, rolling = rolling_success(episodes)
+    full = slice(WINDOW - MIN_EPISODES, None)  # from the 100th episode on
     to_threshold: dict[str, int | None] = {}
     for t in THRESHOLDS:
-        reached = np.nonzero(rolling >= t)[0]
-        to_threshold[f"{round(t * 100)}"] = int(frames[reached[0]]) if len(reached) else None
+        reached = np.nonzero(rolling[full] >= t)[0]
+        to_threshold[f"{round(t * 100)}"] = int(frames[full][reached[0]]) if len(reached) else None
     available = [e.hint_available for e in episodes if e.hint_available is not None]
     followed = [e.hint_followed for e in episodes if e.hint_followed is not None]
     return {
