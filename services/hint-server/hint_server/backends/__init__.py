@@ -22,15 +22,7 @@ def build_backend(settings: Settings) -> Backend:
     if settings.backend is BackendName.transformers:
         from hint_server.backends.transformers import TransformersBackend
 
-        return TransformersBackend(
-            model=settings.model,
-            cache_dir=settings.model_cache_dir,
-            dtype=settings.torch_dtype,
-            device=settings.torch_device,
-            threads=settings.torch_threads,
-            cot_max_tokens=settings.cot_max_tokens,
-            prefix_reuse=settings.prefix_reuse,
-        )
+        return TransformersBackend.from_settings(settings)
     if settings.backend is BackendName.openai:
         from hint_server.backends.openai import OpenAIBackend
 

@@ -33,6 +33,7 @@ from hint_server.backends.base import BackendAnswer, BackendRequest
 from hint_server.backends.model_store import converted_folder, resolve
 from hint_server.domains import server_domain
 from hint_server.prompts import ANSWER_LEAD
+from hint_server.settings import Settings
 from hintrl_schemas import HintSource, Prompting
 
 if TYPE_CHECKING:
@@ -80,6 +81,18 @@ class TransformersBackend:
         self._prefixes: LRUCache[str, tuple[int, Any]] = LRUCache(maxsize=32)
         self._model: Any = None
         self._tokenizer: Any = None
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> TransformersBackend:
+        return cls(
+            model=settings.model,
+            cache_dir=settings.model_cache_dir,
+            dtype=settings.torch_dtype,
+            device=settings.torch_device,
+            threads=settings.torch_threads,
+            cot_max_tokens=settings.cot_max_tokens,
+            prefix_reuse=settings.prefix_reuse,
+        )
 
     @property
     def decoding(self) -> Mapping[str, Any]:
