@@ -31,10 +31,10 @@ from cachetools import LRUCache
 
 from hint_server.backends.base import BackendAnswer, BackendRequest
 from hint_server.backends.model_store import converted_folder, resolve
-from hint_server.domains import server_domain
-from hint_server.prompts import ANSWER_LEAD
+from hint_server.domains import SERVER_DOMAINS, server_domain
+from hint_server.prompts import ANSWER_LEAD, render
 from hint_server.settings import Settings
-from hintrl_schemas import HintSource, Prompting
+from hintrl_schemas import DOMAINS, HintSource, Prompting
 
 if TYPE_CHECKING:
     import torch
@@ -105,7 +105,16 @@ class TransformersBackend:
 
     async def start(self) -> None:
         await asyncio.to_thread(self._load)
+        await asyncio.to_thread(self._warm_up)
         self._ready = True
+
+    def _warm_up(self) -> None:
+        # The first call pays for the default prompt prefix's KV cache and torch's first
+        # kernels (about a second here): pay it before /readyz says ready.
+        for name, domain in SERVER_DOMAINS.items():
+            spec = DOMAINS[name]
+            for example in domain.examples()[:1]:
+                self.answer([BackendRequest(example, spec, render(spec, example))])
 
     async def close(self) -> None:
         self._ready = False
