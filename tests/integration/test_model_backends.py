@@ -15,7 +15,7 @@ import pytest
 from pydantic import TypeAdapter
 
 from hint_server.backends.base import BackendRequest
-from hint_server.backends.model_store import resolve
+from hint_server.backends.model_store import converted_folder, resolve
 from hint_server.backends.transformers import TransformersBackend
 from hint_server.prompts import render
 from hint_server.settings import AnswerConstraint, BackendName, Settings
@@ -145,3 +145,19 @@ async def test_the_openai_backend_gets_hints_from_llama_cpp(
     if constraint is AnswerConstraint.grammar:
         assert invalid == 0  # the grammar admits nothing else
     assert f"hintrl_invalid_outputs_total {float(invalid)}" in metrics
+
+
+async def test_a_local_hugging_face_folder_replaces_the_embedded_model(
+    gemma: TransformersBackend,
+) -> None:
+    folder = converted_folder(resolve(None), CACHE_DIR)  # the conversion is such a folder
+    local = TransformersBackend(model=str(folder), cache_dir=CACHE_DIR)
+    assert local.model_id != gemma.model_id
+    assert local.model_id.startswith(folder.name)
+    await local.start()
+    try:
+        batch = backend_requests(distinct_requests(2))
+        ours, embedded = await local.propose(batch), await gemma.propose(batch)
+        assert [a.text for a in ours] == [a.text for a in embedded]  # the same weights
+    finally:
+        await local.close()
