@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+from rl_trainer.local_server import local_hint_server
 from rl_trainer.report import report
 from rl_trainer.sweep import SweepConfigError, load_runs, sweep
-from rl_trainer.train import TrainArgs, train
+from rl_trainer.train import TrainArgs, run_one, train
 
 pytestmark = pytest.mark.slow
 
@@ -37,9 +39,20 @@ def test_each_algorithm_trains_with_oracle_hints(tmp_path: Path, algo: str) -> N
     assert any((run / "tb").rglob("events.out.tfevents.*"))
 
 
-@pytest.mark.parametrize("hints", ["none", "random", "noisy"])
-def test_each_local_hint_source_trains(tmp_path: Path, hints: str) -> None:
-    [result] = train(short(tmp_path, hints=hints))
+@pytest.fixture(scope="module")
+def mock_server() -> Iterator[str]:
+    with local_hint_server(["--backend", "mock"]) as url:
+        yield url
+
+
+@pytest.mark.parametrize("hints", ["none", "oracle", "random", "noisy", "llm"])
+@pytest.mark.parametrize("algo", ["ppo", "a2c", "dqn", "reinforce"])
+def test_every_algorithm_trains_with_every_hint_source(
+    tmp_path: Path, mock_server: str, algo: str, hints: str
+) -> None:
+    args = short(tmp_path, algo=algo, hints=hints)
+    result = run_one(args, 0, mock_server if hints == "llm" else None)
+    assert result.summary["episodes"] > 0
     if hints == "none":
         assert result.summary["hint_available"] is None
     else:
