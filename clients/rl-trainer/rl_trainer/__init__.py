@@ -1,1 +1,1 @@
-"""The hintrl RL trainer (skeleton: the trainer issue fills it in)."""
+"""The hintrl RL trainer: envs, hint sources, the hint wrapper, algorithms and the CLI."""

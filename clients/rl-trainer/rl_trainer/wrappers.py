@@ -82,7 +82,6 @@ class HintObservation(VecEnvWrapper):
         self._last: list[int | None] = [None] * n
         self._episode = np.zeros((n, 3), dtype=np.int64)  # steps, under a hint, followed
         self._actions: np.ndarray | None = None
-        self.queries = 0
 
     # VecEnv ----------------------------------------------------------------------------------
 
@@ -166,7 +165,6 @@ class HintObservation(VecEnvWrapper):
             )
             for i in due
         ]
-        self.queries += 1
         try:
             hints = self.provider.hints(queries)
         except Exception:
