@@ -232,3 +232,61 @@ async def test_openapi_documents_the_bodies_with_examples(make_client: Any) -> N
     body = spec["paths"]["/v1/hints"]["post"]["requestBody"]["content"]["application/json"]
     assert body["example"]["requests"][0]["domain"] == "minigrid"
     assert "422" in spec["paths"]["/v1/hints"]["post"]["responses"]
+
+
+async def test_client_ids_label_metrics_and_log_lines(
+    make_client: Any, caplog: pytest.LogCaptureFixture
+) -> None:
+    backend = RecordingBackend(answers={0: "I would rather dance"})
+    async with make_client(backend=backend) as client:
+        a = await client.post(
+            "/v1/hints",
+            json={"requests": distinct_requests(3)},
+            headers={"x-client-id": "trainer-a"},
+        )
+        backend.answers = {}
+        b = await client.post("/v1/hint", json=minigrid_request(), headers={"X-Client-Id": "b"})
+        anonymous = await client.post("/v1/hint", json=distinct_requests(5)[4])
+        text = (await client.get("/metrics")).text
+    assert a.status_code == b.status_code == anonymous.status_code == 200
+    assert 'hintrl_client_hints_total{client="trainer-a",source="mock"} 2.0' in text
+    assert 'hintrl_client_hints_total{client="trainer-a",source="fallback"} 1.0' in text
+    assert 'hintrl_client_hints_total{client="b",source="mock"} 1.0' in text
+    assert 'hintrl_client_hints_total{client="anonymous",source="mock"} 1.0' in text
+    (invalid,) = [r for r in caplog.records if "not an allowed action" in r.getMessage()]
+    assert getattr(invalid, "client_id", None) == "trainer-a"
+
+
+@pytest.mark.parametrize(
+    "client_id", [b"", b"-starts-with-a-dash", b"has space", b"x" * 65, "é".encode()]
+)
+async def test_a_malformed_client_id_gets_422(make_client: Any, client_id: bytes) -> None:
+    async with make_client() as client:
+        response = await client.post(
+            "/v1/hint", json=minigrid_request(), headers={"x-client-id": client_id}
+        )
+    error = assert_envelope(response, 422, "invalid_request")
+    assert error["param"] == "header.x-client-id"
+
+
+def test_made_up_client_ids_cannot_grow_the_metrics_without_bound() -> None:
+    from hint_server.metrics import OTHER_CLIENTS, ClientLabels
+
+    labels = ClientLabels(max_clients=2)
+    assert [labels(c) for c in ("a", "b", "c", "a", "d")] == ["a", "b", OTHER_CLIENTS, "a", "other"]
+
+
+def test_log_lines_inside_a_request_carry_its_client_id() -> None:
+    import logging
+
+    from hint_server.logs import ClientIdFilter, client_id_var
+
+    record = logging.LogRecord("x", logging.INFO, __file__, 1, "hello", None, None)
+    ClientIdFilter().filter(record)
+    assert not hasattr(record, "client_id")
+    token = client_id_var.set("trainer-7")
+    try:
+        ClientIdFilter().filter(record)
+    finally:
+        client_id_var.reset(token)
+    assert record.client_id == "trainer-7"  # type: ignore[attr-defined]

@@ -102,3 +102,34 @@ async def test_stop_fails_what_cannot_finish_in_time() -> None:
     futures = [b.submit(i) for i in range(3)]
     await b.stop(0.01)
     assert all(isinstance(f.exception(), BatcherClosed) for f in futures)
+
+
+async def test_lanes_take_turns_so_a_backlog_does_not_delay_a_newcomer() -> None:
+    gate = asyncio.Event()
+    process = Doubler(gate)
+    b = batcher(process, max_batch_size=4, max_wait_s=0)
+    flood = [b.submit(i, lane="flood") for i in range(100)]
+    await process.called.wait()  # the first batch (flood only) holds the one slot
+    few = [b.submit(1000 + i, lane="few") for i in range(3)]
+    gate.set()
+    await asyncio.gather(*flood, *few)
+    # The second batch already alternates: the newcomer waited one batch, not 24.
+    assert process.calls[1] == [4, 1000, 5, 1001]
+    assert process.calls[2] == [6, 1002, 7, 8]
+    assert sorted(i for call in process.calls for i in call) == [*range(100), 1000, 1001, 1002]
+    await b.stop(1)
+
+
+async def test_one_lane_cannot_take_more_than_its_share() -> None:
+    gate = asyncio.Event()
+    b = batcher(Doubler(gate), max_queue=10, max_per_lane=4)
+    mine = [b.submit(i, lane="a") for i in range(4)]
+    assert b.free("a") == 0
+    with pytest.raises(QueueFull, match="'a'"):
+        b.submit(99, lane="a")
+    theirs = [b.submit(i, lane="b") for i in range(4)]
+    assert b.lane_depth("b") == 4 and b.depth == 8
+    gate.set()
+    await asyncio.gather(*mine, *theirs)
+    assert b.free("a") == 4 and b.lane_depth("a") == 0
+    await b.stop(1)

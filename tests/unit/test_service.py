@@ -184,3 +184,29 @@ async def test_while_the_model_loads_hits_are_served_and_misses_do_not_queue(
     await service.backend_started()
     (served,) = await service.hints(models(distinct_requests(2))[1:])
     assert served.source is HintSource.mock
+
+
+async def test_a_flooding_client_is_shed_alone_and_cannot_starve_another(
+    make_service: object,
+) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    service: HintService = await make_service(  # type: ignore[operator]
+        backend, max_batch_size=4, max_queue=64, max_queue_per_client=40
+    )
+    states = models(distinct_requests(60))
+    flood = asyncio.ensure_future(service.hints(states[:40], "flood"))
+    await backend.started.wait()
+    with pytest.raises(Overloaded, match="client 'flood' has 40 prompts queued"):
+        await service.hints(states[40:41], "flood")
+    victim = asyncio.ensure_future(service.hints(states[50:52], "victim"))
+    await asyncio.sleep(0)
+    gate.set()
+    assert all(h.source is HintSource.mock for h in await victim)
+    # The victim's two prompts ran in the second batch, not behind the flood's 40.
+    in_batch = [[states.index(r.request) for r in batch] for batch in backend.batches]
+    assert in_batch[1] == [4, 50, 5, 51]
+    assert len(await flood) == 40
+    assert counter(service, "hintrl_client_shed_requests_total", client="flood") == 1
+    assert counter(service, "hintrl_client_hints_total", client="victim", source="mock") == 2
+    assert counter(service, "hintrl_client_hints_total", client="flood", source="mock") == 40

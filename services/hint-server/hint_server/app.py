@@ -43,6 +43,7 @@ def service_config(settings: Settings) -> ServiceConfig:
         max_wait_s=settings.max_wait_ms / 1000,
         max_concurrent_batches=settings.max_concurrent_batches,
         max_queue=settings.max_queue,
+        max_queue_per_client=settings.max_queue_per_client,
         default_deadline_ms=settings.default_deadline_ms,
         ttl_s=settings.cache_ttl_s,
         ttl_jitter=settings.cache_ttl_jitter,
@@ -57,7 +58,7 @@ def create_app(
 ) -> FastAPI:
     """The app for ``settings``; tests may hand in their own backend or cache."""
     settings = settings or Settings()
-    metrics = Metrics()
+    metrics = Metrics(max_client_labels=settings.max_client_labels)
     service = HintService(
         backend or build_backend(settings),
         cache or build_cache(settings, metrics),

@@ -3,8 +3,22 @@
 from __future__ import annotations
 
 import logging.config
+from contextvars import ContextVar
 
 from pythonjsonlogger.core import RESERVED_ATTRS
+
+client_id_var: ContextVar[str | None] = ContextVar("client_id", default=None)
+"""The calling client's id, set per request, so that every log line of it names the client."""
+
+
+class ClientIdFilter(logging.Filter):
+    """Adds ``client_id`` to records logged while a request is handled (unless given)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        client_id = client_id_var.get()
+        if client_id is not None and not hasattr(record, "client_id"):
+            record.client_id = client_id
+        return True
 
 
 def configure_logging(level: str, *, access_log: bool = False) -> None:
@@ -21,8 +35,13 @@ def configure_logging(level: str, *, access_log: bool = False) -> None:
                     "reserved_attrs": [*RESERVED_ATTRS, "color_message"],
                 }
             },
+            "filters": {"client_id": {"()": ClientIdFilter}},
             "handlers": {
-                "stderr": {"class": "logging.StreamHandler", "formatter": "json"},
+                "stderr": {
+                    "class": "logging.StreamHandler",
+                    "formatter": "json",
+                    "filters": ["client_id"],
+                },
             },
             "root": {"handlers": ["stderr"], "level": level.upper()},
             "loggers": {

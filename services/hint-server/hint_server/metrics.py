@@ -11,9 +11,32 @@ _LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 
 _BATCH_BUCKETS = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 
 
+OTHER_CLIENTS = "other"
+
+
+class ClientLabels:
+    """The label a client id gets: its own for the first ``max_clients`` ids seen, else
+    ``other``, so that a stream of made-up ids cannot grow the metrics without bound."""
+
+    def __init__(self, max_clients: int) -> None:
+        self.max_clients = max_clients
+        self._known: set[str] = set()
+
+    def __call__(self, client: str) -> str:
+        if client in self._known:
+            return client
+        if len(self._known) < self.max_clients:
+            self._known.add(client)
+            return client
+        return OTHER_CLIENTS
+
+
 class Metrics:
-    def __init__(self, registry: CollectorRegistry | None = None) -> None:
+    def __init__(
+        self, registry: CollectorRegistry | None = None, *, max_client_labels: int = 64
+    ) -> None:
         self.registry = registry or CollectorRegistry()
+        self.client_label = ClientLabels(max_client_labels)
         r = self.registry
         self.requests = Counter(
             "hintrl_http_requests",
@@ -77,5 +100,17 @@ class Metrics:
         self.shed = Counter(
             "hintrl_shed_requests",
             "Requests refused with 503 because the queue was full.",
+            registry=r,
+        )
+        self.client_hints = Counter(
+            "hintrl_client_hints",
+            "Hints answered, by client (the X-Client-Id header) and source.",
+            ["client", "source"],
+            registry=r,
+        )
+        self.client_shed = Counter(
+            "hintrl_client_shed_requests",
+            "Requests refused with 503, by client: the queue or the client's share was full.",
+            ["client"],
             registry=r,
         )

@@ -11,14 +11,15 @@ from typing import Annotated, Any
 
 import msgspec
 import orjson
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Depends, Header, Request
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import TypeAdapter
 from starlette.responses import Response
 
 from hint_server.errors import APIError, validation_error
+from hint_server.logs import client_id_var
 from hint_server.metrics import Metrics
-from hint_server.service import HintService, InvalidRequest
+from hint_server.service import ANONYMOUS, HintService, InvalidRequest
 from hintrl_schemas import (
     DOMAINS,
     ErrorResponse,
@@ -78,8 +79,25 @@ async def get_metrics(request: Request) -> Metrics:
     return metrics
 
 
+async def get_client_id(
+    x_client_id: Annotated[
+        str | None,
+        Header(
+            description="Who is asking (e.g. a trainer's run name): its share of the queue, "
+            "its metrics label and its log lines. Unset: anonymous.",
+            max_length=64,
+            pattern=r"^[A-Za-z0-9][A-Za-z0-9._:@/-]*$",
+        ),
+    ] = None,
+) -> str:
+    client_id = x_client_id or ANONYMOUS
+    client_id_var.set(client_id)
+    return client_id
+
+
 ServiceDep = Annotated[HintService, Depends(get_service)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+ClientDep = Annotated[str, Depends(get_client_id)]
 
 
 def decode_batch(body: bytes) -> list[WireRequestBase]:
@@ -111,10 +129,10 @@ router = APIRouter()
     openapi_extra=json_body("HintBatchRequest", {"requests": [EXAMPLE_REQUEST]}),
     summary="Hints for a batch of states, answered in order",
 )
-async def create_hints(request: Request, service: ServiceDep) -> Response:
+async def create_hints(request: Request, service: ServiceDep, client: ClientDep) -> Response:
     requests = decode_batch(await request.body())
     try:
-        hints = await service.hints(requests)
+        hints = await service.hints(requests, client)
     except InvalidRequest as exc:
         raise validation_error(exc.error.errors(), prefix=("requests", exc.index)) from None
     return _json(_batch_response.dump_json(HintBatchResponse.model_construct(hints=hints)))
@@ -127,10 +145,10 @@ async def create_hints(request: Request, service: ServiceDep) -> Response:
     openapi_extra=json_body("HintRequest", EXAMPLE_REQUEST),
     summary="A hint for one state",
 )
-async def create_hint(request: Request, service: ServiceDep) -> Response:
+async def create_hint(request: Request, service: ServiceDep, client: ClientDep) -> Response:
     hint_request = decode_single(await request.body())
     try:
-        (hint,) = await service.hints([hint_request])
+        (hint,) = await service.hints([hint_request], client)
     except InvalidRequest as exc:
         raise validation_error(exc.error.errors()) from None
     return _json(_hint.dump_json(hint))

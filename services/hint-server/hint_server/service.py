@@ -34,6 +34,9 @@ from hintrl_schemas.wire import WireRequestBase
 
 log = logging.getLogger(__name__)
 
+ANONYMOUS = "anonymous"
+"""The client id of requests that send no ``X-Client-Id``; they share one lane."""
+
 Outcome = Proposal | UnavailableReason
 
 _SPEC_BY_WIRE = {spec.wire_model: spec for spec in DOMAINS.values()}
@@ -64,6 +67,7 @@ class ServiceConfig:
     max_wait_s: float
     max_concurrent_batches: int
     max_queue: int
+    max_queue_per_client: int
     default_deadline_ms: int
     ttl_s: float
     ttl_jitter: float
@@ -90,6 +94,7 @@ class _Computation:
     key: str
     spec: DomainSpec
     model: HintRequestBase
+    client: str
 
 
 def _encode(proposal: Proposal) -> bytes:
@@ -131,6 +136,7 @@ class HintService:
             max_wait_s=config.max_wait_s,
             max_queue=config.max_queue,
             max_concurrent=config.max_concurrent_batches,
+            max_per_lane=config.max_queue_per_client,
             on_depth=metrics.queue_depth.set,
         )
         self._inflight: dict[str, asyncio.Future[Outcome]] = {}
@@ -188,11 +194,18 @@ class HintService:
     def prompt_for(self, request: HintRequestBase) -> tuple[RenderedPrompt, str]:
         return render(DOMAINS[request.domain], request), self.key_for(request)
 
-    async def hints(self, requests: Sequence[WireRequestBase | HintRequestBase]) -> list[Hint]:
+    async def hints(
+        self,
+        requests: Sequence[WireRequestBase | HintRequestBase],
+        client: str = ANONYMOUS,
+    ) -> list[Hint]:
         """One hint per request, in order; pydantic requests are accepted for in-process use.
 
-        Raises ``InvalidRequest`` when a state that missed the cache fails validation, and
-        ``Overloaded`` when the queue cannot take the misses; neither leaves work behind.
+        ``client`` names the caller: its misses queue in its own lane, served in turn with
+        the other clients' and capped at ``max_queue_per_client``. Raises ``InvalidRequest``
+        when a state that missed the cache fails validation, and ``Overloaded`` when the
+        queue (or the client's share of it) cannot take the misses; neither leaves work
+        behind.
         """
         started = time.perf_counter()
         lookups = [self._lookup(i, request) for i, request in enumerate(requests)]
@@ -203,10 +216,10 @@ class HintService:
         self.metrics.cache.labels("miss").inc(len(unique) - hits)
 
         misses = [lookup for lookup in lookups if cached[lookup.key] is None]
-        new = self._validate(misses)
+        new = self._validate(misses, client)
         # While the model loads, hits are served; misses answer at once instead of queueing.
         ready = self.backend.ready
-        futures = self._join_or_start(misses, new) if misses and ready else {}
+        futures = self._join_or_start(misses, new, client) if misses and ready else {}
         in_time = await self._wait(misses, futures, started) if futures else {}
 
         hints = []
@@ -219,13 +232,15 @@ class HintService:
                 hints.append(Hint.neutral(UnavailableReason.not_ready, latency_ms))
             else:
                 hints.append(self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms))
-        self._count(hints)
+        self._count(hints, client)
         return hints
 
-    def _count(self, hints: list[Hint]) -> None:
+    def _count(self, hints: list[Hint], client: str) -> None:
         # One increment per label, not per hint: labels() is the costly part.
+        label = self.metrics.client_label(client)
         for source, n in Counter(h.source for h in hints).items():
             self.metrics.hints.labels(source.value).inc(n)
+            self.metrics.client_hints.labels(label, source.value).inc(n)
         for reason, n in Counter(h.reason for h in hints if h.reason is not None).items():
             self.metrics.fallbacks.labels(reason.value).inc(n)
 
@@ -234,7 +249,7 @@ class HintService:
         deadline_ms = wire.deadline_ms or self.config.default_deadline_ms
         return _Lookup(index, self.key_for(wire), _SPEC_BY_WIRE[type(wire)], wire, deadline_ms)
 
-    def _validate(self, misses: list[_Lookup]) -> dict[str, _Computation]:
+    def _validate(self, misses: list[_Lookup], client: str) -> dict[str, _Computation]:
         """Full validation of each state that no computation in flight already covers."""
         new: dict[str, _Computation] = {}
         for lookup in misses:
@@ -246,22 +261,19 @@ class HintService:
                 )
             except ValidationError as exc:
                 raise InvalidRequest(lookup.index, exc) from None
-            new[lookup.key] = _Computation(lookup.key, lookup.spec, model)
+            new[lookup.key] = _Computation(lookup.key, lookup.spec, model, client)
         return new
 
     def _join_or_start(
-        self, misses: list[_Lookup], new: dict[str, _Computation]
+        self, misses: list[_Lookup], new: dict[str, _Computation], client: str
     ) -> dict[str, asyncio.Future[Outcome]]:
-        if len(new) > self._batcher.free():
+        if len(new) > self._batcher.free(client):
             self.metrics.shed.inc()
-            raise Overloaded(
-                f"{self._batcher.depth} prompts queued, this request adds {len(new)} "
-                f"(max_queue={self._batcher.max_queue})",
-                retry_after_s=1.0,
-            )
+            self.metrics.client_shed.labels(self.metrics.client_label(client)).inc()
+            raise Overloaded(self._overload_message(len(new), client), retry_after_s=1.0)
         for computation in new.values():
             try:
-                future = self._batcher.submit(computation)
+                future = self._batcher.submit(computation, lane=client)
             except BatcherClosed as exc:
                 raise Overloaded("the server is shutting down", retry_after_s=1.0) from exc
             self._inflight[computation.key] = future
@@ -269,6 +281,16 @@ class HintService:
         futures = {lookup.key: self._inflight[lookup.key] for lookup in misses}
         self.metrics.singleflight.inc(len(futures) - len(new))
         return futures
+
+    def _overload_message(self, adds: int, client: str) -> str:
+        mine, total = self._batcher.lane_depth(client), self._batcher.depth
+        if self._batcher.max_queue - total >= adds:
+            return (
+                f"client {client!r} has {mine} prompts queued, this request adds {adds} "
+                f"(max_queue_per_client={self._batcher.max_per_lane})"
+            )
+        limit = self._batcher.max_queue
+        return f"{total} prompts queued, this request adds {adds} (max_queue={limit})"
 
     def _finished(self, key: str) -> Callable[[asyncio.Future[Outcome]], None]:
         def done(future: asyncio.Future[Outcome]) -> None:
@@ -344,7 +366,10 @@ class HintService:
         for computation, answer in zip(computations, answers, strict=True):
             if answer.error is not None:
                 self.metrics.backend_errors.inc()
-                log.warning("backend prompt failed", extra={"error": answer.error[:200]})
+                log.warning(
+                    "backend prompt failed",
+                    extra={"error": answer.error[:200], "client_id": computation.client},
+                )
                 outcomes.append(UnavailableReason.backend_error)
                 continue
             proposal = parse_answer(computation.spec, computation.model, answer)
@@ -352,7 +377,11 @@ class HintService:
                 self.metrics.invalid_outputs.inc()
                 log.warning(
                     "backend answer is not an allowed action",
-                    extra={"domain": computation.spec.name, "answer": answer.text[:200]},
+                    extra={
+                        "domain": computation.spec.name,
+                        "answer": answer.text[:200],
+                        "client_id": computation.client,
+                    },
                 )
                 outcomes.append(UnavailableReason.invalid_output)
                 continue

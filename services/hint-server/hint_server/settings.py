@@ -125,6 +125,15 @@ class Settings(BaseSettings):
     max_queue: int = Field(
         default=4096, ge=1, description="Prompts waiting or running; beyond it the server sheds."
     )
+    max_queue_per_client: int = Field(
+        default=1024,
+        ge=1,
+        description="Prompts one client (X-Client-Id) may have queued; beyond it that client "
+        "alone is shed, so one trainer's flood leaves room for the others.",
+    )
+    max_client_labels: int = Field(
+        default=64, ge=1, description="Client ids with their own metrics label; later: other."
+    )
     default_deadline_ms: int = Field(default=1000, ge=1, le=60_000)
 
     # Cache
