@@ -128,8 +128,10 @@ async def test_one_lane_cannot_take_more_than_its_share() -> None:
     with pytest.raises(QueueFull, match="'a'"):
         b.submit(99, lane="a")
     theirs = [b.submit(i, lane="b") for i in range(4)]
-    assert b.lane_depth("b") == 4 and b.depth == 8
+    assert b.lane_depth("b") == 4
+    assert b.depth == 8
     gate.set()
     await asyncio.gather(*mine, *theirs)
-    assert b.free("a") == 4 and b.lane_depth("a") == 0
+    assert b.free("a") == 4
+    assert b.lane_depth("a") == 0
     await b.stop(1)

@@ -204,7 +204,8 @@ async def test_a_flooding_client_is_shed_alone_and_cannot_starve_another(
     gate.set()
     assert all(h.source is HintSource.mock for h in await victim)
     # The victim's two prompts ran in the second batch, not behind the flood's 40.
-    in_batch = [[states.index(r.request) for r in batch] for batch in backend.batches]
+    order: list[object] = list(states)
+    in_batch = [[order.index(r.request) for r in batch] for batch in backend.batches]
     assert in_batch[1] == [4, 50, 5, 51]
     assert len(await flood) == 40
     assert counter(service, "hintrl_client_shed_requests_total", client="flood") == 1

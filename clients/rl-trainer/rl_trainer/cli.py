@@ -18,6 +18,16 @@ class SweepArgs:
     """Run a grid of env × method × seed from a YAML config (finished runs are skipped)."""
 
     config: tyro.conf.Positional[Path]
+    server: str | None = None
+    """Hint server URL for the LLM runs; overrides the config's ``server``."""
+    out: Path | None = None
+    """Where the runs go; overrides the config's ``out`` (one per trainer replica)."""
+    client_id: str | None = None
+    """Sent as X-Client-Id by every run; overrides the config's ``client_id``."""
+
+    def overrides(self) -> dict[str, object]:
+        given = {"server": self.server, "out": self.out, "client_id": self.client_id}
+        return {k: v for k, v in given.items() if v is not None}
 
 
 @dataclass
@@ -44,7 +54,7 @@ def main() -> None:
         from rl_trainer.report import report
         from rl_trainer.sweep import sweep
 
-        runs = sweep(command.config)
+        runs = sweep(command.config, **command.overrides())
         print(report(runs[0].parents[2]) if runs else "no runs")
     else:
         from rl_trainer.report import report

@@ -37,8 +37,16 @@ class ClientStats:
     """Failed calls, by what went wrong."""
     fallbacks: Counter[str] = field(default_factory=Counter)
     """Neutral hints handed out, by reason (server-side ones included)."""
+    sources: Counter[str] = field(default_factory=Counter)
+    """Hints the server answered, by source (cache, model, mock, fallback)."""
     latency_ms: list[float] = field(default_factory=list)
     """Wall time of each call that reached the server."""
+
+    @property
+    def cache_hit_rate(self) -> float:
+        """The share of the server's answers that came from its cache."""
+        answered = sum(self.sources.values())
+        return self.sources["cache"] / answered if answered else 0.0
 
 
 class HintClient:
@@ -101,6 +109,7 @@ class HintClient:
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
         self.stats.hints += len(hints)
         for hint in hints:
+            self.stats.sources[hint.source.value] += 1
             if hint.reason is not None:
                 self.stats.fallbacks[hint.reason.value] += 1
         return hints

@@ -33,10 +33,13 @@ def _check(keys: set[str], where: str) -> None:
         raise SweepConfigError(f"{where}: unknown settings {sorted(unknown)}")
 
 
-def load_runs(path: Path) -> tuple[list[tuple[TrainArgs, int]], int]:
-    """Every (args, seed) of the grid, and how many processes to use."""
+def load_runs(path: Path, **overrides: Any) -> tuple[list[tuple[TrainArgs, int]], int]:
+    """Every (args, seed) of the grid, and how many processes to use.
+
+    ``overrides`` (``TrainArgs`` fields) replace the config's shared settings.
+    """
     config: dict[str, Any] = yaml.safe_load(path.read_text()) or {}
-    shared = {k: v for k, v in config.items() if k not in _SWEEP_KEYS}
+    shared = {k: v for k, v in config.items() if k not in _SWEEP_KEYS} | overrides
     _check(set(shared), str(path))
     if "out" in shared:
         shared["out"] = Path(shared["out"])
@@ -56,8 +59,8 @@ def _run(args: TrainArgs, seed: int, server_url: str | None) -> str:
     return str(run_one(args, seed, server_url).run_dir)
 
 
-def sweep(path: Path) -> list[Path]:
-    runs, processes = load_runs(path)
+def sweep(path: Path, **overrides: Any) -> list[Path]:
+    runs, processes = load_runs(path, **overrides)
     todo = [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
     needs_server = [a for a, _ in todo if a.hints == "llm"]

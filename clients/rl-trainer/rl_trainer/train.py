@@ -249,8 +249,11 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
         summary["client"] = {
             "calls": stats.calls,
             "hints": stats.hints,
+            "client_id": args.client_id,
             "fallbacks": dict(stats.fallbacks),
             "failures": dict(stats.failures),
+            "sources": dict(stats.sources),
+            "cache_hit_rate": round(stats.cache_hit_rate, 4),
             "latency_ms_p50": round(float(np.percentile(latency, 50)), 2),
             "latency_ms_p99": round(float(np.percentile(latency, 99)), 2),
         }
