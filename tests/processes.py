@@ -7,6 +7,7 @@ import os
 import shutil
 import signal
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 
@@ -14,6 +15,15 @@ import pytest
 import redis
 
 from tests.helpers import free_port
+
+IN_CI = os.environ.get("CI") == "true"
+
+
+def redis_answers(url: str) -> bool:
+    try:
+        return bool(redis.Redis.from_url(url, socket_connect_timeout=0.5).ping())
+    except redis.RedisError:
+        return False
 
 
 def wait_until(condition: Callable[[], bool], timeout_s: float, what: str) -> None:
@@ -25,38 +35,54 @@ def wait_until(condition: Callable[[], bool], timeout_s: float, what: str) -> No
 
 
 class RedisProcess:
-    """``redis-server`` on a free loopback port, which a test may stop and start again."""
+    """A test's own redis-server on a free port, to stop and start without touching others.
+
+    ``args`` are redis-server flags (a compose service's, say); port, bind address and data
+    folder are the test's.
+    """
 
     def __init__(self, args: Sequence[str] = ("--save", "", "--appendonly", "no")) -> None:
         binary = shutil.which("redis-server")
         if binary is None:
-            pytest.skip("redis-server is not installed (.ci/run installs it)")
+            if IN_CI:
+                pytest.fail("redis-server is not installed (.ci/run installs it)")
+            pytest.skip("redis-server is not installed")
         self.binary = binary
         self.args = list(args)
         self.port = free_port()
         self.url = f"redis://127.0.0.1:{self.port}/0"
+        self.dir = tempfile.mkdtemp(prefix="hintrl-redis-")
         self.process: subprocess.Popen[bytes] | None = None
-        self.start()
 
     def answers(self) -> bool:
-        try:
-            return bool(redis.Redis(port=self.port, socket_timeout=0.5).ping())
-        except redis.RedisError:
-            return False
+        return redis_answers(self.url)
 
     def start(self) -> None:
         self.process = subprocess.Popen(
-            [self.binary, *self.args, "--port", str(self.port), "--bind", "127.0.0.1"],
+            [
+                self.binary,
+                *self.args,
+                "--port",
+                str(self.port),
+                "--bind",
+                "127.0.0.1",
+                "--dir",
+                self.dir,
+            ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
         wait_until(self.answers, 10, f"redis-server did not answer on port {self.port}")
 
     def stop(self) -> None:
-        if self.process is not None and self.process.poll() is None:
-            self.process.kill()
+        if self.process is not None:
+            self.process.terminate()
             self.process.wait(timeout=10)
-        self.process = None
+            self.process = None
+
+    def remove(self) -> None:
+        self.stop()
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def stop_process(process: subprocess.Popen[bytes], timeout_s: float = 15) -> str:

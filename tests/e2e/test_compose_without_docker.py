@@ -62,6 +62,7 @@ def test_two_trainers_share_one_server_and_its_cache(tmp_path: Path) -> None:
     redis_service = services["redis"]
     assert redis_service["command"][0] == "redis-server"
     redis = RedisProcess(redis_service["command"][1:])
+    redis.start()
     network.expose("redis", 6379, redis.port)
     network.expose("hint-server", 8000, free_port())
 
@@ -133,4 +134,4 @@ def test_two_trainers_share_one_server_and_its_cache(tmp_path: Path) -> None:
     finally:
         for process in reversed(processes):
             stop_process(process)
-        redis.stop()
+        redis.remove()

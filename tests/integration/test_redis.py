@@ -10,8 +10,8 @@ from typing import Any
 import redis
 
 from hint_server.settings import Settings
-from tests.conftest import RedisProcess
 from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
+from tests.processes import RedisProcess
 
 
 def unique_backend(**kwargs: Any) -> RecordingBackend:
