@@ -7,10 +7,13 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
+import httpx
 import pytest
 import redis
 
@@ -83,6 +86,62 @@ class RedisProcess:
     def remove(self) -> None:
         self.stop()
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class ServerProcess:
+    """``hint-server`` as a process, ready when this returns; ``restart`` keeps the port."""
+
+    def __init__(
+        self, *args: str, env: dict[str, str] | None = None, port: int | None = None
+    ) -> None:
+        self.args = args
+        self.env = env or {}
+        key = self.env.get("HINT_API_KEY")
+        self.headers = {"authorization": f"Bearer {key}"} if key else {}
+        self.port = port or free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.start()
+
+    def start(self) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "hint_server.cli", "--port", str(self.port), *self.args],
+            env={**os.environ, **self.env},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # its own process group: workers are stopped with it
+        )
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                response = httpx.get(f"{self.url}/readyz", headers=self.headers, timeout=1)
+                if response.status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"hint-server did not become ready:\n{self.stop()}")
+            time.sleep(0.02)
+
+    def kill(self) -> None:
+        """SIGKILL: no drain, no goodbye, as when a machine dies."""
+        os.killpg(self.process.pid, signal.SIGKILL)
+        self.process.wait(timeout=10)
+        self.process.communicate(timeout=10)
+
+    def rss_mb(self) -> float:
+        for line in Path(f"/proc/{self.process.pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+        raise RuntimeError("no VmRSS")
+
+    def stop(self) -> str:
+        if self.process.poll() is None:
+            self.process.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=15)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.process.pid, signal.SIGKILL)
+        return self.process.communicate(timeout=15)[0].decode(errors="replace")
 
 
 def stop_process(process: subprocess.Popen[bytes], timeout_s: float = 15) -> str:

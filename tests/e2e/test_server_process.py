@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import os
 import signal
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -15,43 +11,10 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.helpers import distinct_requests, free_port
+from tests.helpers import distinct_requests
+from tests.processes import ServerProcess
 
 ROOT = Path(__file__).parents[2]
-
-
-class ServerProcess:
-    def __init__(self, *args: str, env: dict[str, str] | None = None) -> None:
-        key = (env or {}).get("HINT_API_KEY")
-        headers = {"authorization": f"Bearer {key}"} if key else {}
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "hint_server.cli", "--port", str(self.port), *args],
-            env={**os.environ, **(env or {})},
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # its own process group: workers are stopped with it
-        )
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                if httpx.get(f"{self.url}/readyz", headers=headers, timeout=1).status_code == 200:
-                    return
-            except httpx.TransportError:
-                pass
-            if self.process.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"hint-server did not become ready:\n{self.stop()}")
-            time.sleep(0.05)
-
-    def stop(self) -> str:
-        if self.process.poll() is None:
-            self.process.terminate()
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.process.wait(timeout=15)
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.process.pid, signal.SIGKILL)
-        return self.process.communicate(timeout=15)[0].decode(errors="replace")
 
 
 @pytest.fixture

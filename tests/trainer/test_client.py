@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import httpx
 
-from hintrl_schemas import UnavailableReason
+from hintrl_schemas import Hint, UnavailableReason
 from rl_trainer.client import HintClient
 from tests.helpers import free_port, minigrid_request
 
@@ -68,3 +68,30 @@ def test_hints_are_parsed_and_the_client_id_header_is_sent() -> None:
     assert seen[0].headers["x-client-id"] == "trainer-7"
     assert seen[0].headers["authorization"] == "Bearer k"
     assert len(client.stats.latency_ms) == 1
+
+
+def test_a_server_that_misses_every_deadline_is_rested_longer_than_a_dead_one() -> None:
+    calls = 0
+    late = Hint.neutral(UnavailableReason.timeout).model_dump(mode="json")
+
+    def answer(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        return httpx.Response(200, json={"hints": [late, late]})
+
+    with HintClient(
+        "http://slow",
+        transport=httpx.MockTransport(answer),
+        timeout_s=0.6,
+        breaker_failures=3,
+        breaker_reset_s=1.0,
+    ) as client:
+        for _ in range(10):
+            hints = client.hints([minigrid_request(), minigrid_request()])
+            assert not any(h.available for h in hints)
+    assert calls == 3  # then it is not asked again for a while
+    assert client.stats.late_calls == 3
+    assert client.breaker.current_state == "open"
+    assert client.breaker.reset_timeout == 6.0  # ten HTTP timeouts, not the 1 s after a refusal
+    assert client.stats.fallbacks["timeout"] == 6
+    assert client.stats.failures["breaker_open"] == 7

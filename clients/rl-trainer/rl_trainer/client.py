@@ -4,7 +4,11 @@ One pooled synchronous ``httpx.Client`` (on this hot path an async client with m
 requests in flight was over ten times slower). Each call has a deadline; any failure (refused,
 timed out, a 4xx/5xx, a body that is not hints) answers every request with the neutral hint
 and is counted. After ``breaker_failures`` failed calls in a row the circuit breaker opens:
-for ``breaker_reset_s`` no request is sent at all, then one probe decides whether it closes.
+for a while no request is sent at all, then one probe decides whether it closes. A call whose
+every hint missed its deadline counts as failed too: a server too slow to answer in time
+costs the trainer its wait and gives nothing. The rest is short (``breaker_reset_s``) after a
+refused connection, which costs nothing to retry, and ``slow_rest`` times the HTTP timeout
+after timeouts, so that probing a slow server costs a few percent of the training time.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ class ClientStats:
     """Neutral hints handed out, by reason (server-side ones included)."""
     sources: Counter[str] = field(default_factory=Counter)
     """Hints the server answered, by source (cache, model, mock, fallback)."""
+    late_calls: int = 0
+    """Calls answered in full with hints that missed their deadline on the server."""
     latency_ms: list[float] = field(default_factory=list)
     """Wall time of each call that reached the server."""
 
@@ -49,6 +55,14 @@ class ClientStats:
         return self.sources["cache"] / answered if answered else 0.0
 
 
+class _AllLate(Exception):
+    """Every hint of a call missed its deadline on the server (a failure for the breaker)."""
+
+    def __init__(self, hints: list[Hint]) -> None:
+        super().__init__(f"all {len(hints)} hints timed out on the server")
+        self.hints = hints
+
+
 class HintClient:
     def __init__(
         self,
@@ -56,7 +70,8 @@ class HintClient:
         *,
         timeout_s: float = 1.0,
         breaker_failures: int = 3,
-        breaker_reset_s: float = 2.0,
+        breaker_reset_s: float = 1.0,
+        slow_rest: float = 10.0,
         api_key: str | None = None,
         client_id: str | None = None,
         transport: httpx.BaseTransport | None = None,
@@ -67,6 +82,8 @@ class HintClient:
         if client_id:
             headers["x-client-id"] = client_id
         self.timeout_s = timeout_s
+        self.breaker_reset_s = breaker_reset_s
+        self.slow_reset_s = max(breaker_reset_s, slow_rest * timeout_s)
         self._http = httpx.Client(
             base_url=base_url,
             headers=headers,
@@ -74,8 +91,9 @@ class HintClient:
             limits=httpx.Limits(max_connections=4, max_keepalive_connections=4),
             transport=transport,
         )
+        # The call that trips the breaker keeps its own error, so it is counted as what it was.
         self.breaker = pybreaker.CircuitBreaker(
-            fail_max=breaker_failures, reset_timeout=breaker_reset_s
+            fail_max=breaker_failures, reset_timeout=breaker_reset_s, throw_new_error_on_trip=False
         )
         self.stats = ClientStats()
 
@@ -94,16 +112,26 @@ class HintClient:
                 hints = _hints.validate_python(orjson.loads(response.content)["hints"])
                 if len(hints) != len(requests):
                     raise ValueError(f"{len(hints)} hints for {len(requests)} requests")
+                if all(h.reason is UnavailableReason.timeout for h in hints):
+                    raise _AllLate(hints)
         except pybreaker.CircuitBreakerError:
             return self._neutral(requests, "breaker_open", UnavailableReason.unreachable)
+        except _AllLate as late:
+            self.breaker.reset_timeout = self.slow_reset_s
+            hints = late.hints
+            self.stats.late_calls += 1
         except httpx.TimeoutException:
+            self.breaker.reset_timeout = self.slow_reset_s
             return self._neutral(requests, "timeout", UnavailableReason.timeout)
         except httpx.TransportError as exc:
+            self.breaker.reset_timeout = self.breaker_reset_s
             return self._neutral(requests, type(exc).__name__, UnavailableReason.unreachable)
         except httpx.HTTPStatusError as exc:
+            self.breaker.reset_timeout = self.breaker_reset_s
             status = exc.response.status_code
             return self._neutral(requests, f"http_{status}", UnavailableReason.backend_error)
         except (ValueError, KeyError, TypeError, ValidationError, orjson.JSONDecodeError) as exc:
+            self.breaker.reset_timeout = self.breaker_reset_s
             log.warning("the hint server's answer is not hints: %s", exc)
             return self._neutral(requests, "bad_body", UnavailableReason.backend_error)
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)

@@ -252,6 +252,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
             "client_id": args.client_id,
             "fallbacks": dict(stats.fallbacks),
             "failures": dict(stats.failures),
+            "late_calls": stats.late_calls,
             "sources": dict(stats.sources),
             "cache_hit_rate": round(stats.cache_hit_rate, 4),
             "latency_ms_p50": round(float(np.percentile(latency, 50)), 2),
