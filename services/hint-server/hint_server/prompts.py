@@ -8,13 +8,15 @@ that do not depend on the state (task, legend, worked examples) form the prompt'
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass
 
 from hint_server.domains import ServerDomain, server_domain
 from hintrl_schemas import Abstraction, DomainSpec, Prompting
 from hintrl_schemas.base import HintRequestBase
 
-TEMPLATE_VERSION = "v2"
+# v3: the goal is written on one line (a mission's line breaks could forge prompt sections).
+TEMPLATE_VERSION = "v3"
 """Bump whenever a template's wording changes: it is part of the cache key."""
 
 ANSWER_LEAD = "Answer:"
@@ -78,8 +80,24 @@ def _example(domain: ServerDomain, spec: DomainSpec, i: int, request: HintReques
     )
 
 
+def one_line(text: str) -> str:
+    """``text`` with every run of white space (line breaks included) one space, and control
+    characters dropped: a goal stays inside its ``Goal:`` line whatever it says."""
+    printable = "".join(
+        ch for ch in text if not unicodedata.category(ch).startswith("C") or ch.isspace()
+    )
+    return " ".join(printable.split())
+
+
 def render(spec: DomainSpec, request: HintRequestBase) -> RenderedPrompt:
+    """The prompt for ``request``: a static prefix (task, legend, examples) and its suffix.
+
+    What the caller wrote (the goal) is data inside the prompt's sections, never a section:
+    the allowed answers come from the domain and the state alone.
+    """
     domain = server_domain(spec.name)
+    if request.goal != one_line(request.goal):
+        request = request.model_copy(update={"goal": one_line(request.goal)})
     encoding = request.options.encoding
     static = [domain.task]
     if encoding in domain.legends:
