@@ -12,6 +12,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis import GenerationMode
+from schemathesis.core.result import Ok
 
 from tests.processes import ServerProcess
 
@@ -37,7 +38,10 @@ def assert_envelope_or_success(response: Any, curl: str) -> None:
 
 def test_no_5xx_and_every_4xx_in_the_envelope(server: ServerProcess) -> None:
     schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
-    operations = [result.ok() for result in schema.get_all_operations()]
+    operations = []
+    for result in schema.get_all_operations():
+        assert isinstance(result, Ok), result
+        operations.append(result.ok())
     assert {op.path for op in operations} >= {"/v1/hints", "/v1/hint", "/v1/prompt"}
     statuses: Counter[int] = Counter()
     for operation, mode in itertools.product(operations, GenerationMode):
