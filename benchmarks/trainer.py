@@ -2,9 +2,10 @@
 
 In one run, on one machine, after an untimed warm-up: no hints (first and last, so that
 drift shows); oracle hints (the BabyAI bot in every env, every
-step); and hints from a hint server (mock backend) at f=1 and f=5 with a warm cache: each
+step); hints from a hint server (mock backend) at f=1 and f=5 with a warm cache: each
 server case is trained twice with the same seed against the same server, and the second,
-whose states all hit the cache, is the one timed. The server runs as its own process, as
+whose states all hit the cache, is the one timed; and a server whose backend takes ten
+times the deadline (RELIABILITY.md). The server runs as its own process, as
 it would beside a trainer. Prints a table and writes it into BENCHMARKS.md.
 
     python benchmarks/trainer.py [--frames 16384]
@@ -101,6 +102,23 @@ def main() -> None:
                 )
             )
             print(cases[-1])
+    # A backend ten times slower than the deadline: the client rests it after three late
+    # calls, so training should keep nearly the unhinted pace.
+    with local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as url:
+        args = replace(base, hints="llm", deadline_ms=100, name="server-slow")
+        fps, summary = timed(args, url)
+        client = summary["client"]
+        assert isinstance(client, dict)
+        cases.append(
+            Case(
+                "server f=1, backend 10× slower than the 100 ms deadline",
+                fps,
+                summary["hint_available"],  # type: ignore[arg-type]
+                None,
+                client["latency_ms_p50"],
+            )
+        )
+        print(cases[-1])
     fps, _ = timed(replace(base, name="none-again"), None)
     cases.append(Case("no hints, again at the end", fps, None))
     print(cases[-1])

@@ -1,8 +1,7 @@
 """Training survives everything around it failing: the faults of RELIABILITY.md, end to end.
 
 Each test runs real processes on loopback (a ``hint-server``, real Minigrid envs, PPO) and
-stays under a minute. SIGTERM during a burst is in ``test_server_process.py``, Redis
-stopped and restarted mid-run in ``tests/integration/test_redis.py``.
+stays under a minute. SIGTERM during a burst is in ``test_server_process.py``.
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ from rl_trainer import train as train_module
 from rl_trainer.client import HintClient
 from rl_trainer.train import RunResult, TrainArgs, run_one
 from tests.helpers import distinct_requests
-from tests.processes import ServerProcess, wait_until
+from tests.processes import RedisProcess, ServerProcess, wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -40,7 +39,12 @@ class RecordingClient(HintClient):
         RecordingClient.made.append(self)
 
     def hints(self, requests: Sequence[dict[str, Any]]) -> list[Hint]:
-        hints = super().hints(requests)
+        return self._record(super().hints(requests))
+
+    def skip(self, n: int) -> list[Hint]:
+        return self._record(super().skip(n))
+
+    def _record(self, hints: list[Hint]) -> list[Hint]:
         self.calls.append((time.monotonic(), sum(h.available for h in hints), len(hints)))
         self.returned.extend(hints)
         return hints
@@ -107,8 +111,62 @@ def test_the_server_killed_mid_training_and_restarted(
     assert len(outage) >= 20
     assert all(available == 0 for _, available, _ in outage)  # neutral hints only
     back = next(t for t, available, _ in client.calls if t > ready and available)
+    print(f"outage: {len(outage)} calls neutral; hints back {back - ready:.2f} s after ready")
     assert back - ready < 2.0
     assert training.result.summary["client"]["fallbacks"]["unreachable"] > 0
+
+
+class SteadyTrainer(threading.Thread):
+    """A trainer's client asking for 8 states per step, back to back, until stopped."""
+
+    def __init__(self, url: str) -> None:
+        super().__init__(daemon=True)
+        self.client = HintClient(url, timeout_s=2, breaker_failures=1_000)
+        self.stopping = threading.Event()
+        self.statuses: list[int] = []
+
+    def run(self) -> None:
+        states = distinct_requests(200)
+        step = 0
+        with self.client:
+            while not self.stopping.is_set():
+                self.client.hints([states[(step * 8 + i) % 200] for i in range(8)])
+                step += 1
+
+
+def test_redis_stopped_and_restarted_mid_run(redis_process: RedisProcess) -> None:
+    server = ServerProcess("--cache-url", redis_process.url, "--cache-retry-s", "0.2")
+    trainer = SteadyTrainer(server.url)
+
+    def cache_state() -> str:
+        readiness: str = httpx.get(f"{server.url}/readyz", timeout=2).json()["cache"]
+        return readiness
+
+    try:
+        trainer.start()
+        wait_until(lambda: trainer.client.stats.calls >= 20, 30, "the trainer's first calls")
+        redis_process.stop()
+        wait_until(lambda: cache_state() == "degraded", 10, "/readyz saying degraded")
+        calls_during = trainer.client.stats.calls
+        wait_until(lambda: trainer.client.stats.calls >= calls_during + 20, 30, "calls")
+        redis_process.start()
+        wait_until(lambda: cache_state() == "ok", 10, "/readyz recovering")
+        calls_after = trainer.client.stats.calls
+        hits_before = trainer.client.stats.sources["cache"]
+        # 200 states, 8 a step: the emptied Redis is refilled in 25 steps, then hit.
+        wait_until(lambda: trainer.client.stats.calls >= calls_after + 60, 30, "calls")
+        trainer.stopping.set()
+        trainer.join(timeout=10)
+        metrics = httpx.get(f"{server.url}/metrics", timeout=5).text
+    finally:
+        trainer.stopping.set()
+        server.stop()
+    stats = trainer.client.stats
+    assert stats.failures == {}  # no 5xx, nothing refused: every call answered
+    assert stats.fallbacks == {}  # and every hint available, Redis or not
+    assert 'hintrl_http_requests_total{route="/v1/hints",status="200"}' in metrics
+    assert 'status="500"' not in metrics
+    assert stats.sources["cache"] > hits_before  # the restarted Redis serves again
 
 
 def test_a_backend_ten_times_slower_than_the_deadline(
@@ -129,6 +187,7 @@ def test_a_backend_ten_times_slower_than_the_deadline(
     # The trainer stops waiting on a server that never answers in time: the calls that did
     # wait (for the deadline) take a small share of the run.
     waited_s = sum(client.stats.latency_ms) / 1000
+    print(f"slow backend: waited {waited_s:.2f} s of {training.wall_s:.1f} s; {timeouts:.0f} late")
     assert waited_s < 0.1 * training.wall_s, (waited_s, training.wall_s)
 
 
@@ -169,6 +228,7 @@ def test_half_the_answers_malformed(tmp_path: Path, recording: type[RecordingCli
     invalid = [h for h in client.returned if h.reason is not None]
     assert all(h.reason.value == "invalid_output" for h in invalid if h.reason is not None)
     assert client.stats.fallbacks["invalid_output"] == invalid_answered == len(invalid)
+    print(f"malformed: {invalid_counted:.0f} of {len(model_answers)} answers invalid, all counted")
     assert 0.3 < invalid_counted / len(model_answers) < 0.7
     assert all(
         h.action is not None and 0 <= h.action < n_actions for h in client.returned if h.available
@@ -212,7 +272,7 @@ def test_a_flood_beyond_max_queue_is_shed_and_healthz_stays_fast() -> None:
         rounds = [asyncio.run(flood(i)) for i in range(4)]
         probe.stopping.set()
         probe.join(timeout=10)
-        after_first, after = server.rss_mb(), server.rss_mb()
+        after = server.rss_mb()
     finally:
         server.stop()
     for responses in rounds:
@@ -221,9 +281,15 @@ def test_a_flood_beyond_max_queue_is_shed_and_healthz_stays_fast() -> None:
         assert all(int(r.headers["retry-after"]) >= 1 for r in shed)
         assert all(r.json()["error"]["type"] == "overloaded" for r in shed)
         assert sum(r.status_code == 200 for r in responses) >= 64
+    shed_total = sum(r.status_code == 503 for responses in rounds for r in responses)
+    print(
+        f"flood: {shed_total} of {252 * len(rounds)} shed; /healthz median "
+        f"{1000 * float(np.median(probe.latencies)):.1f} ms, max {1000 * max(probe.latencies):.0f}"
+        f" ms; RSS {before:.0f} -> {after:.0f} MB"
+    )
     assert len(probe.latencies) > 20
     # Typically milliseconds; the worst is the event loop parsing 252 requests arriving at
     # once on 2 cores shared with the flooding client (0.3 s here).
     assert float(np.median(probe.latencies)) < 0.05
     assert max(probe.latencies) < 1.0, sorted(probe.latencies)[-5:]
-    assert after - before < 40, (before, after_first, after)
+    assert after - before < 40, (before, after)

@@ -79,7 +79,9 @@ def test_sigterm_during_a_burst_answers_every_accepted_request() -> None:
         code = process.process.wait(timeout=10)
     finally:
         logs = process.stop()
-    assert time.monotonic() - started < 8
+    elapsed = time.monotonic() - started
+    print(f"SIGTERM with 24 accepted: all answered, exit after {elapsed:.2f} s (drain 5 s)")
+    assert elapsed < 8
     assert [r.status_code for r in responses] == [200] * 24
     assert all(r.json()["available"] for r in responses)
     # uvicorn re-raises the signal once it has shut down, as a process killed by it would.

@@ -96,12 +96,25 @@ class HintClient:
             fail_max=breaker_failures, reset_timeout=breaker_reset_s, throw_new_error_on_trip=False
         )
         self.stats = ClientStats()
+        self._rest_until = 0.0
+
+    def resting(self) -> bool:
+        """Whether the breaker is open and its rest not over: a call would send nothing."""
+        return time.monotonic() < self._rest_until
+
+    def skip(self, n: int) -> list[Hint]:
+        """``n`` neutral hints for a call not made while resting (the requests need not be
+        built: for a Minigrid batch that is most of the cost of a step)."""
+        self.stats.calls += 1
+        return self._neutral(n, "breaker_open", UnavailableReason.unreachable)
 
     def hints(self, requests: Sequence[dict[str, Any]]) -> list[Hint]:
         """One hint per request, in order; the neutral hint for each on any failure."""
         if not requests:
             return []
         self.stats.calls += 1
+        if self.resting():
+            return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
         started = time.perf_counter()
         try:
             with self.breaker.calling():
@@ -115,25 +128,26 @@ class HintClient:
                 if all(h.reason is UnavailableReason.timeout for h in hints):
                     raise _AllLate(hints)
         except pybreaker.CircuitBreakerError:
-            return self._neutral(requests, "breaker_open", UnavailableReason.unreachable)
+            return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
         except _AllLate as late:
-            self.breaker.reset_timeout = self.slow_reset_s
+            self._rest(self.slow_reset_s)
             hints = late.hints
             self.stats.late_calls += 1
         except httpx.TimeoutException:
-            self.breaker.reset_timeout = self.slow_reset_s
-            return self._neutral(requests, "timeout", UnavailableReason.timeout)
+            self._rest(self.slow_reset_s)
+            return self._neutral(len(requests), "timeout", UnavailableReason.timeout)
         except httpx.TransportError as exc:
-            self.breaker.reset_timeout = self.breaker_reset_s
-            return self._neutral(requests, type(exc).__name__, UnavailableReason.unreachable)
+            self._rest(self.breaker_reset_s)
+            failure = type(exc).__name__
+            return self._neutral(len(requests), failure, UnavailableReason.unreachable)
         except httpx.HTTPStatusError as exc:
-            self.breaker.reset_timeout = self.breaker_reset_s
+            self._rest(self.breaker_reset_s)
             status = exc.response.status_code
-            return self._neutral(requests, f"http_{status}", UnavailableReason.backend_error)
+            return self._neutral(len(requests), f"http_{status}", UnavailableReason.backend_error)
         except (ValueError, KeyError, TypeError, ValidationError, orjson.JSONDecodeError) as exc:
-            self.breaker.reset_timeout = self.breaker_reset_s
+            self._rest(self.breaker_reset_s)
             log.warning("the hint server's answer is not hints: %s", exc)
-            return self._neutral(requests, "bad_body", UnavailableReason.backend_error)
+            return self._neutral(len(requests), "bad_body", UnavailableReason.backend_error)
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
         self.stats.hints += len(hints)
         for hint in hints:
@@ -142,13 +156,17 @@ class HintClient:
                 self.stats.fallbacks[hint.reason.value] += 1
         return hints
 
-    def _neutral(
-        self, requests: Sequence[dict[str, Any]], failure: str, reason: UnavailableReason
-    ) -> list[Hint]:
+    def _rest(self, seconds: float) -> None:
+        """After a failed call: how long the breaker rests if this failure opened it."""
+        self.breaker.reset_timeout = seconds
+        if self.breaker.current_state == pybreaker.STATE_OPEN:
+            self._rest_until = time.monotonic() + seconds
+
+    def _neutral(self, n: int, failure: str, reason: UnavailableReason) -> list[Hint]:
         self.stats.failures[failure] += 1
-        self.stats.fallbacks[reason.value] += len(requests)
-        self.stats.hints += len(requests)
-        return [Hint.neutral(reason)] * len(requests)
+        self.stats.fallbacks[reason.value] += n
+        self.stats.hints += n
+        return [Hint.neutral(reason)] * n
 
     def close(self) -> None:
         self._http.close()

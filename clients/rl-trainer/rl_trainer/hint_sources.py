@@ -109,6 +109,8 @@ class ServerHints:
         self.deadline_ms = deadline_ms
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
+        if self.client.resting():
+            return self.client.skip(len(queries))
         requests = [
             hint_request(
                 q.observation,
