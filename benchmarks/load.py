@@ -97,6 +97,9 @@ class LoadResult:
     trainers: int
     envs: int
     seconds: float
+    """Each trainer's time of asking."""
+    wall_s: float
+    """The whole run, with the trainers' start-up (spawned processes import the client)."""
     calls: int
     hints: int
     errors: int
@@ -135,7 +138,8 @@ def run_load(
     return LoadResult(
         trainers=trainers,
         envs=envs,
-        seconds=round(elapsed, 1),
+        seconds=seconds,
+        wall_s=round(elapsed, 1),
         calls=sum(r.calls for r in results),
         hints=sum(r.hints for r in results),
         errors=sum(r.errors for r in results),

@@ -162,6 +162,9 @@ def test_redis_stopped_and_restarted_mid_run(redis_process: RedisProcess) -> Non
         trainer.stopping.set()
         server.stop()
     stats = trainer.client.stats
+    print(
+        f"redis outage: {stats.calls} calls, {stats.hints} hints, failures {dict(stats.failures)}"
+    )
     assert stats.failures == {}  # no 5xx, nothing refused: every call answered
     assert stats.fallbacks == {}  # and every hint available, Redis or not
     assert 'hintrl_http_requests_total{route="/v1/hints",status="200"}' in metrics
