@@ -15,14 +15,12 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import random
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import httpx
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from hintrl_schemas.protocol import EXAMPLE_REQUEST  # noqa: E402
 from rl_trainer.client import HintClient  # noqa: E402
-from rl_trainer.local_server import free_port  # noqa: E402
+from rl_trainer.local_server import local_hint_server_process  # noqa: E402
 
 COLORS = range(6)
 OBJECTS = (5, 6, 7)  # key, ball, box
@@ -159,25 +157,6 @@ def peak_rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def start_server(args: list[str]) -> tuple[subprocess.Popen[bytes], str]:
-    port = free_port()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hint_server.cli", "--port", str(port), *args],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return process, url
-        except httpx.TransportError:
-            time.sleep(0.05)
-    process.kill()
-    raise RuntimeError("the hint server did not become ready")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trainers", type=int, default=8)
@@ -192,14 +171,14 @@ def main() -> None:
     redis.Redis.from_url(options.redis).flushdb()  # a database of its own, emptied: a cold start
     server_args = ["--backend", "mock", "--cache-url", options.redis]
     server_args += ["--mock-latency-ms", str(options.mock_latency_ms)]
-    process, url = start_server(server_args)
-    try:
+    with local_hint_server_process(server_args, ready_timeout_s=60) as server:
         result = run_load(
-            url, process.pid, trainers=options.trainers, envs=options.envs, seconds=options.seconds
+            server.url,
+            server.pid,
+            trainers=options.trainers,
+            envs=options.envs,
+            seconds=options.seconds,
         )
-    finally:
-        process.terminate()
-        process.wait(timeout=30)
     command = " ".join(["python benchmarks/load.py", *sys.argv[1:]])
     rows = "\n".join(f"| {k} | {v} |" for k, v in result.__dict__.items())
     body = (

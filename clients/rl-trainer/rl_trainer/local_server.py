@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import httpx
 
@@ -33,12 +34,27 @@ def local_server_args(backend: str | None) -> list[str]:
     return ["--backend", backend] if backend else []
 
 
+@dataclass(frozen=True)
+class LocalServer:
+    url: str
+    pid: int
+
+
 @contextlib.contextmanager
 def local_hint_server(args: Sequence[str] = (), *, ready_timeout_s: float = 600) -> Iterator[str]:
     """The base URL of a ready local hint server, stopped when the block ends.
 
     ``ready_timeout_s`` covers a first start that converts the embedded model (a minute).
     """
+    with local_hint_server_process(args, ready_timeout_s=ready_timeout_s) as server:
+        yield server.url
+
+
+@contextlib.contextmanager
+def local_hint_server_process(
+    args: Sequence[str] = (), *, ready_timeout_s: float = 600
+) -> Iterator[LocalServer]:
+    """``local_hint_server``, also telling the process id (to watch its memory, say)."""
     port = free_port()
     log = tempfile.NamedTemporaryFile(prefix="hint-server-", suffix=".log", delete=False)  # noqa: SIM115 - kept for the user
     process = subprocess.Popen(
@@ -59,7 +75,7 @@ def local_hint_server(args: Sequence[str] = (), *, ready_timeout_s: float = 600)
                     f"the local hint server did not become ready; see {log.name}"
                 )
             time.sleep(0.2)
-        yield url
+        yield LocalServer(url, process.pid)
     finally:
         if process.poll() is None:
             process.terminate()
