@@ -1,0 +1,110 @@
+"""Each domain's SVG: well-formed XML, one element per cell, and the cells show the state."""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import pytest
+
+from hint_server.state_svg import SVG_RENDERERS, minigrid_svg
+from hintrl_schemas import DOMAINS
+from hintrl_schemas.domains.minigrid import MinigridState
+from hintrl_schemas.protocol import EXAMPLE_STATE
+
+NS = {"svg": "http://www.w3.org/2000/svg"}
+
+
+def parse(svg: str) -> ET.Element:
+    root = ET.fromstring(svg)  # raises on anything that is not well-formed XML
+    assert root.tag == "{http://www.w3.org/2000/svg}svg"
+    return root
+
+
+def cells(root: ET.Element) -> dict[tuple[int, int], ET.Element]:
+    found = root.findall(".//svg:g[@class='cell']", NS)
+    by_position = {(int(c.attrib["data-x"]), int(c.attrib["data-y"])): c for c in found}
+    assert len(by_position) == len(found), "two cells at one position"
+    return by_position
+
+
+def minigrid_state(**cells_at: list[int]) -> MinigridState:
+    """The example view (walls around, a red ball at (2, 4)) with cells replaced: ``c_x_y``."""
+    state: dict[str, Any] = copy.deepcopy(EXAMPLE_STATE)
+    for name, cell in cells_at.items():
+        _, x, y = name.split("_")
+        state["image"][int(x)][int(y)] = cell
+    return MinigridState.model_validate(state)
+
+
+def test_every_registered_renderer_names_a_registered_domain() -> None:
+    assert set(SVG_RENDERERS) <= set(DOMAINS)
+    assert "minigrid" in SVG_RENDERERS
+
+
+@pytest.mark.parametrize("size", [3, 7, 9])
+def test_minigrid_draws_one_cell_per_view_position(size: int) -> None:
+    image = [[[1, 0, 0] for _ in range(size)] for _ in range(size)]
+    root = parse(minigrid_svg(MinigridState.model_validate({"image": image, "direction": 0})))
+    assert set(cells(root)) == {(x, y) for x in range(size) for y in range(size)}
+
+
+def test_minigrid_cells_show_objects_colours_and_the_wall() -> None:
+    drawn = cells(parse(minigrid_svg(minigrid_state())))
+    ball = drawn[(2, 4)]
+    assert (ball.attrib["data-object"], ball.attrib["data-color"]) == ("ball", "red")
+    circle = ball.find("svg:circle", NS)
+    assert circle is not None
+    assert circle.attrib["fill"] == "#ff0000"
+    wall = drawn[(0, 3)]
+    assert wall.attrib["data-object"] == "wall"
+
+    def ground(cell: ET.Element) -> str:
+        rect = cell.find("svg:rect[@class='ground']", NS)
+        assert rect is not None
+        return rect.attrib["fill"]
+
+    assert ground(wall) != ground(drawn[(1, 3)])  # a wall is not drawn as floor
+    assert ball.findtext("svg:title", namespaces=NS) == "(2, 4): red ball"
+
+
+def test_minigrid_doors_are_drawn_by_state() -> None:
+    root = parse(minigrid_svg(minigrid_state(c_1_1=[4, 1, 0], c_3_1=[4, 2, 1], c_5_1=[4, 4, 2])))
+    drawn = cells(root)
+    by_state = {}
+    for x, state in ((1, "open"), (3, "closed"), (5, "locked")):
+        assert drawn[(x, 1)].attrib["data-door"] == state
+        door = drawn[(x, 1)].find(f"svg:rect[@class='object door-{state}']", NS)
+        assert door is not None, state
+        by_state[state] = door.attrib["fill"]
+    assert by_state["open"] == "none"  # only the frame
+    assert (by_state["closed"], by_state["locked"]) == ("#0000ff", "#ffff00")  # filled, by colour
+    locked = drawn[(5, 1)]
+    assert locked.find("svg:path", NS) is not None  # the keyhole
+    assert drawn[(3, 1)].find("svg:path", NS) is None
+
+
+def test_minigrid_agent_is_an_upward_arrow_at_the_bottom_middle() -> None:
+    root = parse(minigrid_svg(minigrid_state()))
+    arrows = root.findall(".//svg:polygon[@class='agent']", NS)
+    assert len(arrows) == 1
+    agent = cells(root)[(3, 6)]
+    assert agent.attrib.get("data-agent") == "true"
+    assert agent.find("svg:polygon[@class='agent']", NS) is not None
+    points = [tuple(map(float, p.split(","))) for p in arrows[0].attrib["points"].split()]
+    tip = min(points, key=lambda p: p[1])
+    assert tip == points[0]  # the first point is the tip, highest on screen: facing up
+    assert tip[0] == pytest.approx(3.5 * 36)  # centred in column 3
+
+
+def test_minigrid_shows_what_the_agent_carries() -> None:
+    root = parse(minigrid_svg(minigrid_state(c_3_6=[5, 4, 0])))  # a yellow key
+    agent = cells(root)[(3, 6)]
+    assert agent.find("svg:g[@class='carried']", NS) is not None
+    assert "carrying yellow key" in (agent.findtext("svg:title", namespaces=NS) or "")
+    assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
+        "facing north · carrying yellow key"
+    )
+    empty_handed = parse(minigrid_svg(minigrid_state()))
+    assert cells(empty_handed)[(3, 6)].find("svg:g[@class='carried']", NS) is None
