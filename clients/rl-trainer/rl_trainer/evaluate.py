@@ -2,22 +2,27 @@
 
 Rolls out the BabyAI bot on each env with fixed seeds, asks the server for a hint in every
 visited state in each (encoding × prompting × abstraction) variant, and compares the hint
-with the bot's action. Writes ``hint_eval.md`` and ``hint_eval.csv`` under ``--out`` and
-prints the table. Without ``--server`` it starts a local hint server on its defaults.
+with the bot's action. Beside every variant it reports what a hint must beat on the same
+states: always the most common bot action, and a uniform choice among the allowed answers.
+Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
+``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
+``--out`` and prints the tables. Without ``--server`` it starts a local hint server.
 """
 
 from __future__ import annotations
 
 import csv
 import itertools
+import math
 import statistics
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import tyro
 
 from hintrl_schemas import Abstraction, Encoding, Prompting
@@ -26,6 +31,9 @@ from rl_trainer.local_server import local_hint_server, local_server_args
 from rl_trainer.minigrid_env import hint_request, make_env
 
 DEFAULT_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0")
+Z95 = 1.959963984540054
+"""The standard normal's 97.5% quantile, for two-sided 95% intervals."""
+BOOTSTRAP_RESAMPLES = 2000
 
 
 @dataclass
@@ -35,7 +43,10 @@ class EvalArgs:
     envs: tuple[str, ...] = DEFAULT_ENVS
     """Minigrid/BabyAI env ids."""
     episodes: int = 2
-    """Bot episodes per env, with seeds 0, 1, ..."""
+    """Bot episodes per env, with seeds 0, 1, ... (ignored when --seeds is given)."""
+    seeds: tuple[int, ...] | None = None
+    """Explicit env seeds, one bot episode each: select a variant on some seeds and report
+    it on others."""
     max_states: int = 8
     """States per episode at most (the first ones the bot visits)."""
     history: int = 4
@@ -54,12 +65,39 @@ class EvalArgs:
     embedded model."""
     out: Path = Path("runs/hint-eval")
 
+    def env_seeds(self) -> tuple[int, ...]:
+        return self.seeds if self.seeds is not None else tuple(range(self.episodes))
+
+
+@dataclass(frozen=True, eq=False)
+class Visit:
+    """One state the reference policy visited, and what it did there.
+
+    Compared and hashed by identity (its request is a dict): figures are keyed by visit.
+    """
+
+    env_id: str
+    seed: int
+    step: int
+    request: dict[str, Any]
+    reference: str
+    """The reference policy's action (the BabyAI bot's), by name."""
+
 
 @dataclass(frozen=True)
-class Visit:
-    env_id: str
-    request: dict[str, Any]
-    bot_action: str
+class Answer:
+    """One variant's hint for one visit."""
+
+    visit: Visit
+    available: bool
+    action: str | None
+    reason: str | None
+    latency_ms: float
+    prompt_tokens: int | None
+
+    @property
+    def agrees(self) -> bool:
+        return self.available and self.action == self.visit.reference
 
 
 @dataclass
@@ -67,31 +105,98 @@ class VariantResult:
     encoding: str
     prompting: str
     abstraction: str
-    env_id: str
-    n: int = 0
-    valid: int = 0
-    agree: int = 0
-    actions: Counter[str] = field(default_factory=Counter)
-    reasons: Counter[str] = field(default_factory=Counter)
-    latency_ms: list[float] = field(default_factory=list)
-    prompt_tokens: list[int] = field(default_factory=list)
+    answers: list[Answer] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return f"{self.encoding}/{self.prompting}/{self.abstraction}"
 
 
-def bot_visits(env_id: str, episodes: int, max_states: int, history: int) -> list[Visit]:
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (Wilson 1927).
+
+    Unlike the normal approximation it stays inside [0, 1] and is not degenerate at 0 or n
+    successes, which matters for the small state sets evaluated here.
+
+    >>> [round(x, 4) for x in wilson_interval(8, 10)]
+    [0.4902, 0.9433]
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def bootstrap_interval(
+    differences: Sequence[float], *, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
+    """A 95% percentile-bootstrap interval of a mean over states (paired differences).
+
+    The margin of a variant over a baseline is a mean of per-state differences on the same
+    states, so resampling states keeps the pairing; a fixed seed makes reports repeatable.
+    """
+    values = np.asarray(differences, dtype=float)
+    if values.size == 0:
+        return (0.0, 0.0)
+    rng = np.random.default_rng(seed)
+    means = rng.choice(values, size=(resamples, values.size), replace=True).mean(axis=1)
+    low, high = np.quantile(means, [0.025, 0.975])
+    return (float(low), float(high))
+
+
+@dataclass(frozen=True)
+class Baselines:
+    """The trivial hints on a set of states: what any variant must beat."""
+
+    majority_action: str
+    majority: float
+    """Agreement of always answering the most common reference action on these states."""
+    uniform: float
+    """Expected agreement of a uniform choice among each state's allowed answers (exact)."""
+
+    @property
+    def best(self) -> float:
+        return max(self.majority, self.uniform)
+
+    @property
+    def best_name(self) -> str:
+        return f"always {self.majority_action}" if self.majority >= self.uniform else "uniform"
+
+
+def baselines(visits: Sequence[Visit], uniform_p: dict[Visit, float]) -> Baselines:
+    """``uniform_p`` maps a visit to the chance that a uniform allowed answer is its
+    reference action."""
+    counts = Counter(v.reference for v in visits)
+    action, count = counts.most_common(1)[0]
+    return Baselines(
+        majority_action=action,
+        majority=count / len(visits),
+        uniform=statistics.fmean(uniform_p[v] for v in visits),
+    )
+
+
+def baseline_hits(
+    visits: Sequence[Visit], base: Baselines, uniform_p: dict[Visit, float]
+) -> list[float]:
+    """Per-state agreement of the best trivial baseline (1/0 for a constant, p for uniform)."""
+    if base.majority >= base.uniform:
+        return [float(v.reference == base.majority_action) for v in visits]
+    return [uniform_p[v] for v in visits]
+
+
+def bot_visits(env_id: str, seeds: Iterable[int], max_states: int, history: int) -> list[Visit]:
     env = make_env(env_id, oracle=True)
     visits = []
-    for seed in range(episodes):
+    for seed in seeds:
         obs, info = env.reset(seed=seed)
         past: list[str] = []
-        for _ in range(max_states):
+        for step in range(max_states):
             action = info["oracle_action"]
-            visits.append(
-                Visit(
-                    env_id,
-                    hint_request(obs, info["mission"], history=past[-history:]),
-                    ACTIONS[action],
-                )
-            )
+            request = hint_request(obs, info["mission"], history=past[-history:])
+            visits.append(Visit(env_id, seed, step, request, ACTIONS[action]))
             past.append(ACTIONS[action])
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
@@ -100,10 +205,29 @@ def bot_visits(env_id: str, episodes: int, max_states: int, history: int) -> lis
     return visits
 
 
+def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Visit, float]:
+    """For each state, the chance that a uniform pick among its allowed primitive answers
+    is the reference action, from the server's own list (``POST /v1/prompt``).
+
+    Primitive answers, not the variant's: a subgoal's mapping to an action lives in the
+    server, and the baseline must be the same for every variant it is compared with.
+    """
+    out = {}
+    for visit in visits:
+        body = {**visit.request, "options": {"abstraction": Abstraction.primitive.value}}
+        response = client.post("/v1/prompt", json=body)
+        response.raise_for_status()
+        allowed = response.json()["allowed_answers"]
+        out[visit] = (visit.reference in allowed) / len(allowed)
+    return out
+
+
 def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> list[VariantResult]:
-    results: dict[tuple[str, ...], VariantResult] = {}
+    results = []
     variants = itertools.product(args.encodings, args.promptings, args.abstractions)
     for encoding, prompting, abstraction in variants:
+        result = VariantResult(encoding.value, prompting.value, abstraction.value)
+        results.append(result)
         options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
         for start in range(0, len(visits), args.batch_size):
             chunk = visits[start : start + args.batch_size]
@@ -113,68 +237,156 @@ def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> l
             response = client.post("/v1/hints", json={"requests": requests})
             response.raise_for_status()
             for visit, request, hint in zip(chunk, requests, response.json()["hints"], strict=True):
-                key = (encoding.value, prompting.value, abstraction.value, visit.env_id)
-                result = results.setdefault(key, VariantResult(*key))
-                result.n += 1
-                result.latency_ms.append(hint["latency_ms"])
-                if hint["available"]:
-                    result.valid += 1
-                    result.actions[hint["action_name"]] += 1
-                    result.agree += hint["action_name"] == visit.bot_action
-                else:
-                    result.reasons[hint["reason"]] += 1
                 prompt = client.post("/v1/prompt", json=request).json()
-                if prompt.get("prompt_tokens") is not None:
-                    result.prompt_tokens.append(prompt["prompt_tokens"])
-    return list(results.values())
+                result.answers.append(
+                    Answer(
+                        visit=visit,
+                        available=hint["available"],
+                        action=hint["action_name"] if hint["available"] else None,
+                        reason=hint.get("reason"),
+                        latency_ms=hint["latency_ms"],
+                        prompt_tokens=prompt.get("prompt_tokens"),
+                    )
+                )
+    return results
 
 
-def _merge(results: Sequence[VariantResult]) -> VariantResult:
-    first = results[0]
-    merged = VariantResult(first.encoding, first.prompting, first.abstraction, "all")
-    for r in results:
-        merged.n += r.n
-        merged.valid += r.valid
-        merged.agree += r.agree
-        merged.actions += r.actions
-        merged.reasons += r.reasons
-        merged.latency_ms += r.latency_ms
-        merged.prompt_tokens += r.prompt_tokens
-    return merged
-
-
-def _row(r: VariantResult) -> dict[str, Any]:
-    top = ", ".join(f"{a} {c / max(r.valid, 1):.0%}" for a, c in r.actions.most_common(3))
+def summary_row(
+    result: VariantResult, group: str, answers: Sequence[Answer], uniform_p: dict[Visit, float]
+) -> dict[str, Any]:
+    """One variant on one group of states (an env, or ``all``), with its baselines."""
+    visits = [a.visit for a in answers]
+    base = baselines(visits, uniform_p)
+    n = len(answers)
+    agree = sum(a.agrees for a in answers)
+    low, high = wilson_interval(agree, n)
+    hits = baseline_hits(visits, base, uniform_p)
+    margin_low, margin_high = bootstrap_interval(
+        [a.agrees - h for a, h in zip(answers, hits, strict=True)]
+    )
+    valid = [a for a in answers if a.available]
+    actions = Counter(a.action for a in valid)
+    reasons = Counter(a.reason for a in answers if not a.available)
+    tokens = [a.prompt_tokens for a in answers if a.prompt_tokens is not None]
     return {
-        "encoding": r.encoding,
-        "prompting": r.prompting,
-        "abstraction": r.abstraction,
-        "env": r.env_id,
-        "states": r.n,
-        "valid_pct": round(100 * r.valid / r.n, 1),
-        "agree_pct": round(100 * r.agree / r.n, 1),
-        "top_actions": top,
-        "unavailable": ", ".join(f"{k} {v}" for k, v in r.reasons.most_common()),
-        "latency_ms_p50": round(statistics.median(r.latency_ms), 1),
-        "prompt_tokens": round(statistics.mean(r.prompt_tokens)) if r.prompt_tokens else "",
+        "encoding": result.encoding,
+        "prompting": result.prompting,
+        "abstraction": result.abstraction,
+        "env": group,
+        "states": n,
+        "valid_pct": _pct(len(valid) / n),
+        "agree_pct": _pct(agree / n),
+        "agree_low_pct": _pct(low),
+        "agree_high_pct": _pct(high),
+        "majority_action": base.majority_action,
+        "majority_pct": _pct(base.majority),
+        "uniform_pct": _pct(base.uniform),
+        "best_baseline": base.best_name,
+        "margin_pct": _pct(agree / n - base.best),
+        "margin_low_pct": _pct(margin_low),
+        "margin_high_pct": _pct(margin_high),
+        "top_actions": ", ".join(f"{a} {c / len(valid):.0%}" for a, c in actions.most_common(3)),
+        "unavailable": ", ".join(f"{k} {v}" for k, v in reasons.most_common()),
+        "latency_ms_p50": round(statistics.median(a.latency_ms for a in answers), 1),
+        "prompt_tokens": round(statistics.mean(tokens)) if tokens else "",
     }
 
 
+def _pct(x: float) -> float:
+    return round(100 * x, 1)
+
+
+def summary_rows(
+    results: Sequence[VariantResult], uniform_p: dict[Visit, float]
+) -> list[dict[str, Any]]:
+    """Per variant: one row per env, then one over all states."""
+    rows = []
+    for result in results:
+        envs = dict.fromkeys(a.visit.env_id for a in result.answers)
+        for env_id in envs:
+            answers = [a for a in result.answers if a.visit.env_id == env_id]
+            rows.append(summary_row(result, env_id, answers, uniform_p))
+        rows.append(summary_row(result, "all", result.answers, uniform_p))
+    return rows
+
+
+def state_rows(
+    results: Sequence[VariantResult], uniform_p: dict[Visit, float]
+) -> list[dict[str, Any]]:
+    return [
+        {
+            "encoding": r.encoding,
+            "prompting": r.prompting,
+            "abstraction": r.abstraction,
+            "env": a.visit.env_id,
+            "seed": a.visit.seed,
+            "step": a.visit.step,
+            "reference": a.visit.reference,
+            "hint": a.action or "",
+            "available": int(a.available),
+            "reason": a.reason or "",
+            "agree": int(a.agrees),
+            "uniform_p": round(uniform_p[a.visit], 6),
+            "latency_ms": a.latency_ms,
+        }
+        for r in results
+        for a in r.answers
+    ]
+
+
+def _ci(row: dict[str, Any], key: str) -> str:
+    return f"{row[key + '_low_pct']}–{row[key + '_high_pct']}"
+
+
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
-    head = ["encoding", "prompting", "abstraction", "states", "valid %", "agree %"]
-    head += ["top actions", "unavailable", "latency p50 ms", "prompt tokens"]
-    keys = ["encoding", "prompting", "abstraction", "states", "valid_pct", "agree_pct"]
-    keys += ["top_actions", "unavailable", "latency_ms_p50", "prompt_tokens"]
+    """The variants over all states, best agreement first, then each env."""
+    head = ["encoding", "prompting", "abstraction", "states", "agree %", "95% CI"]
+    head += ["best baseline", "margin", "margin 95% CI", "top actions", "valid %"]
+    head += ["latency p50 ms", "prompt tokens"]
+    overall = sorted((r for r in rows if r["env"] == "all"), key=lambda r: -r["agree_pct"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(str(row[k]) for k in keys) + " |" for row in rows]
+    for r in overall:
+        cells = [r["encoding"], r["prompting"], r["abstraction"], r["states"], r["agree_pct"]]
+        cells += [_ci(r, "agree"), _baseline_cell(r), f"{r['margin_pct']:+}", _ci(r, "margin")]
+        cells += [r["top_actions"], r["valid_pct"], r["latency_ms_p50"], r["prompt_tokens"]]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    if overall:
+        r = overall[0]
+        lines += [
+            "",
+            f"Trivial baselines on all {r['states']} states: always `{r['majority_action']}` "
+            f"{r['majority_pct']}%, uniform over the allowed answers {r['uniform_pct']}%.",
+        ]
+    per_env = [r for r in rows if r["env"] != "all"]
+    if per_env:
+        head = ["env", "encoding", "prompting", "abstraction", "states", "agree %", "95% CI"]
+        head += ["majority", "uniform %", "margin"]
+        lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in per_env:
+            cells = [r["env"], r["encoding"], r["prompting"], r["abstraction"], r["states"]]
+            cells += [r["agree_pct"], _ci(r, "agree")]
+            cells += [f"{r['majority_action']} {r['majority_pct']}%", r["uniform_pct"]]
+            cells += [f"{r['margin_pct']:+}"]
+            lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
 
 
+def _baseline_cell(row: dict[str, Any]) -> str:
+    best = max(row["majority_pct"], row["uniform_pct"])
+    return f"{row['best_baseline']} {best}%"
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def run(args: EvalArgs) -> str:
+    seeds = args.env_seeds()
     visits = [
-        v
-        for env_id in args.envs
-        for v in bot_visits(env_id, args.episodes, args.max_states, args.history)
+        v for env_id in args.envs for v in bot_visits(env_id, seeds, args.max_states, args.history)
     ]
     if args.server is None:
         with local_hint_server(local_server_args(args.backend)) as url:
@@ -184,23 +396,21 @@ def run(args: EvalArgs) -> str:
 
 def _evaluate_at(url: str, args: EvalArgs, visits: Sequence[Visit]) -> str:
     with httpx.Client(base_url=url, timeout=args.deadline_ms / 1000 + 30) as client:
+        uniform_p = uniform_agreement(client, visits)
         results = evaluate(client, args, visits)
         model_id = client.post("/v1/prompt", json=visits[0].request).json()["model_id"]
-    by_variant: dict[tuple[str, str, str], list[VariantResult]] = {}
-    for r in results:
-        by_variant.setdefault((r.encoding, r.prompting, r.abstraction), []).append(r)
-    overall = [_row(_merge(rs)) for rs in by_variant.values()]
+    rows = summary_rows(results, uniform_p)
     args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / "hint_eval.csv").open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(overall[0]))
-        writer.writeheader()
-        writer.writerows([_row(r) for r in results] + overall)
+    write_csv(args.out / "hint_eval.csv", rows)
+    write_csv(args.out / "hint_eval_states.csv", state_rows(results, uniform_p))
     envs = ", ".join(args.envs)
+    seeds = ", ".join(map(str, args.env_seeds()))
     table = (
         f"Model `{model_id}`; {len(visits)} bot states from {envs} "
-        f"({args.episodes} episodes each, seeds from 0, at most {args.max_states} states each). "
-        "valid: an allowed action came back; agree: it is the bot's action (of all states).\n\n"
-        + markdown(overall)
+        f"(seeds {seeds}, at most {args.max_states} states each, history {args.history}). "
+        "agree: the hint is the bot's action (of all states), with a 95% Wilson interval; "
+        "margin: agree less the best trivial baseline, with a 95% paired bootstrap interval.\n\n"
+        + markdown(rows)
     )
     (args.out / "hint_eval.md").write_text(table + "\n")
     return table
