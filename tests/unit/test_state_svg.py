@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import copy
 import xml.etree.ElementTree as ET
-from typing import Any
 
 import pytest
 
 from hint_server.state_svg import SVG_RENDERERS, minigrid_svg
 from hintrl_schemas import DOMAINS
 from hintrl_schemas.domains.minigrid import MinigridState
-from hintrl_schemas.protocol import EXAMPLE_STATE
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
 
@@ -30,12 +27,15 @@ def cells(root: ET.Element) -> dict[tuple[int, int], ET.Element]:
 
 
 def minigrid_state(**cells_at: list[int]) -> MinigridState:
-    """The example view (walls around, a red ball at (2, 4)) with cells replaced: ``c_x_y``."""
-    state: dict[str, Any] = copy.deepcopy(EXAMPLE_STATE)
+    """A 7×7 room seen facing north (grey walls around, a red ball at (2, 4)), with cells
+    replaced by name: ``c_x_y=[object, colour, state]``."""
+    wall, floor = [2, 5, 0], [1, 0, 0]
+    image = [[wall if x in (0, 6) or y == 0 else floor for y in range(7)] for x in range(7)]
+    image[2][4] = [6, 0, 0]
     for name, cell in cells_at.items():
         _, x, y = name.split("_")
-        state["image"][int(x)][int(y)] = cell
-    return MinigridState.model_validate(state)
+        image[int(x)][int(y)] = cell
+    return MinigridState.model_validate({"image": image, "direction": 3})
 
 
 def test_every_registered_renderer_names_a_registered_domain() -> None:
