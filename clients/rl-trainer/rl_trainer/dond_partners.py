@@ -1,0 +1,280 @@
+"""Who the agent negotiates with in Deal-or-No-Deal, and the expert that plays the agent's side.
+
+Partners:
+
+- ``heuristic``, the thesis's: it accepts an offer worth at least 0.55 of its maximum to it,
+  or 0.5 after an INSIST; otherwise it proposes to keep all but one of each item.
+- ``bargainer``: a target and a bottom line (shares of its maximum); what it asks for falls
+  linearly from the target at the first turn to the bottom line at the last; it accepts an
+  offer worth at least what it currently asks, proposes the cheapest share that is, and
+  INSISTs when that is its previous offer again.
+- ``random``: uniform over its legal acts (but END when it opens), a PROPOSE's allocation
+  uniform within the counts.
+
+A partner lives for one episode. The expert knows the scenario (the partner's values too)
+and the partner's acceptance rule.
+
+>>> from rl_trainer.dond_scenarios import Scenario
+>>> s = Scenario(counts=(1, 2, 3), my_values=(4, 0, 2), partner_values=(0, 2, 2))
+>>> partner = make_partner("heuristic", s)
+>>> partner.accepts((0, 2, 1), insisted=False, turns_remaining=9)  # worth 6 of 10 to it
+True
+>>> state = NegotiationState(s.counts, s.my_values, None, None, None, 10)
+>>> decode_action(expert_action(state, s, partner))  # 8 for me, 6 of 10 for it
+(<Act.PROPOSE: 'PROPOSE'>, (1, 0, 2))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from hintrl_schemas.domains.dond import (
+    MAX_TURNS,
+    OFFER_ACTS,
+    Act,
+    Allocation,
+    NegotiationState,
+    action_index,
+    allocations_within,
+    decode_action,
+    remainder,
+    worth,
+)
+from rl_trainer.dond_scenarios import Scenario
+
+PartnerName = Literal["heuristic", "bargainer", "random"]
+PARTNERS: tuple[PartnerName, ...] = ("heuristic", "bargainer", "random")
+
+
+@dataclass(frozen=True)
+class PartnerView:
+    """What the partner sees when it moves."""
+
+    agent_act: Act | None
+    """The agent's last act; None when the partner opens."""
+    agent_offer: Allocation | None
+    """The agent's offer of items for the agent, when ``agent_act`` is PROPOSE or INSIST."""
+    turns_remaining: int
+    """Turns left, this move included."""
+
+
+@dataclass(frozen=True)
+class PartnerMove:
+    act: Act
+    offer_to_agent: Allocation | None = None
+    """The items a PROPOSE or INSIST leaves to the agent."""
+
+
+class Partner(Protocol):
+    name: PartnerName
+
+    def respond(self, view: PartnerView, rng: np.random.Generator) -> PartnerMove: ...
+
+    def accepts(self, share: Allocation, *, insisted: bool, turns_remaining: int) -> bool:
+        """Whether it accepts ``share`` for itself, offered with ``turns_remaining`` left at its
+        move (True for every share it might accept)."""
+        ...
+
+    def best_deal_value(self) -> int:
+        """The most the agent can get in a deal with this partner: the best share it would
+        accept or offer. Returns are normalised by it."""
+        ...
+
+
+class HeuristicPartner:
+    """The thesis's partner; its thresholds are shares of its maximum (always 10 here)."""
+
+    name: PartnerName = "heuristic"
+
+    def __init__(self, scenario: Scenario, threshold: float = 0.55, after_insist: float = 0.5):
+        self.scenario = scenario
+        self.threshold = threshold
+        self.after_insist = after_insist
+
+    def accepts(self, share: Allocation, *, insisted: bool, turns_remaining: int) -> bool:
+        threshold = self.after_insist if insisted else self.threshold
+        total = worth(self.scenario.partner_values, self.scenario.counts)
+        return worth(self.scenario.partner_values, share) >= threshold * total
+
+    def counter_offer(self) -> Allocation:
+        b, h, k = (min(1, c) for c in self.scenario.counts)
+        return b, h, k
+
+    def respond(self, view: PartnerView, rng: np.random.Generator) -> PartnerMove:
+        if view.agent_offer is not None and self.accepts(
+            remainder(self.scenario.counts, view.agent_offer),
+            insisted=view.agent_act is Act.INSIST,
+            turns_remaining=view.turns_remaining,
+        ):
+            return PartnerMove(Act.AGREE)
+        return PartnerMove(Act.PROPOSE, self.counter_offer())
+
+    def best_deal_value(self) -> int:
+        s = self.scenario
+        accepted = [
+            worth(s.my_values, a)
+            for a in allocations_within(s.counts)
+            if self.accepts(remainder(s.counts, a), insisted=True, turns_remaining=1)
+        ]
+        return max([*accepted, worth(s.my_values, self.counter_offer())])
+
+
+class BargainerPartner:
+    """Asks for ``target`` of its maximum at the first turn, conceding linearly to ``bottom``
+    at the last; never accepts less than it asks."""
+
+    name: PartnerName = "bargainer"
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        target: float = 0.8,
+        bottom: float = 0.5,
+        max_turns: int = MAX_TURNS,
+    ):
+        if not 0.0 <= bottom <= target <= 1.0:
+            raise ValueError(f"need 0 <= bottom <= target <= 1, got {bottom} and {target}")
+        self.scenario = scenario
+        self.target = target
+        self.bottom = bottom
+        self.max_turns = max_turns
+        self._last_offer: Allocation | None = None
+
+    def asking(self, turns_remaining: int) -> float:
+        """What it asks for, in points, at a move with ``turns_remaining`` left."""
+        progress = (turns_remaining - 1) / max(self.max_turns - 1, 1)
+        share = self.bottom + (self.target - self.bottom) * min(max(progress, 0.0), 1.0)
+        return share * worth(self.scenario.partner_values, self.scenario.counts)
+
+    def accepts(self, share: Allocation, *, insisted: bool, turns_remaining: int) -> bool:
+        return worth(self.scenario.partner_values, share) >= self.asking(turns_remaining)
+
+    def respond(self, view: PartnerView, rng: np.random.Generator) -> PartnerMove:
+        s = self.scenario
+        if view.agent_offer is not None and self.accepts(
+            remainder(s.counts, view.agent_offer),
+            insisted=view.agent_act is Act.INSIST,
+            turns_remaining=view.turns_remaining,
+        ):
+            return PartnerMove(Act.AGREE)
+        # The cheapest share that meets its ask, leaving the agent as many items as it can.
+        asked = self.asking(view.turns_remaining)
+        share = min(
+            (a for a in allocations_within(s.counts) if worth(s.partner_values, a) >= asked),
+            key=lambda a: (worth(s.partner_values, a), sum(a), a),
+        )
+        offer = remainder(s.counts, share)
+        act = Act.INSIST if offer == self._last_offer else Act.PROPOSE
+        self._last_offer = offer
+        return PartnerMove(act, offer)
+
+    def best_deal_value(self) -> int:
+        s = self.scenario
+        return max(
+            worth(s.my_values, a)
+            for a in allocations_within(s.counts)
+            if self.accepts(remainder(s.counts, a), insisted=False, turns_remaining=1)
+        )
+
+
+class RandomPartner:
+    """Any legal act, uniformly; it might accept any offer."""
+
+    name: PartnerName = "random"
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self._last_offer: Allocation | None = None
+
+    def accepts(self, share: Allocation, *, insisted: bool, turns_remaining: int) -> bool:
+        return True
+
+    def respond(self, view: PartnerView, rng: np.random.Generator) -> PartnerMove:
+        acts = [Act.PROPOSE]
+        if self._last_offer is not None:
+            acts.append(Act.INSIST)
+        if view.agent_act in OFFER_ACTS:
+            acts += [Act.AGREE, Act.DISAGREE]
+        if view.agent_act is not None:
+            # Ending at the opening move would end an episode before the agent's first move.
+            acts.append(Act.END)
+        act = acts[int(rng.integers(len(acts)))]
+        if act is Act.PROPOSE:
+            options = allocations_within(self.scenario.counts)
+            self._last_offer = options[int(rng.integers(len(options)))]
+        if act in OFFER_ACTS:
+            return PartnerMove(act, self._last_offer)
+        return PartnerMove(act)
+
+    def best_deal_value(self) -> int:
+        return worth(self.scenario.my_values, self.scenario.counts)
+
+
+def make_partner(name: PartnerName, scenario: Scenario) -> Partner:
+    if name == "heuristic":
+        return HeuristicPartner(scenario)
+    if name == "bargainer":
+        return BargainerPartner(scenario)
+    if name == "random":
+        return RandomPartner(scenario)
+    raise ValueError(f"unknown partner {name!r}; known: {', '.join(PARTNERS)}")
+
+
+def expert_action(state: NegotiationState, scenario: Scenario, partner: Partner) -> int:
+    """The act (a flat action index) that gets me the most among the deals the partner
+    accepts: AGREE when its offer is at least that good, INSIST when repeating my last offer
+    is what gets it accepted, and a PROPOSE otherwise — now, or one round early when only a
+    later INSIST (after 0.5 instead of 0.55, or after a bargainer's concession) is accepted.
+    """
+    counts, mine, t = scenario.counts, scenario.my_values, state.turns_remaining
+    options = allocations_within(counts)
+
+    def accepted(allocation: Allocation, insisted: bool, turns: int) -> bool:
+        return partner.accepts(
+            remainder(counts, allocation), insisted=insisted, turns_remaining=turns
+        )
+
+    def rank(allocation: Allocation) -> tuple[int, int]:
+        # Ties go to the deal worth more to the partner: a fairer offer, no less for me.
+        return worth(mine, allocation), worth(scenario.partner_values, allocation)
+
+    # (my value, preference among equal values, action); the partner answers at t - 1.
+    plans: list[tuple[int, int, int]] = []
+    if state.partner_last_act in OFFER_ACTS and state.partner_offer is not None:
+        plans.append((worth(mine, state.partner_offer), 3, action_index(Act.AGREE)))
+    if t >= 2:
+        if state.my_last_offer is not None and accepted(state.my_last_offer, True, t - 1):
+            plans.append((worth(mine, state.my_last_offer), 2, action_index(Act.INSIST)))
+        now = [a for a in options if accepted(a, False, t - 1)]
+        if now:
+            best = max(now, key=rank)
+            plans.append((worth(mine, best), 1, action_index(Act.PROPOSE, best)))
+    if t >= 4:
+        later = [a for a in options if accepted(a, True, t - 3)]
+        if later:
+            best = max(later, key=rank)
+            plans.append((worth(mine, best), 0, action_index(Act.PROPOSE, best)))
+    if plans:
+        return max(plans)[2]
+    if t >= 2:
+        # Nothing it would accept: ask for everything and see.
+        return action_index(Act.PROPOSE, counts)
+    return action_index(Act.END)
+
+
+__all__ = [
+    "PARTNERS",
+    "BargainerPartner",
+    "HeuristicPartner",
+    "Partner",
+    "PartnerMove",
+    "PartnerName",
+    "PartnerView",
+    "RandomPartner",
+    "decode_action",
+    "expert_action",
+    "make_partner",
+]
