@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
-from hintrl_schemas.protocol import EXAMPLE_REQUEST
+from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST
 from rl_trainer.local_server import free_port
 
 

@@ -10,7 +10,8 @@ import pytest
 import hint_server.backends.openai
 import hint_server.domains.minigrid
 import hintrl_schemas.domains.minigrid
-import rl_trainer.minigrid_env
+import rl_trainer.domains.base
+import rl_trainer.domains.minigrid
 
 
 @pytest.mark.parametrize(
@@ -19,7 +20,8 @@ import rl_trainer.minigrid_env
         hintrl_schemas.domains.minigrid,
         hint_server.domains.minigrid,
         hint_server.backends.openai,
-        rl_trainer.minigrid_env,
+        rl_trainer.domains.base,
+        rl_trainer.domains.minigrid,
     ],
     ids=lambda m: m.__name__,
 )

@@ -133,11 +133,13 @@ def test_several_errors_are_all_counted() -> None:
     assert message.startswith("4 invalid fields")
 
 
-def test_every_domain_names_its_actions_and_encoders() -> None:
+def test_every_domain_names_its_actions_and_options() -> None:
     for name, spec in DOMAINS.items():
         assert spec.name == name
         assert len(set(spec.actions)) == len(spec.actions)
-        assert spec.encoders
+        assert spec.encodings
+        assert spec.abstractions
+        assert set(spec.option_choices()) >= {"encoding", "prompting", "abstraction"}
 
 
 def test_every_domain_is_known_to_the_server_too() -> None:

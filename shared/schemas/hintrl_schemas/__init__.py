@@ -6,16 +6,20 @@ orjson only, so a client can speak the protocol without the server's dependencie
 
 from hintrl_schemas.base import (
     SCHEMA_VERSION,
-    Abstraction,
-    Encoding,
     Hint,
-    HintOptions,
     HintSource,
+    OptionsBase,
     Prompting,
     UnavailableReason,
 )
 from hintrl_schemas.cache_key import cache_key
 from hintrl_schemas.domains import DOMAINS, DomainSpec, HintRequest
+
+# Minigrid's option types under their old, domain-less names, for code written before each
+# domain had its own (the trainer's flags); new code reads its domain's module.
+from hintrl_schemas.domains.minigrid import MinigridAbstraction as Abstraction
+from hintrl_schemas.domains.minigrid import MinigridEncoding as Encoding
+from hintrl_schemas.domains.minigrid import MinigridOptions as HintOptions
 from hintrl_schemas.protocol import (
     ErrorDetail,
     ErrorResponse,
@@ -38,6 +42,7 @@ __all__ = [
     "HintOptions",
     "HintRequest",
     "HintSource",
+    "OptionsBase",
     "PromptResponse",
     "Prompting",
     "UnavailableReason",

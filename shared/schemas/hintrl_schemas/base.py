@@ -15,29 +15,12 @@ MAX_GOAL_CHARS = 512
 MAX_DEADLINE_MS = 60_000
 
 
-class Encoding(StrEnum):
-    """How the state is written into the prompt (thesis Table 5.2)."""
-
-    ascii = "ascii"
-    natural = "natural"
-    tuples = "tuples"
-    relative = "relative"
-
-
 class Prompting(StrEnum):
-    """How the model is asked (thesis section 5.2.2)."""
+    """How the model is asked (thesis section 5.2.2); the same for every domain."""
 
     zero_shot = "zero_shot"
     few_shot = "few_shot"
     cot = "cot"
-
-
-class Abstraction(StrEnum):
-    """What the model answers with (thesis Table 5.3); always mapped to a primitive action."""
-
-    primitive = "primitive"
-    subgoal = "subgoal"
-    instruction = "instruction"
 
 
 class HintSource(StrEnum):
@@ -61,27 +44,32 @@ class UnavailableReason(StrEnum):
     """Client side: the server did not answer (down, refused, or the breaker is open)."""
 
 
-class HintOptions(BaseModel):
-    """Prompt options; every field changes the prompt and so is part of the cache key."""
+class OptionsBase(BaseModel):
+    """Prompt options; every field changes the prompt and so is part of the cache key.
+
+    Each domain narrows ``encoding`` and ``abstraction`` to what it supports (anything else
+    is a 422 naming the field), sets its own defaults and may add options of its own.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    encoding: Encoding = Encoding.ascii
-    prompting: Prompting = Prompting.zero_shot
-    abstraction: Abstraction = Abstraction.primitive
+    encoding: str
+    prompting: Prompting
+    abstraction: str
 
 
 class HintRequestBase(BaseModel):
-    """Fields every domain's request has; each domain narrows `domain` and adds `state`."""
+    """Fields every domain's request has; each domain narrows `domain` and `options` and adds
+    `state` and `history`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    domain: str
+    domain: str = Field(description="Which domain's state this is; selects the model of `state`.")
 
     goal: Annotated[str, Field(max_length=MAX_GOAL_CHARS)] = Field(
         default="", description="The task description, e.g. Minigrid's mission string."
     )
-    options: HintOptions = Field(default_factory=HintOptions)
+    options: OptionsBase
     deadline_ms: Annotated[int, Field(ge=1, le=MAX_DEADLINE_MS, strict=True)] | None = Field(
         default=None,
         description=(

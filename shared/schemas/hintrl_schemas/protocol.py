@@ -8,38 +8,22 @@ from msgspec import Meta, Struct
 from pydantic import BaseModel, ConfigDict, Field
 
 from hintrl_schemas.base import Hint
-from hintrl_schemas.domains import HintRequest, WireRequest
+from hintrl_schemas.domains import DOMAINS, HintRequest, WireRequest
 
 MAX_BATCH = 1024
 
-EXAMPLE_STATE: dict[str, Any] = {
-    # BabyAI-GoToObj-v0 seen from the start: a red ball two cells ahead and one to the left.
-    "image": [
-        [[2, 5, 0]] * 7,
-        [[2, 5, 0]] + [[1, 0, 0]] * 6,
-        [[2, 5, 0]] + [[1, 0, 0]] * 3 + [[6, 0, 0]] + [[1, 0, 0]] * 2,
-        [[2, 5, 0]] + [[1, 0, 0]] * 6,
-        [[2, 5, 0]] + [[1, 0, 0]] * 6,
-        [[2, 5, 0]] + [[1, 0, 0]] * 6,
-        [[2, 5, 0]] * 7,
-    ],
-    "direction": 3,
-}
-EXAMPLE_REQUEST: dict[str, Any] = {
-    "domain": "minigrid",
-    "state": EXAMPLE_STATE,
-    "goal": "go to the red ball",
-    "history": ["left", "forward"],
-    "options": {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"},
-    "deadline_ms": 500,
-}
+
+def request_examples() -> dict[str, dict[str, Any]]:
+    """Each registered domain's example request, by domain: what the API docs show."""
+    return {name: dict(spec.example) for name, spec in DOMAINS.items()}
 
 
 class HintBatchRequest(BaseModel):
     """Hints for many environments at once; answered in order."""
 
     model_config = ConfigDict(
-        extra="forbid", json_schema_extra={"examples": [{"requests": [EXAMPLE_REQUEST]}]}
+        extra="forbid",
+        json_schema_extra={"examples": [{"requests": [e]} for e in request_examples().values()]},
     )
 
     requests: Annotated[list[HintRequest], Field(min_length=1, max_length=MAX_BATCH)]

@@ -4,8 +4,8 @@ pydantic stays the contract (OpenAPI, error messages, clients, and the validatio
 state that reaches a model). The hint routes decode bodies into these structs instead, which
 validate every small field but leave a domain's bulky arrays (Minigrid's 7×7×3 image) as raw
 JSON with the white space taken out. For an array of integers that is its canonical JSON, so
-the cache key can be computed without building 147 Python objects per state: decoding 64
-Minigrid states takes about a tenth of pydantic's time here.
+the cache key can be computed without building 147 Python objects per state: decoding
+64 Minigrid states takes about a tenth of pydantic's time here.
 
 A state is validated in full by pydantic when it misses the cache, before any model sees it.
 A hit needs no validation: an entry is written only for a request that was validated, under a
@@ -20,20 +20,7 @@ from typing import Annotated
 from msgspec import Meta, Raw, Struct
 from msgspec.structs import force_setattr
 
-from hintrl_schemas.base import (
-    MAX_DEADLINE_MS,
-    MAX_GOAL_CHARS,
-    Abstraction,
-    Encoding,
-    Prompting,
-)
-
-
-class WireOptions(Struct, frozen=True, forbid_unknown_fields=True):
-    encoding: Encoding = Encoding.ascii
-    prompting: Prompting = Prompting.zero_shot
-    abstraction: Abstraction = Abstraction.primitive
-
+from hintrl_schemas.base import MAX_DEADLINE_MS, MAX_GOAL_CHARS
 
 Goal = Annotated[str, Meta(max_length=MAX_GOAL_CHARS)]
 Deadline = Annotated[int, Meta(ge=1, le=MAX_DEADLINE_MS)]
@@ -42,10 +29,10 @@ Deadline = Annotated[int, Meta(ge=1, le=MAX_DEADLINE_MS)]
 class WireRequestBase(
     Struct, frozen=True, kw_only=True, forbid_unknown_fields=True, tag_field="domain"
 ):
-    """Fields every domain's wire request has; a domain adds ``state`` and ``history``."""
+    """Fields every domain's wire request has; a domain adds ``options``, ``state`` and
+    ``history`` (and its tag, the value of ``domain``)."""
 
     goal: Goal = ""
-    options: WireOptions = WireOptions()
     deadline_ms: Deadline | None = None
 
 

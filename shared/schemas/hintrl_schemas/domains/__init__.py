@@ -1,8 +1,8 @@
 """The registry of domains: one module per domain, registered here and nowhere else.
 
-To add a domain: write its module (a request model with a ``domain`` literal and its wire
-struct, its action set, its encoders, a ``SPEC``), add both request types to ``HintRequest``
-and ``WireRequest`` and its ``SPEC`` to ``DOMAINS``. The core reads both and never names a domain.
+To add a domain: write its module (a request model with a ``domain`` literal, its options
+and wire structs, its action set, an example, a ``SPEC``), then add its request types to the
+two unions and its ``SPEC`` to ``DOMAINS`` below. The core reads these and never names a domain.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from hintrl_schemas.domains.base import DomainSpec
 from hintrl_schemas.domains.minigrid import MinigridHintRequest, MinigridWireRequest
 
 HintRequest = Annotated[MinigridHintRequest, Field(discriminator="domain")]
-"""A request for one hint; ``domain`` selects the state model that validates ``state``."""
+"""A request for one hint; ``domain`` (required) selects the model that validates the rest."""
 
 WireRequest = MinigridWireRequest
 """The same union for the hot path's decoder (``hintrl_schemas.wire``)."""

@@ -1,16 +1,15 @@
-"""What a domain supplies to the core: its name, action set, request model and encoders."""
+"""What a domain supplies to the core: its name, action set, request models and options."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import enum
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from hintrl_schemas.base import Encoding, HintRequestBase
+from hintrl_schemas.base import HintRequestBase, OptionsBase
 from hintrl_schemas.wire import WireRequestBase
-
-StateEncoder = Callable[[Any, str], str]
-"""(validated state, goal) -> the state written as prompt text."""
 
 
 @dataclass(frozen=True)
@@ -21,10 +20,36 @@ class DomainSpec:
     actions: tuple[str, ...]
     request_model: type[HintRequestBase]
     wire_model: type[WireRequestBase]
-    encoders: Mapping[Encoding, StateEncoder]
+    options_model: type[OptionsBase]
+    example: Mapping[str, Any]
+    """A valid request body: the API docs show it, tests start from it."""
 
     def action_index(self, name: str) -> int | None:
         try:
             return self.actions.index(name)
         except ValueError:
             return None
+
+    def option_choices(self) -> dict[str, tuple[Any, ...]]:
+        """Every value each option allows (an enumeration, a literal or a boolean)."""
+        hints = typing.get_type_hints(self.options_model)
+        choices: dict[str, tuple[Any, ...]] = {}
+        for name in self.options_model.model_fields:
+            kind = hints[name]
+            if kind is bool:
+                choices[name] = (False, True)
+            elif isinstance(kind, type) and issubclass(kind, enum.Enum):
+                choices[name] = tuple(kind)
+            elif typing.get_origin(kind) is typing.Literal:
+                choices[name] = typing.get_args(kind)
+            else:
+                raise TypeError(f"{self.name} option {name!r} has no finite set of values")
+        return choices
+
+    @property
+    def encodings(self) -> tuple[str, ...]:
+        return tuple(str(e) for e in self.option_choices()["encoding"])
+
+    @property
+    def abstractions(self) -> tuple[str, ...]:
+        return tuple(str(a) for a in self.option_choices()["abstraction"])

@@ -1,10 +1,13 @@
-"""Minigrid/BabyAI: action set, the state as Minigrid observes it, and its text encodings.
+"""Minigrid/BabyAI: action set, options, the state as Minigrid observes it, and what the
+server and the trainer both read from it (the mission, the objects in view).
 
 The state on the wire is Minigrid's own egocentric observation: ``image`` exactly as
 ``obs["image"].tolist()`` gives it (indexed ``[x][y]``, each cell ``[object, colour, state]``)
 and ``direction``. In that view the agent stands at ``(size // 2, size - 1)`` facing up
 (towards ``y = 0``), and its own cell shows what it carries.
 
+>>> MinigridHintRequest.model_validate(EXAMPLE_REQUEST).options == MinigridOptions()
+True
 >>> state = MinigridState(image=[[[1, 0, 0]] * 7] * 7, direction=0)
 >>> agent_cell(state)
 (3, 6)
@@ -17,12 +20,13 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Annotated, Literal
+from types import MappingProxyType
+from typing import Annotated, Any, Final, Literal
 
 from msgspec import Meta, Raw, Struct
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hintrl_schemas.base import MAX_HISTORY, Encoding, HintRequestBase
+from hintrl_schemas.base import MAX_HISTORY, HintRequestBase, OptionsBase, Prompting
 from hintrl_schemas.domains.base import DomainSpec
 from hintrl_schemas.wire import WireRequestBase, canonical_raw
 
@@ -61,6 +65,43 @@ class MinigridAction(StrEnum):
 
 ACTIONS: tuple[str, ...] = tuple(a.value for a in MinigridAction)
 
+
+class MinigridEncoding(StrEnum):
+    """How the state is written into the prompt (thesis Table 5.2)."""
+
+    ascii = "ascii"
+    natural = "natural"
+    tuples = "tuples"
+    relative = "relative"
+
+
+class MinigridAbstraction(StrEnum):
+    """What the model answers with (thesis Table 5.3); always mapped to a primitive action."""
+
+    primitive = "primitive"
+    subgoal = "subgoal"
+    instruction = "instruction"
+
+
+DEFAULT_OPTIONS: Final[MappingProxyType[str, Any]] = MappingProxyType(
+    {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"}
+)
+"""The options a request gets for each one it leaves out, as a client writes them: set here
+and nowhere else (the pydantic model, the wire struct and the trainer read them)."""
+
+
+class MinigridOptions(OptionsBase):
+    encoding: MinigridEncoding = MinigridEncoding(DEFAULT_OPTIONS["encoding"])
+    prompting: Prompting = Prompting(DEFAULT_OPTIONS["prompting"])
+    abstraction: MinigridAbstraction = MinigridAbstraction(DEFAULT_OPTIONS["abstraction"])
+
+
+class MinigridWireOptions(Struct, frozen=True, forbid_unknown_fields=True):
+    encoding: MinigridEncoding = MinigridEncoding(DEFAULT_OPTIONS["encoding"])
+    prompting: Prompting = Prompting(DEFAULT_OPTIONS["prompting"])
+    abstraction: MinigridAbstraction = MinigridAbstraction(DEFAULT_OPTIONS["abstraction"])
+
+
 ObjectIndex = Annotated[int, Field(ge=0, le=len(OBJECTS) - 1, strict=True)]
 ColorIndex = Annotated[int, Field(ge=0, le=len(COLORS) - 1, strict=True)]
 StateIndex = Annotated[int, Field(ge=0, le=len(DOOR_STATES) - 1, strict=True)]
@@ -95,7 +136,8 @@ class MinigridState(BaseModel):
 
 
 class MinigridHintRequest(HintRequestBase):
-    domain: Literal["minigrid"] = "minigrid"
+    domain: Literal["minigrid"]
+    options: MinigridOptions = Field(default_factory=MinigridOptions)
     state: MinigridState
     history: Annotated[list[MinigridAction], Field(max_length=MAX_HISTORY)] = Field(
         default_factory=list, description="The last p actions, oldest first."
@@ -114,7 +156,30 @@ class MinigridWireState(Struct, frozen=True, forbid_unknown_fields=True):
 
 class MinigridWireRequest(WireRequestBase, frozen=True, tag="minigrid"):
     state: MinigridWireState
+    options: MinigridWireOptions = MinigridWireOptions()
     history: Annotated[list[MinigridAction], Meta(max_length=MAX_HISTORY)] = []  # noqa: RUF012 - msgspec copies it
+
+
+EXAMPLE_REQUEST: Final[dict[str, Any]] = {
+    # BabyAI-GoToObj-v0 seen from the start: a red ball two cells ahead and one to the left.
+    "domain": "minigrid",
+    "state": {
+        "image": [
+            [[2, 5, 0]] * 7,
+            [[2, 5, 0]] + [[1, 0, 0]] * 6,
+            [[2, 5, 0]] + [[1, 0, 0]] * 3 + [[6, 0, 0]] + [[1, 0, 0]] * 2,
+            [[2, 5, 0]] + [[1, 0, 0]] * 6,
+            [[2, 5, 0]] + [[1, 0, 0]] * 6,
+            [[2, 5, 0]] + [[1, 0, 0]] * 6,
+            [[2, 5, 0]] * 7,
+        ],
+        "direction": 3,
+    },
+    "goal": "go to the red ball",
+    "history": ["left", "forward"],
+    "options": dict(DEFAULT_OPTIONS),
+    "deadline_ms": 500,
+}
 
 
 @dataclass(frozen=True)
@@ -182,101 +247,11 @@ def carried(state: MinigridState) -> str | None:
     return None if kind in ("unseen", "empty", "agent") else f"{COLORS[color]} {kind}"
 
 
-def _name(o: SeenObject) -> str:
-    return f"{o.door_state} {o.color} door" if o.door_state else f"{o.color} {o.kind}"
-
-
-def _relative(o: SeenObject, state: MinigridState) -> str:
-    ax, ay = agent_cell(state)
-    ahead, side = ay - o.y, o.x - ax
-    parts = []
-    if ahead:
-        parts.append(f"{ahead} ahead")
-    if side:
-        parts.append(f"{abs(side)} to the {'right' if side > 0 else 'left'}")
-    return " and ".join(parts) or "here"
-
-
-# Two characters a cell: the object, then its colour (or the door's state).
-_CELL_GLYPH = {"unseen": "??", "empty": "..", "wall": "##", "floor": "__", "lava": "~~"}
-_KIND_GLYPH = {"key": "K", "ball": "B", "box": "X", "goal": "G", "door": "D"}
-_DOOR_GLYPH = {"open": "o", "closed": "c", "locked": "l"}
-ASCII_LEGEND = (
-    "Legend: each cell is two characters. '^^' is you, facing up (towards the top row). "
-    "'..' empty floor, '##' wall, '??' not visible, '~~' lava. Objects are a letter and a "
-    "colour: K key, B ball, X box, G goal; colours r red, g green, b blue, p purple, y yellow, "
-    "e grey (e.g. 'Kr' is a red key). Doors are 'D' and their state: 'Do' open, 'Dc' closed, "
-    "'Dl' locked."
-)
-
-
-def encode_ascii(state: MinigridState, goal: str) -> str:
-    """The view as a fixed-width grid, top row farthest from the agent."""
-    ax, ay = agent_cell(state)
-    size = len(state.image)
-    rows = []
-    for y in range(size):
-        cells = []
-        for x in range(size):
-            obj, color, door_state = state.image[x][y]
-            kind = OBJECTS[obj]
-            if (x, y) == (ax, ay):
-                cells.append("^^")
-            elif kind in _CELL_GLYPH:
-                cells.append(_CELL_GLYPH[kind])
-            elif kind == "door":
-                cells.append("D" + _DOOR_GLYPH[DOOR_STATES[door_state]])
-            else:
-                colour = "e" if COLORS[color] == "grey" else COLORS[color][0]
-                cells.append(_KIND_GLYPH.get(kind, "?") + colour)
-        rows.append(" ".join(cells))
-    holding = carried(state)
-    footer = f"You carry: {holding or 'nothing'}. You face {DIRECTIONS[state.direction]}."
-    return "\n".join([*rows, footer])
-
-
-def encode_natural(state: MinigridState, goal: str) -> str:
-    objects = visible_objects(state)
-    ax, ay = agent_cell(state)
-    front = OBJECTS[state.image[ax][ay - 1][0]]
-    lines = [f"You face {DIRECTIONS[state.direction]}. In front of you is {_article(front)}."]
-    if objects:
-        lines.append(
-            "You see " + ", ".join(f"a {_name(o)} ({_relative(o, state)})" for o in objects) + "."
-        )
-    else:
-        lines.append("You see no objects.")
-    lines.append(f"You carry {carried(state) or 'nothing'}.")
-    return " ".join(lines)
-
-
-def _article(kind: str) -> str:
-    return {"empty": "an empty cell", "unseen": "something you cannot see"}.get(kind, f"a {kind}")
-
-
-def encode_tuples(state: MinigridState, goal: str) -> str:
-    """Objects as (name, (x, y)) with the agent at its view coordinates."""
-    ax, ay = agent_cell(state)
-    items = ", ".join(f"({_name(o)}, ({o.x}, {o.y}))" for o in visible_objects(state))
-    return f"agent: ({ax}, {ay}) facing up; objects: [{items}]"
-
-
-def encode_relative(state: MinigridState, goal: str) -> str:
-    objects = visible_objects(state)
-    if not objects:
-        return "No objects in view."
-    return "\n".join(f"{_name(o).capitalize()}: {_relative(o, state)}" for o in objects)
-
-
 SPEC = DomainSpec(
     name="minigrid",
     actions=ACTIONS,
     request_model=MinigridHintRequest,
     wire_model=MinigridWireRequest,
-    encoders={
-        Encoding.ascii: encode_ascii,
-        Encoding.natural: encode_natural,
-        Encoding.tuples: encode_tuples,
-        Encoding.relative: encode_relative,
-    },
+    options_model=MinigridOptions,
+    example=EXAMPLE_REQUEST,
 )
