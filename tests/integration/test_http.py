@@ -11,6 +11,7 @@ import httpx
 import pytest
 
 from hint_server.settings import Settings
+from hintrl_schemas import DOMAINS
 from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
@@ -229,8 +230,14 @@ async def test_openapi_documents_the_bodies_with_examples(make_client: Any) -> N
     assert docs.status_code == 200
     schemas = spec["components"]["schemas"]
     assert {"HintBatchRequest", "HintRequest", "Hint", "ErrorResponse"} <= set(schemas)
-    body = spec["paths"]["/v1/hints"]["post"]["requestBody"]["content"]["application/json"]
-    assert body["example"]["requests"][0]["domain"] == "minigrid"
+    for path, batch in (("/v1/hints", True), ("/v1/hint", False), ("/v1/prompt", False)):
+        body = spec["paths"][path]["post"]["requestBody"]["content"]["application/json"]
+        # One named example per registered domain, each of that domain.
+        assert set(body["examples"]) == set(DOMAINS)
+        for name, example in body["examples"].items():
+            value = example["value"]["requests"][0] if batch else example["value"]
+            assert value["domain"] == name
+            assert value == DOMAINS[name].example
     assert "422" in spec["paths"]["/v1/hints"]["post"]["responses"]
 
 

@@ -5,8 +5,10 @@ import itertools
 import pytest
 from pydantic import TypeAdapter
 
-from hint_server.prompts import TEMPLATE_VERSION, render
-from hintrl_schemas import DOMAINS, Abstraction, Encoding, HintRequest, Prompting
+from hint_server.prompts import render, template_version
+from hintrl_schemas import DOMAINS, HintRequest, Prompting
+from hintrl_schemas.domains.minigrid import MinigridAbstraction as Abstraction
+from hintrl_schemas.domains.minigrid import MinigridEncoding as Encoding
 from tests.helpers import minigrid_request
 
 single = TypeAdapter(HintRequest)
@@ -23,7 +25,7 @@ def test_every_variant_renders_in_the_papers_order(
     options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
     prompt = render(spec, single.validate_python(minigrid_request(options=options)))
     text = prompt.text
-    assert prompt.template_version == TEMPLATE_VERSION
+    assert prompt.template_version == template_version(spec)
     assert text == prompt.prefix + prompt.suffix
     assert "Goal:" not in prompt.prefix.split("Example")[0]  # the prefix holds no state
     positions = [

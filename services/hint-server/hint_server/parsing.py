@@ -1,7 +1,8 @@
 """Turn a backend's raw answer into an allowed action, or say it is not one.
 
 The answer is the last non-empty line (after ``Answer:`` when it says so), in the request's
-abstraction; the domain maps it to a primitive action. Anything else is not an action.
+abstraction; the domain normalises it and maps it to a primitive action. Anything else is not
+an action.
 """
 
 from __future__ import annotations
@@ -12,12 +13,11 @@ from dataclasses import dataclass
 
 from hint_server.backends.base import BackendAnswer
 from hint_server.domains import server_domain
-from hintrl_schemas import Abstraction, DomainSpec
+from hintrl_schemas import DomainSpec
 from hintrl_schemas.base import HintRequestBase
 
 _ANSWER_LINE = re.compile(r"answer\s*:\s*(.+)$", re.IGNORECASE)
 _QUOTES = " \t\r\n'\"`*"
-_BRACKETS = "()[]<>"
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,8 @@ class Proposal:
     confidence: float | None = None
 
 
-def final_answer(text: str, abstraction: Abstraction) -> str:
+def final_answer(text: str) -> str:
+    """The answer a text ends with: its last line, after ``Answer:``, unquoted."""
     lines = [line for line in text.strip().splitlines() if line.strip()]
     if not lines:
         return ""
@@ -36,10 +37,7 @@ def final_answer(text: str, abstraction: Abstraction) -> str:
     match = _ANSWER_LINE.search(last)
     if match:
         last = match.group(1)
-    last = last.strip(_QUOTES).removesuffix(".").strip(_QUOTES)
-    if abstraction is Abstraction.primitive:
-        last = last.strip(_QUOTES + _BRACKETS + ".")
-    return last.lower()
+    return last.strip(_QUOTES).removesuffix(".").strip(_QUOTES)
 
 
 def _valid_distribution(spec: DomainSpec, dist: dict[str, float]) -> bool:
@@ -52,8 +50,9 @@ def parse_answer(
     spec: DomainSpec, request: HintRequestBase, answer: BackendAnswer
 ) -> Proposal | None:
     """The proposal, or None when the answer does not mean exactly one allowed action."""
-    text = final_answer(answer.text, request.options.abstraction)
-    name = server_domain(spec.name).to_action(request, text) if text else None
+    domain = server_domain(spec.name)
+    text = domain.normalise(request, final_answer(answer.text))
+    name = domain.to_action(request, text) if text else None
     index = spec.action_index(name) if name is not None else None
     if name is None or index is None:
         return None

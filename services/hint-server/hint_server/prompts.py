@@ -1,23 +1,27 @@
 """Prompt rendering: the sections of thesis Figure 4.2, in that order.
 
 Task, legend and goal first (priming the model with intent before the state), then the state,
-the recent actions, and the question, which always lists the allowed answers. The sections
+the recent actions, and the question, which always says what may be answered. The sections
 that do not depend on the state (task, legend, worked examples) form the prompt's static
-``prefix``: a backend may compute it once and reuse it for every prompt that shares it.
+``prefix``: a backend may compute it once and reuse it for every prompt that shares it. What
+each section says is the domain's (``hint_server.domains``); the order and the answer lead
+are the same for every domain.
 """
 
 from __future__ import annotations
 
 import unicodedata
 from dataclasses import dataclass
+from typing import Any
 
 from hint_server.domains import ServerDomain, server_domain
-from hintrl_schemas import Abstraction, DomainSpec, Prompting
+from hintrl_schemas import DomainSpec, Prompting
 from hintrl_schemas.base import HintRequestBase
 
 # v3: the goal is written on one line (a mission's line breaks could forge prompt sections).
 TEMPLATE_VERSION = "v3"
-"""Bump whenever a template's wording changes: it is part of the cache key."""
+"""Bump whenever the shared template's wording changes: it is part of the cache key, as is
+each domain's ``rule_version``."""
 
 ANSWER_LEAD = "Answer:"
 """Where the answer starts. A direct prompt ends with it; after a chain of thought a scoring
@@ -41,41 +45,31 @@ class RenderedPrompt:
         return self.prefix + self.suffix
 
 
-def _state(spec: DomainSpec, request: HintRequestBase) -> str:
-    encode = spec.encoders[request.options.encoding]
-    return encode(getattr(request, "state"), request.goal)  # noqa: B009 - every domain has one
+def template_version(spec: DomainSpec) -> str:
+    """The shared template's version and the domain's rule version: what the cache key
+    names, so that a change to either gives new keys."""
+    return f"{TEMPLATE_VERSION}+{spec.name}.{server_domain(spec.name).rule_version}"
 
 
-def _history(request: HintRequestBase) -> str:
+def _history(domain: ServerDomain[Any], request: HintRequestBase) -> str:
     history = [str(a) for a in getattr(request, "history", ())]
-    return ", ".join(history) if history else "(none yet)"
+    return f"{domain.history_label}: {', '.join(history) if history else '(none yet)'}"
 
 
-def _answer_format(request: HintRequestBase, answers: tuple[str, ...]) -> str:
-    listed = ", ".join(answers)
-    abstraction = request.options.abstraction
-    if abstraction is Abstraction.subgoal:
-        return f"one subgoal from this list: {listed}"
-    if abstraction is Abstraction.instruction:
-        return f"one instruction from this list: {listed}"
-    return f"one action from this list: {listed}"
-
-
-def _question(request: HintRequestBase, answers: tuple[str, ...]) -> str:
-    answer = _answer_format(request, answers)
+def _question(domain: ServerDomain[Any], request: HintRequestBase, answers: tuple[str, ...]) -> str:
+    answer = domain.answer_format(request, answers)
     if request.options.prompting is Prompting.cot:
         return (
-            "Think step by step: where is the target relative to the agent, what is in the "
-            f"way, what should happen next. Then write the final line as '{ANSWER_LEAD} ' and "
-            f"{answer}."
+            f"Think step by step: {domain.cot_steps(request)}. Then write the final line as "
+            f"'{ANSWER_LEAD} ' and {answer}."
         )
-    return f"What should the agent do next? Reply with {answer}, and nothing else.\n{ANSWER_LEAD}"
+    return f"{domain.question_text} Reply with {answer}, and nothing else.\n{ANSWER_LEAD}"
 
 
-def _example(domain: ServerDomain, spec: DomainSpec, i: int, request: HintRequestBase) -> str:
+def _example(domain: ServerDomain[Any], i: int, request: HintRequestBase) -> str:
     example = domain.examples()[i].model_copy(update={"options": request.options})
     return (
-        f"Example {i + 1}.\nGoal: {example.goal}\nState:\n{_state(spec, example)}\n"
+        f"Example {i + 1}.\nGoal: {domain.goal(example)}\nState:\n{domain.encode(example)}\n"
         f"{ANSWER_LEAD} {domain.mock_rule(example)}"
     )
 
@@ -98,22 +92,19 @@ def render(spec: DomainSpec, request: HintRequestBase) -> RenderedPrompt:
     domain = server_domain(spec.name)
     if request.goal != one_line(request.goal):
         request = request.model_copy(update={"goal": one_line(request.goal)})
-    encoding = request.options.encoding
-    static = [domain.task]
-    if encoding in domain.legends:
-        static.append(domain.legends[encoding])
+    static = [s for s in (domain.task(request), domain.legend(request)) if s]
     if request.options.prompting is Prompting.few_shot:
-        static += [_example(domain, spec, i, request) for i in range(len(domain.examples()))]
+        static += [_example(domain, i, request) for i in range(len(domain.examples()))]
     answers = tuple(domain.candidates(request))
     sections = [
-        f"Goal: {request.goal or '(none given)'}",
-        f"State:\n{_state(spec, request)}",
-        f"Recent actions (oldest first): {_history(request)}",
-        _question(request, answers),
+        f"Goal: {domain.goal(request)}",
+        f"State:\n{domain.encode(request)}",
+        _history(domain, request),
+        _question(domain, request, answers),
     ]
     return RenderedPrompt(
-        prefix=_SEPARATOR.join(static) + _SEPARATOR,
+        prefix=_SEPARATOR.join(static) + _SEPARATOR if static else "",
         suffix=_SEPARATOR.join(sections),
         allowed_answers=answers,
-        template_version=TEMPLATE_VERSION,
+        template_version=template_version(spec),
     )

@@ -31,7 +31,7 @@ from hintrl_schemas import (
 )
 from hintrl_schemas.cache_key import to_wire
 from hintrl_schemas.domains import WireRequest
-from hintrl_schemas.protocol import EXAMPLE_REQUEST, WireBatchRequest
+from hintrl_schemas.protocol import WireBatchRequest, request_examples
 from hintrl_schemas.wire import WireRequestBase
 
 _batch_request = TypeAdapter(HintBatchRequest)
@@ -53,15 +53,23 @@ ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 
-def json_body(schema_name: str, example: object) -> dict[str, Any]:
-    """OpenAPI for a body the route parses itself (``create_app`` adds the schemas)."""
+def json_body(schema_name: str, *, batch: bool) -> dict[str, Any]:
+    """OpenAPI for a body the route parses itself (``create_app`` adds the schemas), with
+    one named example per registered domain."""
+    examples = {
+        name: {
+            "summary": f"a {name} state" + (" in a batch of one" if batch else ""),
+            "value": {"requests": [example]} if batch else example,
+        }
+        for name, example in request_examples().items()
+    }
     return {
         "requestBody": {
             "required": True,
             "content": {
                 "application/json": {
                     "schema": {"$ref": f"#/components/schemas/{schema_name}"},
-                    "example": example,
+                    "examples": examples,
                 }
             },
         }
@@ -126,7 +134,7 @@ router = APIRouter()
     "/v1/hints",
     response_model=HintBatchResponse,
     responses=ERRORS,
-    openapi_extra=json_body("HintBatchRequest", {"requests": [EXAMPLE_REQUEST]}),
+    openapi_extra=json_body("HintBatchRequest", batch=True),
     summary="Hints for a batch of states, answered in order",
 )
 async def create_hints(request: Request, service: ServiceDep, client: ClientDep) -> Response:
@@ -142,7 +150,7 @@ async def create_hints(request: Request, service: ServiceDep, client: ClientDep)
     "/v1/hint",
     response_model=Hint,
     responses=ERRORS,
-    openapi_extra=json_body("HintRequest", EXAMPLE_REQUEST),
+    openapi_extra=json_body("HintRequest", batch=False),
     summary="A hint for one state",
 )
 async def create_hint(request: Request, service: ServiceDep, client: ClientDep) -> Response:
@@ -158,7 +166,7 @@ async def create_hint(request: Request, service: ServiceDep, client: ClientDep) 
     "/v1/prompt",
     response_model=PromptResponse,
     responses=ERRORS,
-    openapi_extra=json_body("HintRequest", EXAMPLE_REQUEST),
+    openapi_extra=json_body("HintRequest", batch=False),
     summary="The prompt a model would see for this request (no model call)",
 )
 async def render_prompt(request: Request, service: ServiceDep) -> Response:

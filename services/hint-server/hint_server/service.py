@@ -26,7 +26,7 @@ from hint_server.batcher import BatcherClosed, MicroBatcher
 from hint_server.cache import HintCache
 from hint_server.metrics import Metrics
 from hint_server.parsing import Proposal, parse_answer
-from hint_server.prompts import TEMPLATE_VERSION, RenderedPrompt, render
+from hint_server.prompts import RenderedPrompt, render, template_version
 from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import HintRequestBase
 from hintrl_schemas.cache_key import to_wire
@@ -40,6 +40,7 @@ ANONYMOUS = "anonymous"
 Outcome = Proposal | UnavailableReason
 
 _SPEC_BY_WIRE = {spec.wire_model: spec for spec in DOMAINS.values()}
+_TEMPLATE_VERSIONS = {name: template_version(spec) for name, spec in DOMAINS.items()}
 
 
 class Overloaded(Exception):
@@ -184,10 +185,15 @@ class HintService:
     # Requests ----------------------------------------------------------------------------
 
     def key_for(self, request: WireRequestBase | HintRequestBase) -> str:
+        spec = (
+            _SPEC_BY_WIRE[type(request)]
+            if isinstance(request, WireRequestBase)
+            else DOMAINS[request.domain]
+        )
         return cache_key(
             request,
             model_id=self.backend.model_id,
-            template_version=TEMPLATE_VERSION,
+            template_version=_TEMPLATE_VERSIONS[spec.name],
             decoding=self.backend.decoding,
         )
 

@@ -205,7 +205,7 @@ class TransformersBackend:
         to_action = server_domain(request.domain.name).to_action
         distribution: dict[str, float] = {}
         for candidate, p in zip(item.candidates, probs, strict=True):
-            action = to_action(request.request, candidate.lower())
+            action = to_action(request.request, candidate)
             if action is not None:
                 distribution[action] = distribution.get(action, 0.0) + p
         text = item.candidates[best]

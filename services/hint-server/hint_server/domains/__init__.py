@@ -1,18 +1,20 @@
-"""Server-side parts of each domain: prompt wording, examples, answers and the mock's rule.
+"""Server-side parts of each domain: prompt wording, encoders, answers and the mock's rule.
 
-One module per domain, registered here; the service and the prompt renderer look domains up
-by name and never name one.
+One module per domain, registered here; the service, the prompt renderer, the parser and the
+backends look domains up by name and never name one.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from hint_server.domains import minigrid
 from hint_server.domains.base import ServerDomain
 
-SERVER_DOMAINS: dict[str, ServerDomain] = {d.name: d for d in (minigrid.DOMAIN,)}
+SERVER_DOMAINS: dict[str, ServerDomain[Any]] = {d.name: d for d in (minigrid.DOMAIN,)}
 
 
-def server_domain(name: str) -> ServerDomain:
+def server_domain(name: str) -> ServerDomain[Any]:
     return SERVER_DOMAINS[name]
 
 

@@ -1,27 +1,74 @@
-"""What a domain supplies to the server: prompt wording, worked examples, answers and rules."""
+"""What a domain supplies to the server: its prompt's wording, its state encoders, worked
+examples, the answers it allows, their mapping to actions, and the mock's rule.
+
+The prompt renderer (``hint_server.prompts``), the parser and the backends call these and
+never name a domain.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import ClassVar, Generic, TypeVar
 
-from hintrl_schemas import Encoding
+from hintrl_schemas.base import HintRequestBase
+
+R = TypeVar("R", bound=HintRequestBase)
 
 
-@dataclass(frozen=True)
-class ServerDomain:
-    name: str
-    task: str
-    """The task and the rules, the first section of every prompt."""
-    legends: Mapping[Encoding, str]
-    mock_rule: Callable[[Any], str]
-    """Request -> the mock backend's deterministic answer, in the request's abstraction."""
-    candidates: Callable[[Any], Sequence[str]]
-    """Request -> every answer allowed in its abstraction: what a scoring backend chooses
-    from, and a constrained decoder's choice list."""
-    to_action: Callable[[Any, str], str | None]
-    """(request, answer in its abstraction) -> the primitive action it means now, or None.
-    Deterministic: the same state and answer always give the same action."""
-    examples: Callable[[], Sequence[Any]] = field(default=lambda: ())
-    """Fixed example requests for few-shot prompts, answered there by ``mock_rule``."""
+class ServerDomain(ABC, Generic[R]):
+    """One domain on the server; ``R`` is its validated request model."""
+
+    name: ClassVar[str]
+    rule_version: ClassVar[str]
+    """Bump whenever this domain's wording, encoders, candidates, mapping or mock rule
+    change what is asked or answered: it is part of the cache key."""
+    history_label: ClassVar[str] = "Recent actions (oldest first)"
+    question_text: ClassVar[str] = "What should the agent do next?"
+
+    @abstractmethod
+    def task(self, request: R) -> str | None:
+        """The task and its rules, the prompt's first section; None when the options leave
+        it out. Depends on the options alone: it is part of the static prefix."""
+
+    def legend(self, request: R) -> str | None:
+        """How to read the state in the request's encoding (static, like ``task``)."""
+        return None
+
+    @abstractmethod
+    def encode(self, request: R) -> str:
+        """The state written in the request's encoding."""
+
+    def goal(self, request: R) -> str:
+        """What the ``Goal:`` line says."""
+        return request.goal or "(none given)"
+
+    @abstractmethod
+    def answer_format(self, request: R, answers: Sequence[str]) -> str:
+        """What the question asks for, e.g. "one action from this list: left, right"."""
+
+    @abstractmethod
+    def cot_steps(self, request: R) -> str:
+        """What a chain of thought should go through before it answers."""
+
+    @abstractmethod
+    def candidates(self, request: R) -> Sequence[str]:
+        """Every answer allowed in the request's abstraction and options: what a scoring
+        backend chooses from, and a constrained decoder's choice list."""
+
+    def normalise(self, request: R, answer: str) -> str:
+        """An answer in a form comparable with ``normalise`` of each candidate."""
+        return " ".join(answer.lower().split())
+
+    @abstractmethod
+    def to_action(self, request: R, answer: str) -> str | None:
+        """The primitive action an allowed answer means in this state, or None when it
+        cannot be played here. Deterministic: the same state and answer, the same action."""
+
+    @abstractmethod
+    def mock_rule(self, request: R) -> str:
+        """The mock backend's deterministic answer, in the request's abstraction."""
+
+    def examples(self) -> Sequence[R]:
+        """Fixed example requests for few-shot prompts, answered there by ``mock_rule``."""
+        return ()

@@ -1,5 +1,5 @@
-"""Minigrid on the server: the prompt's wording, the answers each abstraction allows, their
-mapping to a primitive action, and the mock backend's rule.
+"""Minigrid on the server: the prompt's wording, the state encoders, the answers each
+abstraction allows, their mapping to a primitive action, and the mock backend's rule.
 
 A subgoal (``GoTo(red key)``, ``Pickup(red key)``, ``Open(blue door)``, ``Drop()``,
 ``Explore()``) or an instruction (``go to the red key``) becomes a primitive action by one
@@ -7,13 +7,11 @@ deterministic step rule: turn toward the object and walk to it when it is in vie
 when it is directly ahead, and otherwise explore (forward while the way is free, else turn
 right). The mock backend applies the same rule to the mission.
 
->>> from hintrl_schemas.protocol import EXAMPLE_REQUEST
->>> from hintrl_schemas.domains.minigrid import MinigridHintRequest
+>>> from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST, MinigridOptions
 >>> request = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
 >>> mock_rule(request)
 'forward'
->>> from hintrl_schemas import HintOptions
->>> subgoal = request.model_copy(update={"options": HintOptions(abstraction="subgoal")})
+>>> subgoal = request.model_copy(update={"options": MinigridOptions(abstraction="subgoal")})
 >>> mock_rule(subgoal), to_action(subgoal, "Pickup(red ball)")
 ('GoTo(red ball)', 'forward')
 >>> to_action(subgoal, "GoTo(purple box)") is None  # nothing of the kind in view
@@ -23,15 +21,19 @@ True
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Sequence
 from functools import cache
 
 from hint_server.domains.base import ServerDomain
-from hintrl_schemas import Abstraction, Encoding
 from hintrl_schemas.domains.minigrid import (
     ACTIONS,
-    ASCII_LEGEND,
     COLORS,
+    DIRECTIONS,
+    DOOR_STATES,
+    EXAMPLE_REQUEST,
     OBJECTS,
+    MinigridAbstraction,
+    MinigridEncoding,
     MinigridHintRequest,
     MinigridState,
     SeenObject,
@@ -41,7 +43,105 @@ from hintrl_schemas.domains.minigrid import (
     parse_mission,
     visible_objects,
 )
-from hintrl_schemas.protocol import EXAMPLE_REQUEST
+
+# State encoders (thesis Table 5.2) ----------------------------------------------------------
+
+
+def _name(o: SeenObject) -> str:
+    return f"{o.door_state} {o.color} door" if o.door_state else f"{o.color} {o.kind}"
+
+
+def _relative(o: SeenObject, state: MinigridState) -> str:
+    ax, ay = agent_cell(state)
+    ahead, side = ay - o.y, o.x - ax
+    parts = []
+    if ahead:
+        parts.append(f"{ahead} ahead")
+    if side:
+        parts.append(f"{abs(side)} to the {'right' if side > 0 else 'left'}")
+    return " and ".join(parts) or "here"
+
+
+# Two characters a cell: the object, then its colour (or the door's state).
+_CELL_GLYPH = {"unseen": "??", "empty": "..", "wall": "##", "floor": "__", "lava": "~~"}
+_KIND_GLYPH = {"key": "K", "ball": "B", "box": "X", "goal": "G", "door": "D"}
+_DOOR_GLYPH = {"open": "o", "closed": "c", "locked": "l"}
+ASCII_LEGEND = (
+    "Legend: each cell is two characters. '^^' is you, facing up (towards the top row). "
+    "'..' empty floor, '##' wall, '??' not visible, '~~' lava. Objects are a letter and a "
+    "colour: K key, B ball, X box, G goal; colours r red, g green, b blue, p purple, y yellow, "
+    "e grey (e.g. 'Kr' is a red key). Doors are 'D' and their state: 'Do' open, 'Dc' closed, "
+    "'Dl' locked."
+)
+
+
+def encode_ascii(state: MinigridState, goal: str) -> str:
+    """The view as a fixed-width grid, top row farthest from the agent."""
+    ax, ay = agent_cell(state)
+    size = len(state.image)
+    rows = []
+    for y in range(size):
+        cells = []
+        for x in range(size):
+            obj, color, door_state = state.image[x][y]
+            kind = OBJECTS[obj]
+            if (x, y) == (ax, ay):
+                cells.append("^^")
+            elif kind in _CELL_GLYPH:
+                cells.append(_CELL_GLYPH[kind])
+            elif kind == "door":
+                cells.append("D" + _DOOR_GLYPH[DOOR_STATES[door_state]])
+            else:
+                colour = "e" if COLORS[color] == "grey" else COLORS[color][0]
+                cells.append(_KIND_GLYPH.get(kind, "?") + colour)
+        rows.append(" ".join(cells))
+    holding = carried(state)
+    footer = f"You carry: {holding or 'nothing'}. You face {DIRECTIONS[state.direction]}."
+    return "\n".join([*rows, footer])
+
+
+def encode_natural(state: MinigridState, goal: str) -> str:
+    objects = visible_objects(state)
+    ax, ay = agent_cell(state)
+    front = OBJECTS[state.image[ax][ay - 1][0]]
+    lines = [f"You face {DIRECTIONS[state.direction]}. In front of you is {_article(front)}."]
+    if objects:
+        lines.append(
+            "You see " + ", ".join(f"a {_name(o)} ({_relative(o, state)})" for o in objects) + "."
+        )
+    else:
+        lines.append("You see no objects.")
+    lines.append(f"You carry {carried(state) or 'nothing'}.")
+    return " ".join(lines)
+
+
+def _article(kind: str) -> str:
+    return {"empty": "an empty cell", "unseen": "something you cannot see"}.get(kind, f"a {kind}")
+
+
+def encode_tuples(state: MinigridState, goal: str) -> str:
+    """Objects as (name, (x, y)) with the agent at its view coordinates."""
+    ax, ay = agent_cell(state)
+    items = ", ".join(f"({_name(o)}, ({o.x}, {o.y}))" for o in visible_objects(state))
+    return f"agent: ({ax}, {ay}) facing up; objects: [{items}]"
+
+
+def encode_relative(state: MinigridState, goal: str) -> str:
+    objects = visible_objects(state)
+    if not objects:
+        return "No objects in view."
+    return "\n".join(f"{_name(o).capitalize()}: {_relative(o, state)}" for o in objects)
+
+
+_ENCODERS: dict[MinigridEncoding, Callable[[MinigridState, str], str]] = {
+    MinigridEncoding.ascii: encode_ascii,
+    MinigridEncoding.natural: encode_natural,
+    MinigridEncoding.tuples: encode_tuples,
+    MinigridEncoding.relative: encode_relative,
+}
+
+
+# The step rule ----------------------------------------------------------------------------
 
 _PASSABLE = {"empty", "floor", "goal"}
 _ACT_ON = {"goto": "done", "open": "toggle", "pickup": "pickup", "put": "drop"}
@@ -106,15 +206,15 @@ def _distinct_objects(state: MinigridState) -> list[SeenObject]:
 
 
 # How each abstraction says each step; "{}" is the object ("red key").
-_PHRASES: dict[Abstraction, dict[str, str]] = {
-    Abstraction.subgoal: {
+_PHRASES: dict[MinigridAbstraction, dict[str, str]] = {
+    MinigridAbstraction.subgoal: {
         "goto": "GoTo({})",
         "pickup": "Pickup({})",
         "open": "Open({})",
         "drop": "Drop()",
         "explore": "Explore()",
     },
-    Abstraction.instruction: {
+    MinigridAbstraction.instruction: {
         "goto": "go to the {}",
         "pickup": "pick up the {}",
         "open": "open the {}",
@@ -140,7 +240,7 @@ def _allowed(state: MinigridState, phrases: dict[str, str]) -> list[str]:
 
 def candidates(request: MinigridHintRequest) -> list[str]:
     abstraction = request.options.abstraction
-    if abstraction is Abstraction.primitive:
+    if abstraction is MinigridAbstraction.primitive:
         return list(ACTIONS)
     return _allowed(request.state, _PHRASES[abstraction])
 
@@ -154,9 +254,9 @@ def to_action(request: MinigridHintRequest, answer: str) -> str | None:
     text = " ".join(answer.strip().lower().split())
     state = request.state
     abstraction = request.options.abstraction
-    if abstraction is Abstraction.primitive:
+    if abstraction is MinigridAbstraction.primitive:
         return text if text in ACTIONS else None
-    if abstraction is Abstraction.subgoal:
+    if abstraction is MinigridAbstraction.subgoal:
         match = _SUBGOAL.match(text.replace(" (", "("))
         if match is None:
             return None
@@ -188,7 +288,7 @@ def mock_rule(request: MinigridHintRequest) -> str:
     """The mission's next step, said in the request's abstraction."""
     target = parse_mission(request.goal)
     abstraction = request.options.abstraction
-    if abstraction is Abstraction.primitive:
+    if abstraction is MinigridAbstraction.primitive:
         return step_toward(request.state, target)
     phrases = _PHRASES[abstraction]
     if target is None or not _in_view(request.state, target):
@@ -213,18 +313,61 @@ def _examples() -> tuple[MinigridHintRequest, ...]:
     return (near, door)
 
 
-DOMAIN = ServerDomain(
-    name="minigrid",
-    task=(
-        "You guide an agent in a Minigrid/BabyAI grid world. The agent sees a square view in "
-        "front of it. left and right turn in place; forward moves one cell ahead if it is "
-        "free; pickup picks up the object in front; drop drops what is carried; toggle opens "
-        "or closes the door in front; done ends the episode. A 'go to' task is done when the "
-        "object is directly in front of the agent."
-    ),
-    legends={Encoding.ascii: ASCII_LEGEND},
-    mock_rule=mock_rule,
-    candidates=candidates,
-    to_action=to_action,
-    examples=_examples,
+_TASK = (
+    "You guide an agent in a Minigrid/BabyAI grid world. The agent sees a square view in "
+    "front of it. left and right turn in place; forward moves one cell ahead if it is "
+    "free; pickup picks up the object in front; drop drops what is carried; toggle opens "
+    "or closes the door in front; done ends the episode. A 'go to' task is done when the "
+    "object is directly in front of the agent."
 )
+_ANSWER_KIND = {
+    MinigridAbstraction.primitive: "action",
+    MinigridAbstraction.subgoal: "subgoal",
+    MinigridAbstraction.instruction: "instruction",
+}
+_BRACKETS = "()[]<>."
+
+
+class MinigridDomain(ServerDomain[MinigridHintRequest]):
+    name = "minigrid"
+    rule_version = "1"
+
+    def task(self, request: MinigridHintRequest) -> str:
+        return _TASK
+
+    def legend(self, request: MinigridHintRequest) -> str | None:
+        return ASCII_LEGEND if request.options.encoding is MinigridEncoding.ascii else None
+
+    def encode(self, request: MinigridHintRequest) -> str:
+        return _ENCODERS[request.options.encoding](request.state, request.goal)
+
+    def answer_format(self, request: MinigridHintRequest, answers: Sequence[str]) -> str:
+        kind = _ANSWER_KIND[request.options.abstraction]
+        return f"one {kind} from this list: {', '.join(answers)}"
+
+    def cot_steps(self, request: MinigridHintRequest) -> str:
+        return (
+            "where is the target relative to the agent, what is in the way, what should happen next"
+        )
+
+    def candidates(self, request: MinigridHintRequest) -> list[str]:
+        return candidates(request)
+
+    def normalise(self, request: MinigridHintRequest, answer: str) -> str:
+        text = super().normalise(request, answer)
+        if request.options.abstraction is MinigridAbstraction.primitive:
+            # Small models bracket a bare action name ("[forward]"); no action has brackets.
+            return text.strip(_BRACKETS)
+        return text.replace(" (", "(")
+
+    def to_action(self, request: MinigridHintRequest, answer: str) -> str | None:
+        return to_action(request, answer)
+
+    def mock_rule(self, request: MinigridHintRequest) -> str:
+        return mock_rule(request)
+
+    def examples(self) -> Sequence[MinigridHintRequest]:
+        return _examples()
+
+
+DOMAIN = MinigridDomain()
