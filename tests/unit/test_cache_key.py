@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import msgspec
+import pytest
 from pydantic import TypeAdapter
 
 from hintrl_schemas import HintRequest, cache_key
@@ -84,3 +85,27 @@ def test_canonical_json_sorts_keys_and_drops_white_space() -> None:
     assert canonical_json({"b": [1, 2], "a": {"y": "é", "x": None}}) == (
         '{"a":{"x":null,"y":"é"},"b":[1,2]}'.encode()
     )
+
+
+def test_the_template_and_the_domain_rule_versions_both_change_the_key(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from hint_server import prompts
+    from hint_server.app import create_app
+    from hint_server.domains import SERVER_DOMAINS
+    from hint_server.settings import Settings
+    from hintrl_schemas import DOMAINS
+
+    spec = DOMAINS["minigrid"]
+    request = single.validate_python(minigrid_request())
+    service = create_app(Settings()).state.service
+    served = service.key_for(request)
+    assert served == key_of(minigrid_request(), template_version=prompts.template_version(spec))
+
+    versions = {prompts.template_version(spec)}
+    monkeypatch.setattr(prompts, "TEMPLATE_VERSION", "v-next")
+    versions.add(prompts.template_version(spec))
+    monkeypatch.setattr(type(SERVER_DOMAINS["minigrid"]), "rule_version", "next")
+    versions.add(prompts.template_version(spec))
+    assert len(versions) == 3
+    assert len({key_of(minigrid_request(), template_version=v) for v in versions}) == 3
