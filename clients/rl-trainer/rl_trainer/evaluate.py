@@ -25,15 +25,17 @@ import httpx
 import numpy as np
 import tyro
 
-from hintrl_schemas import Abstraction, Encoding, Prompting
+from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.domains.minigrid import hint_request, make_env
 from rl_trainer.local_server import local_hint_server, local_server_args
-from rl_trainer.minigrid_env import hint_request, make_env
 
 DEFAULT_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0")
 Z95 = 1.959963984540054
 """The standard normal's 97.5% quantile, for two-sided 95% intervals."""
 BOOTSTRAP_RESAMPLES = 2000
+PRIMITIVE = "primitive"
+"""The abstraction every domain has: answers that are its actions."""
 
 
 @dataclass
@@ -51,9 +53,11 @@ class EvalArgs:
     """States per episode at most (the first ones the bot visits)."""
     history: int = 4
     """Recent actions in each request (the p of the thesis)."""
-    encodings: tuple[Encoding, ...] = tuple(Encoding)
+    encodings: tuple[str, ...] | None = None
+    """State encodings to try; unset: every one the domain supports."""
     promptings: tuple[Prompting, ...] = tuple(Prompting)
-    abstractions: tuple[Abstraction, ...] = tuple(Abstraction)
+    abstractions: tuple[str, ...] | None = None
+    """Output abstractions to try; unset: every one the domain supports."""
     batch_size: int = 8
     """Requests per POST /v1/hints."""
     deadline_ms: int = 60_000
@@ -67,6 +71,22 @@ class EvalArgs:
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))
+
+    def variants(self, domain: str) -> list[tuple[str, str, str]]:
+        """(encoding, prompting, abstraction) for every variant asked for, checked against
+        what the domain supports so a typo fails before any model time is spent."""
+        spec = DOMAINS[domain]
+        encodings = self.encodings or spec.encodings
+        abstractions = self.abstractions or spec.abstractions
+        for asked, supported, what in (
+            (encodings, spec.encodings, "encoding"),
+            (abstractions, spec.abstractions, "abstraction"),
+        ):
+            unknown = sorted(set(asked) - set(supported))
+            if unknown:
+                raise SystemExit(f"{domain} has no {what} {unknown}; it has {list(supported)}")
+        promptings = [p.value for p in self.promptings]
+        return list(itertools.product(encodings, promptings, abstractions))
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,6 +215,8 @@ def bot_visits(env_id: str, seeds: Iterable[int], max_states: int, history: int)
         past: list[str] = []
         for step in range(max_states):
             action = info["oracle_action"]
+            if action is None:  # the bot gave up: there is nothing to compare with
+                break
             request = hint_request(obs, info["mission"], history=past[-history:])
             visits.append(Visit(env_id, seed, step, request, ACTIONS[action]))
             past.append(ACTIONS[action])
@@ -214,7 +236,7 @@ def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Vis
     """
     out = {}
     for visit in visits:
-        body = {**visit.request, "options": {"abstraction": Abstraction.primitive.value}}
+        body = {**visit.request, "options": {"abstraction": PRIMITIVE}}
         response = client.post("/v1/prompt", json=body)
         response.raise_for_status()
         allowed = response.json()["allowed_answers"]
@@ -224,9 +246,9 @@ def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Vis
 
 def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> list[VariantResult]:
     results = []
-    variants = itertools.product(args.encodings, args.promptings, args.abstractions)
-    for encoding, prompting, abstraction in variants:
-        result = VariantResult(encoding.value, prompting.value, abstraction.value)
+    domain = visits[0].request["domain"]
+    for encoding, prompting, abstraction in args.variants(domain):
+        result = VariantResult(encoding, prompting, abstraction)
         results.append(result)
         options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
         for start in range(0, len(visits), args.batch_size):
@@ -396,9 +418,14 @@ def run(args: EvalArgs) -> str:
 
 def _evaluate_at(url: str, args: EvalArgs, visits: Sequence[Visit]) -> str:
     with httpx.Client(base_url=url, timeout=args.deadline_ms / 1000 + 30) as client:
-        uniform_p = uniform_agreement(client, visits)
-        results = evaluate(client, args, visits)
-        model_id = client.post("/v1/prompt", json=visits[0].request).json()["model_id"]
+        return evaluate_and_write(client, args, visits)
+
+
+def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> str:
+    """Every variant on ``visits``: the tables returned, the files written under ``--out``."""
+    uniform_p = uniform_agreement(client, visits)
+    results = evaluate(client, args, visits)
+    model_id = client.post("/v1/prompt", json=visits[0].request).json()["model_id"]
     rows = summary_rows(results, uniform_p)
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(args.out / "hint_eval.csv", rows)

@@ -1,0 +1,142 @@
+"""hint-eval: its baselines, intervals and seeds, and a whole evaluation against the mock."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import pytest
+import tyro
+from fastapi.testclient import TestClient
+
+from hint_server.app import create_app
+from hint_server.settings import Settings
+from rl_trainer.evaluate import (
+    Answer,
+    EvalArgs,
+    VariantResult,
+    Visit,
+    baselines,
+    bootstrap_interval,
+    bot_visits,
+    evaluate_and_write,
+    summary_row,
+    wilson_interval,
+)
+
+GOTO = "BabyAI-GoToObj-v0"
+
+
+def visit(reference: str, step: int = 0) -> Visit:
+    return Visit(GOTO, 0, step, {}, reference)
+
+
+def answer(v: Visit, action: str | None) -> Answer:
+    return Answer(v, action is not None, action, None if action else "timeout", 1.0, None)
+
+
+def test_baselines_on_hand_made_visits() -> None:
+    visits = [visit("forward", i) for i in range(3)] + [visit("left", 3)]
+    # Three allowed answers in the first three states, the reference not allowed in the last.
+    uniform_p = {v: 1 / 3 for v in visits[:3]} | {visits[3]: 0.0}
+    base = baselines(visits, uniform_p)
+    assert base.majority_action == "forward"
+    assert base.majority == pytest.approx(0.75)
+    assert base.uniform == pytest.approx(0.25)
+    assert (base.best, base.best_name) == (pytest.approx(0.75), "always forward")
+
+
+def test_uniform_is_the_best_baseline_when_no_action_dominates() -> None:
+    visits = [visit(a, i) for i, a in enumerate(["forward", "left", "right", "pickup"])]
+    base = baselines(visits, dict.fromkeys(visits, 0.5))
+    assert (base.best, base.best_name) == (pytest.approx(0.5), "uniform")
+
+
+def test_margin_is_over_the_best_baseline() -> None:
+    visits = [visit("forward", i) for i in range(3)] + [visit("left", 3)]
+    uniform_p = dict.fromkeys(visits, 1 / 7)
+    hints = ["forward", "left", "left", None]  # agrees once; one unavailable
+    result = VariantResult("tuples", "zero_shot", "instruction")
+    result.answers = [answer(v, h) for v, h in zip(visits, hints, strict=True)]
+    row = summary_row(result, "all", result.answers, uniform_p)
+    assert row["agree_pct"] == 25.0
+    assert row["valid_pct"] == 75.0
+    assert row["majority_pct"] == 75.0
+    assert row["margin_pct"] == -50.0
+    assert row["margin_low_pct"] <= -50.0 <= row["margin_high_pct"]
+    assert row["unavailable"] == "timeout 1"
+
+
+@pytest.mark.parametrize(
+    ("successes", "n", "expected"),
+    # Reference values of the Wilson score interval at z = 1.96 (Newcombe 1998, Table I).
+    [(81, 263, (0.2553, 0.3662)), (15, 148, (0.0624, 0.1605)), (0, 20, (0.0, 0.1611))],
+)
+def test_wilson_interval_on_known_counts(
+    successes: int, n: int, expected: tuple[float, float]
+) -> None:
+    assert wilson_interval(successes, n) == pytest.approx(expected, abs=1e-4)
+
+
+def test_bootstrap_interval_brackets_the_mean_and_collapses_on_constants() -> None:
+    low, high = bootstrap_interval([1.0] * 30 + [0.0] * 70)
+    assert low < 0.3 < high
+    assert high - low < 0.25
+    assert bootstrap_interval([0.5] * 10) == pytest.approx((0.5, 0.5))
+
+
+def test_seeds_pick_the_given_env_seeds() -> None:
+    args = tyro.cli(EvalArgs, args=["--seeds", "100", "103"])
+    assert args.env_seeds() == (100, 103)
+    assert tyro.cli(EvalArgs, args=["--episodes", "3"]).env_seeds() == (0, 1, 2)
+    visits = bot_visits(GOTO, args.env_seeds(), max_states=3, history=2)
+    assert {v.seed for v in visits} == {100, 103}
+    first = bot_visits(GOTO, [103], max_states=1, history=2)[0]
+    assert first.request == next(v for v in visits if v.seed == 103).request
+    assert first.request != visits[0].request
+
+
+def rows(path: Path) -> list[dict[str, Any]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_an_evaluation_against_the_mock_writes_tables_that_the_states_recompute(
+    tmp_path: Path,
+) -> None:
+    args = tyro.cli(
+        EvalArgs,
+        args=[
+            *("--envs", GOTO, "--seeds", "1", "2", "--max-states", "4"),
+            *("--encodings", "tuples", "--promptings", "zero_shot"),
+            *("--abstractions", "primitive", "subgoal", "--out", str(tmp_path)),
+        ],
+    )
+    visits = bot_visits(GOTO, args.env_seeds(), args.max_states, args.history)
+    with TestClient(create_app(Settings(backend="mock"))) as client:
+        table = evaluate_and_write(client, args, visits)
+    assert "always" in table
+    assert "95% CI" in table
+    states = rows(tmp_path / "hint_eval_states.csv")
+    assert len(states) == 2 * len(visits)
+    assert {s["seed"] for s in states} == {"1", "2"}
+    summary = {(r["abstraction"], r["env"]): r for r in rows(tmp_path / "hint_eval.csv")}
+    for abstraction in ("primitive", "subgoal"):
+        mine = [s for s in states if s["abstraction"] == abstraction]
+        row = summary[(abstraction, "all")]
+        agree = 100 * sum(int(s["agree"]) for s in mine) / len(mine)
+        uniform = 100 * sum(float(s["uniform_p"]) for s in mine) / len(mine)
+        assert float(row["agree_pct"]) == pytest.approx(agree, abs=0.05)
+        assert float(row["uniform_pct"]) == pytest.approx(uniform, abs=0.05)
+        assert float(row["agree_low_pct"]) <= agree <= float(row["agree_high_pct"])
+        # Minigrid's primitive answers are its 7 actions, in every state.
+        assert {s["uniform_p"] for s in mine} <= {str(round(1 / 7, 6)), "0.0"}
+
+
+def test_variants_are_checked_against_what_the_domain_supports() -> None:
+    args = tyro.cli(EvalArgs, args=["--promptings", "few_shot", "--abstractions", "subgoal"])
+    assert ("relative", "few_shot", "subgoal") in args.variants("minigrid")
+    assert len(args.variants("minigrid")) == 4
+    with pytest.raises(SystemExit, match="no encoding"):
+        tyro.cli(EvalArgs, args=["--encodings", "asci"]).variants("minigrid")
