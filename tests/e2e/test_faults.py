@@ -197,8 +197,8 @@ def test_a_backend_ten_times_slower_than_the_deadline(
 def test_half_the_answers_malformed(tmp_path: Path, recording: type[RecordingClient]) -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from rl_trainer.domains.minigrid import make_env
     from rl_trainer.hint_sources import ServerHints
-    from rl_trainer.minigrid_env import make_env
     from rl_trainer.wrappers import HintObservation
 
     server = ServerProcess("--mock-malformed-rate", "0.5", "--mock-seed", "3")

@@ -44,9 +44,22 @@ def test_the_log_round_trips_through_its_csv(tmp_path: Path) -> None:
     log.on_step(
         80,
         [
-            {"episode": {"r": 0.9, "l": 12}, "hint_episode": {"available": 0.5, "followed": None}},
+            {
+                "episode": {"r": 0.9, "l": 12},
+                "is_success": True,
+                "hint_episode": {"available": 0.5, "followed": None},
+            },
             {},
         ],
     )
     log.close()
     assert read_episodes(tmp_path / "episodes.csv") == [Episode(80, 0.9, 12, True, 0.5, None)]
+
+
+def test_success_is_the_envs_is_success_not_the_sign_of_the_return(tmp_path: Path) -> None:
+    log = EpisodeLog(tmp_path / "episodes.csv")
+    log.on_step(10, [{"episode": {"r": 1.0, "l": 3}, "is_success": False}])  # e.g. a draw bonus
+    log.on_step(20, [{"episode": {"r": -0.5, "l": 3}, "is_success": True}])
+    log.on_step(30, [{"episode": {"r": 0.5, "l": 3}}])  # an env that says nothing: no success
+    log.close()
+    assert [e.success for e in log.episodes] == [False, True, False]

@@ -12,8 +12,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hintrl_schemas import Hint
 from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.domains.minigrid import make_env
 from rl_trainer.hint_sources import HintQuery, OracleHints
-from rl_trainer.minigrid_env import make_env
 from rl_trainer.wrappers import HintObservation
 from tests.trainer.toy_env import ToyGrid
 
@@ -47,7 +47,7 @@ def step(venv: VecEnv, action: int = FORWARD) -> tuple[Any, Any, Any, Any]:
 
 
 def test_the_observation_gains_a_one_hot_hint_and_its_availability() -> None:
-    venv = HintObservation(toy_venv(), OracleHints())
+    venv = HintObservation(toy_venv(), OracleHints(ACTIONS))
     space = venv.observation_space
     assert isinstance(space, spaces.Dict)
     assert set(space.spaces) == {"image", "direction", "hint", "hint_available"}
@@ -61,7 +61,7 @@ def test_the_observation_gains_a_one_hot_hint_and_its_availability() -> None:
 
 
 def test_the_index_encoding_uses_one_past_the_last_action_for_none() -> None:
-    venv = HintObservation(toy_venv(), OracleHints(), encoding="index", hint_every=2)
+    venv = HintObservation(toy_venv(), OracleHints(ACTIONS), encoding="index", hint_every=2)
     assert venv.observation_space["hint"] == spaces.Discrete(len(ACTIONS) + 1)  # type: ignore[index]
     obs = venv.reset()
     assert obs["hint"].tolist() == [FORWARD, FORWARD]  # type: ignore[call-overload]
@@ -92,7 +92,7 @@ def test_one_batched_query_per_step_for_the_envs_that_are_due() -> None:
     assert len(source.queries) == 1  # nobody due at step 1
     step(venv)
     assert len(source.queries) == 2
-    assert source.queries[1][0].mission == "go to the red ball"
+    assert source.queries[1][0].goal == "go to the red ball"
 
 
 def test_the_history_holds_the_last_p_actions_and_restarts_with_each_episode() -> None:
@@ -106,7 +106,7 @@ def test_the_history_holds_the_last_p_actions_and_restarts_with_each_episode() -
 
 
 def test_the_terminal_observation_has_the_same_keys_and_the_neutral_hint() -> None:
-    venv = HintObservation(toy_venv(n=1, length=2), OracleHints())
+    venv = HintObservation(toy_venv(n=1, length=2), OracleHints(ACTIONS))
     venv.reset()
     step(venv)
     _, _, dones, infos = step(venv)
@@ -144,7 +144,7 @@ def test_hold_mode_repeats_the_last_hint_between_queries() -> None:
 
 
 def test_infos_say_whether_the_agent_followed_the_hint() -> None:
-    venv = HintObservation(toy_venv(n=1, length=2), OracleHints())
+    venv = HintObservation(toy_venv(n=1, length=2), OracleHints(ACTIONS))
     venv.reset()
     _, _, _, infos = step(venv, FORWARD)  # followed
     assert infos[0]["hint"] == {"available": True, "followed": True}
@@ -156,7 +156,7 @@ def test_infos_say_whether_the_agent_followed_the_hint() -> None:
 @pytest.mark.slow
 def test_it_works_over_subprocesses_with_real_minigrid_envs() -> None:
     factory = [lambda: make_env("BabyAI-GoToObj-v0", oracle=True)] * 2
-    venv = HintObservation(SubprocVecEnv(factory), OracleHints(), hint_every=2)
+    venv = HintObservation(SubprocVecEnv(factory), OracleHints(ACTIONS), hint_every=2)
     try:
         venv.seed(0)
         obs = venv.reset()
@@ -176,7 +176,9 @@ def test_it_works_over_subprocesses_with_real_minigrid_envs() -> None:
     "env_id", ["BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0"]
 )
 def test_following_the_oracle_solves_the_episode(env_id: str) -> None:
-    venv = HintObservation(DummyVecEnv([lambda: make_env(env_id, oracle=True)]), OracleHints())
+    venv = HintObservation(
+        DummyVecEnv([lambda: make_env(env_id, oracle=True)]), OracleHints(ACTIONS)
+    )
     solved = 0
     for seed in range(5):
         venv.seed(seed)

@@ -14,7 +14,8 @@ from hintrl_schemas.domains.minigrid import ACTIONS
 class ToyGrid(gym.Env[dict[str, Any], Any]):
     """Episodes of ``length`` steps; the observation counts the steps in its image.
 
-    Its info has a mission and, like ``HintInfo``, the "oracle" action: always ``forward``.
+    Its info has a mission and, like an env made with the oracle, the oracle's action:
+    always ``forward``. Every episode is a success.
     """
 
     def __init__(self, length: int = 4) -> None:
@@ -46,4 +47,5 @@ class ToyGrid(gym.Env[dict[str, Any], Any]):
     def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         self.t += 1
         done = self.t >= self.length
-        return self._obs(), float(done), done, False, self._info()
+        info = self._info() | ({"is_success": True} if done else {})
+        return self._obs(), float(done), done, False, info

@@ -1,8 +1,8 @@
 """Where hints come from, behind one interface: each yields the server's ``Hint`` objects.
 
-- ``oracle``: the BabyAI bot's next action (computed inside each env, see ``HintInfo``);
-- ``noisy``: the oracle, replaced with probability q by another action (robustness);
-- ``random``: a uniformly random action;
+- ``oracle``: the domain's oracle (computed inside each env, ``info["oracle_action"]``);
+- ``noisy``: the oracle, replaced with probability q by another legal action (robustness);
+- ``random``: a uniformly random legal action;
 - ``llm``: the hint server over HTTP (``HintClient``), which never raises.
 
 ``none`` (the baseline) has no source: the trainer does not wrap the env at all.
@@ -17,9 +17,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from hintrl_schemas import Hint, HintSource, UnavailableReason
-from hintrl_schemas.domains.minigrid import ACTIONS
 from rl_trainer.client import HintClient
-from rl_trainer.minigrid_env import hint_request
+from rl_trainer.domains.base import wire_request
 
 
 @dataclass(frozen=True)
@@ -27,30 +26,50 @@ class HintQuery:
     """One env's state at a step where a hint is due."""
 
     env_index: int
-    observation: dict[str, Any]
-    """This env's observation (image and direction)."""
-    mission: str
+    domain: str
+    """The wire domain name."""
+    state: dict[str, Any]
+    """This env's state as the wire carries it (the domain's ``state_of``)."""
+    goal: str
     history: tuple[str, ...]
     """The last p actions, oldest first."""
     oracle_action: int | None
-    """The bot's next action, when the env was made with the oracle."""
+    """The oracle's next action, when the env was made with the oracle and it has one."""
+    action_mask: np.ndarray | None = None
+    """The legal actions, for domains with action masks; None when all are legal."""
+
+    def legal(self, n_actions: int) -> np.ndarray:
+        """The indices of the legal actions."""
+        if self.action_mask is None:
+            return np.arange(n_actions)
+        return np.flatnonzero(self.action_mask)
 
 
 class HintProvider(Protocol):
     needs_oracle: bool
-    """Whether the envs must compute the bot's action at every step."""
+    """Whether the envs must compute the oracle's action at every step."""
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
         """One hint per query, in order; never raises."""
 
 
-def _hint(action: int, source: HintSource) -> Hint:
-    return Hint(
-        action=action, action_name=ACTIONS[action], available=True, source=source, confidence=1.0
-    )
+class _Local:
+    """The sources computed in the trainer: they name actions by the domain's names."""
+
+    def __init__(self, actions: Sequence[str]) -> None:
+        self.actions = tuple(actions)
+
+    def _hint(self, action: int, source: HintSource) -> Hint:
+        return Hint(
+            action=action,
+            action_name=self.actions[action],
+            available=True,
+            source=source,
+            confidence=1.0,
+        )
 
 
-class OracleHints:
+class OracleHints(_Local):
     needs_oracle = True
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
@@ -59,45 +78,54 @@ class OracleHints:
             if q.oracle_action is None:
                 out.append(Hint.neutral(UnavailableReason.backend_error))
             else:
-                out.append(_hint(q.oracle_action, HintSource.oracle))
+                out.append(self._hint(q.oracle_action, HintSource.oracle))
         return out
 
 
-class NoisyOracleHints:
-    """The oracle, but with probability ``q`` another action, drawn uniformly."""
+class NoisyOracleHints(_Local):
+    """The oracle, but with probability ``q`` another legal action, drawn uniformly."""
 
     needs_oracle = True
 
-    def __init__(self, q: float, seed: int) -> None:
+    def __init__(self, actions: Sequence[str], q: float, seed: int) -> None:
         if not 0 <= q <= 1:
             raise ValueError(f"the noise q must be in [0, 1], got {q}")
+        super().__init__(actions)
         self.q = q
         self._rng = np.random.default_rng(seed)
-        self._oracle = OracleHints()
+        self._oracle = OracleHints(actions)
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
         out = []
-        for hint in self._oracle.hints(queries):
+        for query, hint in zip(queries, self._oracle.hints(queries), strict=True):
             if hint.action is not None and self._rng.random() < self.q:
-                wrong = int(self._rng.integers(len(ACTIONS) - 1))
-                wrong += wrong >= hint.action  # any action but the oracle's
-                hint = _hint(wrong, HintSource.noisy)
+                others = [a for a in query.legal(len(self.actions)) if a != hint.action]
+                if others:
+                    hint = self._hint(int(self._rng.choice(others)), HintSource.noisy)
             out.append(hint)
         return out
 
 
-class RandomHints:
+class RandomHints(_Local):
     needs_oracle = False
 
-    def __init__(self, seed: int) -> None:
+    def __init__(self, actions: Sequence[str], seed: int) -> None:
+        super().__init__(actions)
         self._rng = np.random.default_rng(seed)
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
-        return [_hint(int(self._rng.integers(len(ACTIONS))), HintSource.random) for _ in queries]
+        return [
+            self._hint(int(self._rng.choice(q.legal(len(self.actions)))), HintSource.random)
+            for q in queries
+        ]
 
 
 class ServerHints:
-    """The hint server: one batched request per call for every query that is due."""
+    """The hint server: one batched request per call for every query that is due.
+
+    ``options`` holds only the prompt options the user set; the server's defaults for the
+    domain fill in the rest.
+    """
 
     needs_oracle = False
 
@@ -112,9 +140,10 @@ class ServerHints:
         if self.client.resting():
             return self.client.skip(len(queries))
         requests = [
-            hint_request(
-                q.observation,
-                q.mission,
+            wire_request(
+                q.domain,
+                q.state,
+                q.goal,
                 history=q.history,
                 options=self.options,
                 deadline_ms=self.deadline_ms,

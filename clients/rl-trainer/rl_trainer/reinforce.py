@@ -18,11 +18,10 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.preprocessing import preprocess_obs
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
-
-from rl_trainer.features import MinigridFeatures
 
 StepCallback = Callable[[int, list[dict[str, Any]]], None]
 """Called after every vector step with the frames so far and the step's infos."""
@@ -39,9 +38,14 @@ class ReinforceConfig:
 
 
 class PolicyWithBaseline(nn.Module):
-    def __init__(self, observation_space: spaces.Dict, n_actions: int) -> None:
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        n_actions: int,
+        features_extractor: type[BaseFeaturesExtractor],
+    ) -> None:
         super().__init__()
-        self.features = MinigridFeatures(observation_space)
+        self.features = features_extractor(observation_space)
         dim = self.features.features_dim
         self.policy = nn.Sequential(nn.Linear(dim, 64), nn.Tanh(), nn.Linear(64, n_actions))
         self.baseline = nn.Sequential(nn.Linear(dim, 64), nn.Tanh(), nn.Linear(64, 1))
@@ -56,15 +60,23 @@ class PolicyWithBaseline(nn.Module):
 
 class Reinforce:
     def __init__(
-        self, env: VecEnv, *, seed: int, config: ReinforceConfig = ReinforceConfig()
+        self,
+        env: VecEnv,
+        *,
+        seed: int,
+        features_extractor: type[BaseFeaturesExtractor],
+        config: ReinforceConfig = ReinforceConfig(),
     ) -> None:
+        """``features_extractor``: the domain's (``TrainerDomain.features_extractor()``)."""
         set_random_seed(seed)
         assert isinstance(env.observation_space, spaces.Dict)
         assert isinstance(env.action_space, spaces.Discrete)
         self.env = env
         self.config = config
         self.observation_space = env.observation_space
-        self.model = PolicyWithBaseline(env.observation_space, int(env.action_space.n))
+        self.model = PolicyWithBaseline(
+            env.observation_space, int(env.action_space.n), features_extractor
+        )
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate)
         self.num_timesteps = 0
         self.updates = 0

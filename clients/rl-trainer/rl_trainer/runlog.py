@@ -17,6 +17,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from rl_trainer.domains.base import is_success
+
 WINDOW = 100
 MIN_EPISODES = 10
 THRESHOLDS = (0.25, 0.5, 0.75, 0.9)
@@ -47,6 +49,8 @@ class EpisodeLog:
         self._writer.writeheader()
 
     def on_step(self, frames: int, infos: Iterable[dict[str, Any]]) -> None:
+        """Records the episodes that ``infos`` end (VecMonitor's ``episode``); success is
+        the env's ``is_success``, every domain's promise."""
         for info in infos:
             episode = info.get("episode")
             if episode is None:
@@ -56,7 +60,7 @@ class EpisodeLog:
                 frames=frames,
                 episode_return=round(float(episode["r"]), 4),
                 length=int(episode["l"]),
-                success=float(episode["r"]) > 0,  # BabyAI rewards only success
+                success=is_success(info),
                 hint_available=hints.get("available"),
                 hint_followed=hints.get("followed"),
             )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import platform
@@ -15,6 +16,7 @@ import numpy as np
 
 from hintrl_schemas import Abstraction, Encoding, Prompting
 from rl_trainer.client import HintClient
+from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.hint_sources import (
     HintProvider,
     NoisyOracleHints,
@@ -33,15 +35,20 @@ Hints = Literal["none", "oracle", "random", "noisy", "llm"]
 
 @dataclass
 class TrainArgs:
-    """Train agents on a Minigrid/BabyAI env, with hints as soft observations."""
+    """Train agents on a domain's env (Minigrid/BabyAI by default), with hints as soft
+    observations."""
 
-    env: str = "BabyAI-GoToObj-v0"
-    """A Minigrid or BabyAI env id."""
+    domain: str | None = None
+    """The domain (rl_trainer.domains); unset: the one whose envs include --env, and
+    minigrid when --env is unset too."""
+    env: str | None = None
+    """An env id of the domain, e.g. a Minigrid or BabyAI id; unset: the domain's default
+    (BabyAI-GoToObj-v0 for minigrid)."""
     algo: Algo = "ppo"
     """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline)."""
     hints: Hints = "none"
-    """none (the baseline), oracle (the BabyAI bot), random, noisy (the oracle, wrong with
-    probability --noise) or llm (the hint server)."""
+    """none (the baseline), oracle (the domain's expert: the BabyAI bot for minigrid),
+    random, noisy (the oracle, wrong with probability --noise) or llm (the hint server)."""
     hint_every: int = 1
     """k: a hint is asked for at every k-th step of an episode; neutral in between."""
     history: int = 4
@@ -53,7 +60,7 @@ class TrainArgs:
     noise: float = 0.2
     """q for --hints noisy."""
     mission_tokens: bool = False
-    """Add the mission as word ids to the observation (the thesis's "+Text")."""
+    """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
     frames: int = 50_000
     """Environment frames per run (all envs together)."""
     seeds: tuple[int, ...] = (0,)
@@ -72,10 +79,11 @@ class TrainArgs:
     """Sent as X-Client-Id, so a shared server can tell trainers apart."""
     deadline_ms: int = 2500
     """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
-    encoding: Encoding = Encoding.ascii
-    """How the server writes the state into the prompt (thesis Table 5.2)."""
-    prompting: Prompting = Prompting.zero_shot
-    abstraction: Abstraction = Abstraction.primitive
+    encoding: Encoding | None = None
+    """How the server writes the state into the prompt (thesis Table 5.2); unset: the
+    server's default for the domain. So are the next two."""
+    prompting: Prompting | None = None
+    abstraction: Abstraction | None = None
     """What the model answers with (thesis Table 5.3); always mapped to an action."""
     out: Path = Path("runs")
     """Each run gets a folder under it."""
@@ -85,6 +93,21 @@ class TrainArgs:
     """Show a progress bar."""
     plot: bool = True
     """Write learning_curve.png in each run's folder."""
+
+
+def resolved(args: TrainArgs) -> TrainArgs:
+    """``args`` with the domain and the env filled in."""
+    if args.domain is not None:
+        domain = get_domain(args.domain)
+    elif args.env is not None:
+        domain = domain_for_env(args.env)
+    else:
+        domain = get_domain(DEFAULT_DOMAIN)
+    return replace(args, domain=domain.name, env=args.env or domain.default_env)
+
+
+def domain_of(args: TrainArgs) -> TrainerDomain:
+    return get_domain(resolved(args).domain or DEFAULT_DOMAIN)
 
 
 @dataclass(frozen=True)
@@ -104,17 +127,20 @@ def method_label(args: TrainArgs) -> str:
 
 def run_dir_for(args: TrainArgs, seed: int) -> Path:
     slug = method_label(args).replace(" ", "_").replace("=", "").replace("+", "")
-    return args.out / args.env / f"{args.algo}-{slug}" / f"seed{seed}"
+    return args.out / str(resolved(args).env) / f"{args.algo}-{slug}" / f"seed{seed}"
+
+
+def _make_env(domain: str, env_id: str | None, oracle: bool, options: Any) -> Any:
+    # By name, so that a SubprocVecEnv's worker imports the domain instead of unpickling it.
+    return get_domain(domain).make_env(env_id, oracle=oracle, options=options)
 
 
 def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from rl_trainer.minigrid_env import make_env
-
-    def factory() -> Any:
-        return make_env(args.env, mission_tokens=args.mission_tokens, oracle=oracle)
-
+    args = resolved(args)
+    domain = domain_of(args)
+    factory = functools.partial(_make_env, domain.name, args.env, oracle, domain.options_from(args))
     vec_cls = SubprocVecEnv if args.vec == "subproc" else DummyVecEnv
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(seed)
@@ -124,12 +150,13 @@ def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
 def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProvider | None:
     if args.hints == "none":
         return None
+    actions = domain_of(args).actions
     if args.hints == "oracle":
-        return OracleHints()
+        return OracleHints(actions)
     if args.hints == "noisy":
-        return NoisyOracleHints(args.noise, seed)
+        return NoisyOracleHints(actions, args.noise, seed)
     if args.hints == "random":
-        return RandomHints(seed)
+        return RandomHints(actions, seed)
     assert server_url is not None
     client = HintClient(
         server_url,
@@ -137,23 +164,28 @@ def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProv
         api_key=args.api_key,
         client_id=args.client_id,
     )
-    options = {  # a sweep's YAML gives plain strings
-        "encoding": Encoding(args.encoding).value,
-        "prompting": Prompting(args.prompting).value,
-        "abstraction": Abstraction(args.abstraction).value,
+    return ServerHints(client, options=prompt_options(args), deadline_ms=args.deadline_ms)
+
+
+def prompt_options(args: TrainArgs) -> dict[str, str]:
+    """The prompt options the user set; the server's domain defaults apply to the rest."""
+    given = {  # a sweep's YAML gives plain strings
+        "encoding": None if args.encoding is None else Encoding(args.encoding),
+        "prompting": None if args.prompting is None else Prompting(args.prompting),
+        "abstraction": None if args.abstraction is None else Abstraction(args.abstraction),
     }
-    return ServerHints(client, options=options, deadline_ms=args.deadline_ms)
+    return {k: v.value for k, v in given.items() if v is not None}
 
 
 def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     from stable_baselines3 import A2C, DQN, PPO
 
-    from rl_trainer.features import MinigridFeatures
     from rl_trainer.reinforce import Reinforce
 
+    features = domain_of(args).features_extractor()
     if args.algo == "reinforce":
-        return Reinforce(venv, seed=seed)
-    policy_kwargs = {"features_extractor_class": MinigridFeatures, "normalize_images": False}
+        return Reinforce(venv, seed=seed, features_extractor=features)
+    policy_kwargs = {"features_extractor_class": features, "normalize_images": False}
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
     common["device"] = "cpu"
     if args.algo == "ppo":
@@ -205,6 +237,7 @@ def hint_server_for(args: TrainArgs) -> Iterator[str | None]:
 
 
 def train(args: TrainArgs) -> list[RunResult]:
+    args = resolved(args)
     with hint_server_for(args) as url:
         return [run_one(args, seed, url) for seed in args.seeds]
 
@@ -214,6 +247,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
 
     from rl_trainer.wrappers import HintObservation
 
+    args = resolved(args)
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
@@ -231,6 +265,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
             history=args.history,
             encoding=args.hint_encoding,
             mode=args.hint_mode,
+            domain=domain_of(args),
         )
     venv = VecMonitor(venv)
     episodes = EpisodeLog(run_dir / "episodes.csv")
@@ -241,6 +276,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
         episodes.close()
         venv.close()
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
+    summary["domain"] = args.domain
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes)
     if isinstance(provider, ServerHints):

@@ -23,21 +23,21 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from hintrl_schemas import Hint, UnavailableReason
-from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
 from rl_trainer.hint_sources import HintProvider, HintQuery
 
 log = logging.getLogger(__name__)
 
-HintEncoding = Literal["onehot", "index"]
 HintMode = Literal["neutral", "hold"]
 
 
 class HintObservation(VecEnvWrapper):
-    """Adds ``hint`` and ``hint_available`` to a Dict-observation VecEnv.
+    """Adds ``hint`` and ``hint_available`` to a Dict-observation VecEnv of ``domain``.
 
-    ``hint`` is one-hot over the actions (all zeros when none), or with ``encoding="index"``
-    the action's index, ``len(actions)`` meaning none (thesis Figure 5.7).
-    Wrap the DummyVecEnv/SubprocVecEnv itself: the reset infos are read from it.
+    ``hint`` is the domain's hint encoder's: by default one-hot over the actions (all zeros
+    when none), or with ``encoding="index"`` the action's index, ``len(actions)`` meaning
+    none (thesis Figure 5.7). Wrap the DummyVecEnv/SubprocVecEnv itself: the reset infos
+    are read from it.
     """
 
     def __init__(
@@ -47,34 +47,30 @@ class HintObservation(VecEnvWrapper):
         *,
         hint_every: int = 1,
         history: int = 0,
-        encoding: HintEncoding = "onehot",
+        encoding: str = "onehot",
         mode: HintMode = "neutral",
-        actions: Sequence[str] = ACTIONS,
+        domain: TrainerDomain | None = None,
     ) -> None:
         if hint_every < 1:
             raise ValueError(f"hint_every must be at least 1, got {hint_every}")
         inner = venv.observation_space
         if not isinstance(inner, spaces.Dict):
             raise TypeError(f"HintObservation needs a Dict observation space, got {inner}")
-        self.n_actions = len(actions)
-        hint_space: spaces.Space[Any] = (
-            spaces.Box(0.0, 1.0, (self.n_actions,), dtype=np.float32)
-            if encoding == "onehot"
-            else spaces.Discrete(self.n_actions + 1)
-        )
+        self.domain = domain or get_domain(DEFAULT_DOMAIN)
+        self.n_actions = len(self.domain.actions)
+        self.encoder = self.domain.hint_encoder(encoding)
         observation_space = spaces.Dict(
             {
                 **inner.spaces,
-                "hint": hint_space,
+                "hint": self.encoder.space,
                 "hint_available": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
             }
         )
         super().__init__(venv, observation_space=observation_space)
         self.provider = provider
         self.hint_every = hint_every
-        self.encoding = encoding
         self.mode = mode
-        self.actions = tuple(actions)
+        self.actions = self.domain.actions
         n = venv.num_envs
         self._steps = np.zeros(n, dtype=np.int64)
         self._history: list[deque[str]] = [deque(maxlen=history) for _ in range(n)]
@@ -146,7 +142,7 @@ class HintObservation(VecEnvWrapper):
             self._last[i] = shown[i]
         self._shown = shown
         out = dict(obs)
-        out["hint"] = self._encode(shown)
+        out["hint"] = self.encoder.encode(shown)
         out["hint_available"] = np.array(
             [[1.0 if s is not None else 0.0] for s in shown], dtype=np.float32
         )
@@ -155,13 +151,16 @@ class HintObservation(VecEnvWrapper):
     def _ask(
         self, obs: dict[str, np.ndarray], due: list[int], contexts: list[dict[str, Any]]
     ) -> list[Hint]:
+        domain = self.domain
         queries = [
             HintQuery(
                 env_index=i,
-                observation={"image": obs["image"][i], "direction": obs["direction"][i]},
-                mission=str(contexts[i].get("mission", "")),
+                domain=domain.name,
+                state=domain.state_of(obs, i),
+                goal=domain.goal_of(contexts[i]),
                 history=tuple(self._history[i]),
                 oracle_action=contexts[i].get("oracle_action"),
+                action_mask=domain.action_mask(contexts[i]),
             )
             for i in due
         ]
@@ -178,20 +177,8 @@ class HintObservation(VecEnvWrapper):
                 hints[k] = Hint.neutral(UnavailableReason.invalid_output)
         return hints
 
-    def _encode(self, shown: Sequence[int | None]) -> np.ndarray:
-        if self.encoding == "index":
-            return np.array([self.n_actions if s is None else s for s in shown], dtype=np.int64)
-        onehot = np.zeros((len(shown), self.n_actions), dtype=np.float32)
-        for i, s in enumerate(shown):
-            if s is not None:
-                onehot[i, s] = 1.0
-        return onehot
-
     def _neutral_one(self, observation: dict[str, Any]) -> dict[str, Any]:
         out = dict(observation)
-        if self.encoding == "index":
-            out["hint"] = np.int64(self.n_actions)
-        else:
-            out["hint"] = np.zeros(self.n_actions, dtype=np.float32)
+        out["hint"] = self.encoder.neutral()
         out["hint_available"] = np.zeros(1, dtype=np.float32)
         return out

@@ -1,0 +1,224 @@
+"""What a domain gives the trainer: its envs, its oracle, its wire state and its features.
+
+The trainer's core (hint sources, wrapper, algorithms, run log) reads only this interface.
+A domain's env keeps a few promises about its ``info`` dicts, so that they also hold in a
+``SubprocVecEnv``'s workers:
+
+- ``info["is_success"]`` (bool) on the step that ends an episode;
+- ``info["oracle_action"]`` (an action index, or None when the oracle has no answer) on
+  every reset and non-final step, when the env was made with ``oracle=True``;
+- ``info["action_mask"]`` (bool array over ``actions``) and an ``action_masks()`` method on
+  the env, when ``has_action_masks``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+StateOf = Callable[[Mapping[str, np.ndarray], int], dict[str, Any]]
+"""(a VecEnv's batched observation, env index) → that env's ``state`` for the wire."""
+
+
+class Oracle(Protocol):
+    """The expert's next action for one env; built by the domain, run inside the env."""
+
+    def reset(self) -> int | None:
+        """The first action of a new episode; None when the oracle has no answer."""
+
+    def step(self, action_taken: int) -> int | None:
+        """The next action after ``action_taken`` (what the agent really did)."""
+
+
+class HintEncoder(Protocol):
+    """How a shown hint (an action index, or None for the neutral hint) enters the
+    observation's ``hint`` key; availability is always the separate ``hint_available``."""
+
+    space: spaces.Space[Any]
+
+    def encode(self, shown: Sequence[int | None]) -> np.ndarray:
+        """The batch's ``hint`` values, one row per env."""
+
+    def neutral(self) -> np.ndarray:
+        """One env's ``hint`` value for no hint (for terminal observations)."""
+
+
+class OneHotHints:
+    """One-hot over the actions, all zeros for none (the thesis's default)."""
+
+    def __init__(self, actions: Sequence[str]) -> None:
+        self.n = len(actions)
+        self.space: spaces.Space[Any] = spaces.Box(0.0, 1.0, (self.n,), dtype=np.float32)
+
+    def encode(self, shown: Sequence[int | None]) -> np.ndarray:
+        onehot = np.zeros((len(shown), self.n), dtype=np.float32)
+        for i, s in enumerate(shown):
+            if s is not None:
+                onehot[i, s] = 1.0
+        return onehot
+
+    def neutral(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=np.float32)
+
+
+class IndexHints:
+    """The action's index, ``len(actions)`` meaning none (thesis Figure 5.7)."""
+
+    def __init__(self, actions: Sequence[str]) -> None:
+        self.n = len(actions)
+        self.space: spaces.Space[Any] = spaces.Discrete(self.n + 1)
+
+    def encode(self, shown: Sequence[int | None]) -> np.ndarray:
+        return np.array([self.n if s is None else s for s in shown], dtype=np.int64)
+
+    def neutral(self) -> np.ndarray:
+        return np.array(self.n, dtype=np.int64)
+
+
+HintEncoderFactory = Callable[[Sequence[str]], HintEncoder]
+
+DEFAULT_HINT_ENCODERS: Mapping[str, HintEncoderFactory] = {
+    "onehot": OneHotHints,
+    "index": IndexHints,
+}
+
+
+@dataclass(frozen=True)
+class EnvSettings:
+    """What a run asks of its envs."""
+
+    env_id: str
+    oracle: bool = False
+    """Put the oracle's next action into every info (for oracle hints and hint quality)."""
+    options: Any = None
+    """An instance of the domain's ``env_options``."""
+
+
+@dataclass(frozen=True)
+class NoOptions:
+    """For a domain whose envs take no options."""
+
+
+class OracleInfo(gym.Wrapper[Any, Any, Any, Any]):
+    """Puts the oracle's next action into ``info["oracle_action"]``, inside the env itself
+    (so in a SubprocVecEnv's workers too, where the oracle can see the full state)."""
+
+    def __init__(self, env: gym.Env[Any, Any], oracle: Callable[[gym.Env[Any, Any]], Oracle]):
+        super().__init__(env)
+        self._oracle = oracle(env)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        info["oracle_action"] = self._oracle.reset()
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if not (terminated or truncated):
+            info["oracle_action"] = self._oracle.step(int(action))
+        return obs, reward, terminated, truncated, info
+
+
+@dataclass(frozen=True)
+class TrainerDomain:
+    """One domain on the trainer's side. Register it in ``rl_trainer.domains``.
+
+    >>> from rl_trainer.domains import get_domain
+    >>> get_domain("minigrid").actions[:3]
+    ('left', 'right', 'forward')
+    """
+
+    name: str
+    """The wire name (``HintRequest.domain``)."""
+    actions: tuple[str, ...]
+    """Action names in index order (the env's ``Discrete`` actions)."""
+    default_env: str
+    """The env id used when the user names only the domain."""
+    owns_env: Callable[[str], bool]
+    """Whether an env id belongs to this domain (to find the domain from ``--env``)."""
+    env_factory: Callable[[EnvSettings], gym.Env[Any, Any]]
+    """The env for a run's settings, keeping the ``info`` promises above (``OracleInfo``
+    puts an ``Oracle`` into the infos)."""
+    state_of: StateOf
+    goal_of: Callable[[Mapping[str, Any]], str]
+    """An env's goal text from its reset or step info ("" for none)."""
+    features_extractor: Callable[[], type[Any]]
+    """Returns the SB3 ``BaseFeaturesExtractor`` subclass for this domain's observations
+    (with the hint keys); a function, so that torch is imported only when a model is built."""
+    env_options: type[Any] = NoOptions
+    """A dataclass of the env's options. Its fields are filled from the ``TrainArgs``
+    fields of the same names (e.g. ``mission_tokens``, ``opponent``), so each option is set
+    in one place, on the command line or in a sweep's YAML."""
+    has_action_masks: bool = False
+    hint_encoders: Mapping[str, HintEncoderFactory] = field(
+        default_factory=lambda: dict(DEFAULT_HINT_ENCODERS)
+    )
+    """``--hint-encoding`` name → encoder; a domain may add a structured one."""
+
+    def options_from(self, settings: object) -> Any:
+        """The env options, taken from ``settings``' attributes of the same names."""
+        names = [f.name for f in fields(self.env_options)]
+        return self.env_options(
+            **{name: getattr(settings, name) for name in names if hasattr(settings, name)}
+        )
+
+    def make_env(
+        self, env_id: str | None = None, *, oracle: bool = False, options: Any = None
+    ) -> gym.Env[Any, Any]:
+        """An env of this domain; ``oracle`` adds the oracle's action to every info."""
+        settings = EnvSettings(
+            env_id or self.default_env,
+            oracle=oracle,
+            options=self.env_options() if options is None else options,
+        )
+        return self.env_factory(settings)
+
+    def hint_encoder(self, encoding: str) -> HintEncoder:
+        try:
+            factory = self.hint_encoders[encoding]
+        except KeyError:
+            known = ", ".join(self.hint_encoders)
+            raise ValueError(
+                f"domain {self.name} has no hint encoding {encoding!r} (known: {known})"
+            ) from None
+        return factory(self.actions)
+
+    def action_mask(self, info: Mapping[str, Any]) -> np.ndarray | None:
+        """The legal actions of the state ``info`` belongs to; None when all are legal."""
+        if not self.has_action_masks:
+            return None
+        return np.asarray(info["action_mask"], dtype=bool)
+
+
+def is_success(info: Mapping[str, Any]) -> bool:
+    """Whether the episode that ``info`` ends was a success (every domain's contract)."""
+    return bool(info.get("is_success", False))
+
+
+def wire_request(
+    domain: str,
+    state: dict[str, Any],
+    goal: str,
+    *,
+    history: Sequence[str] = (),
+    options: Mapping[str, str] | None = None,
+    deadline_ms: int | None = None,
+) -> dict[str, Any]:
+    """A ``HintRequest`` as plain JSON; only the options given are sent, so that the
+    server's own defaults for the domain apply to the rest."""
+    request: dict[str, Any] = {
+        "domain": domain,
+        "state": state,
+        "history": list(history),
+        "goal": goal,
+    }
+    if options:
+        request["options"] = dict(options)
+    if deadline_ms is not None:
+        request["deadline_ms"] = deadline_ms
+    return request

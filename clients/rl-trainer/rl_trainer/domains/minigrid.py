@@ -1,0 +1,296 @@
+"""Minigrid/BabyAI on the trainer's side: the envs, the BabyAI bot as the oracle, the wire
+state of an observation, and the policy's features.
+
+>>> env = make_env("BabyAI-GoToObj-v0", oracle=True)
+>>> obs, info = env.reset(seed=0)
+>>> sorted(obs), info["mission"], info["oracle_action"]
+(['direction', 'image'], 'go to the green key', 2)
+>>> hint_request(obs, info["mission"], history=["left"])["state"]["direction"]
+2
+>>> DOMAIN.owns_env("BabyAI-GoToObj-v0"), DOMAIN.owns_env("tictactoe_v3")
+(True, False)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.domains.base import EnvSettings, OracleInfo, TrainerDomain, wire_request
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+MISSION_TOKENS = 32
+"""Mission length in words for the "+Text" observation; longer missions are cut."""
+
+# BabyAI's mission grammar (minigrid.envs.babyai.core.verifier), colours and object types.
+_BABYAI_WORDS = (  # noqa: SIM905 - a sentence of words reads better than 33 list items
+    "go to the a pick up open put next and then after you your on left right in front of "
+    "behind door key ball box goal object red green blue purple yellow grey"
+).split()
+_WORD_IDS = {word: i + 1 for i, word in enumerate(_BABYAI_WORDS)}
+
+
+def word_id(word: str) -> int:
+    """A word's id in 1..255: fixed for BabyAI's words, a stable hash for any other.
+
+    >>> word_id("go"), word_id("key") == word_id("key")
+    (1, True)
+    """
+    known = _WORD_IDS.get(word)
+    if known is not None:
+        return known
+    free = 255 - len(_WORD_IDS)
+    return len(_WORD_IDS) + 1 + zlib.crc32(word.encode()) % free
+
+
+class QuietReset(gym.Wrapper[Any, Any, Any, Any]):
+    """Keeps BabyAI's level generator quiet: it prints "Sampling rejected…" on reset."""
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        with contextlib.redirect_stdout(io.StringIO()):
+            return self.env.reset(**kwargs)
+
+
+class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
+    """Image and direction, plus the mission as word ids when asked (the thesis's "+Text").
+
+    The ids are the same in every env and process: BabyAI's words (a small grammar) have
+    fixed ids, any other word a stable hash into the ids left.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], *, mission: bool) -> None:
+        super().__init__(env)
+        inner = env.observation_space
+        assert isinstance(inner, spaces.Dict)
+        fields: dict[str, spaces.Space[Any]] = {
+            "image": inner["image"],
+            "direction": spaces.Discrete(4),
+        }
+        if mission:
+            fields["mission"] = spaces.Box(0, 255, (MISSION_TOKENS,), dtype=np.int64)
+        self.observation_space = spaces.Dict(fields)
+        self._mission = mission
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        out = {"image": observation["image"], "direction": observation["direction"]}
+        if self._mission:
+            ids = np.zeros(MISSION_TOKENS, dtype=np.int64)
+            words = str(observation["mission"]).lower().replace(",", "").split()
+            for i, word in enumerate(words[:MISSION_TOKENS]):
+                ids[i] = word_id(word)
+            out["mission"] = ids
+        return out
+
+
+@dataclass(frozen=True)
+class MinigridOptions:
+    """The env options a run may set (``TrainArgs`` fields of the same names)."""
+
+    mission_tokens: bool = False
+    """The mission as word ids in the observation (the thesis's "+Text")."""
+
+
+class SuccessInfo(gym.Wrapper[Any, Any, Any, Any]):
+    """Puts the mission into every info and ``is_success`` into the last step's: BabyAI
+    rewards only success, with a positive reward when the episode terminates."""
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        info["mission"] = mission_of(self.env)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["mission"] = mission_of(self.env)
+        if terminated or truncated:
+            info["is_success"] = bool(terminated and float(reward) > 0)
+        return obs, reward, terminated, truncated, info
+
+
+def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
+    import minigrid  # noqa: F401 - registers the Minigrid and BabyAI ids
+
+    options = settings.options or MinigridOptions()
+    env: gym.Env[Any, Any] = MissionObservation(
+        SuccessInfo(QuietReset(gym.make(settings.env_id))), mission=options.mission_tokens
+    )
+    return OracleInfo(env, BotOracle) if settings.oracle else env
+
+
+def make_env(
+    env_id: str, *, mission_tokens: bool = False, oracle: bool = False
+) -> gym.Env[Any, Any]:
+    """The env as the trainer sees it; ``oracle`` adds the bot's action to every info."""
+    return env_factory(EnvSettings(env_id, oracle=oracle, options=MinigridOptions(mission_tokens)))
+
+
+def owns_env(env_id: str) -> bool:
+    return env_id.startswith(("MiniGrid-", "BabyAI-"))
+
+
+def mission_of(env: gym.Env[Any, Any]) -> str:
+    return str(env.unwrapped.mission)  # type: ignore[attr-defined]
+
+
+def state_of(obs: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
+    """Env ``i``'s wire state: Minigrid's own ``image`` (indexed [x][y]) and ``direction``."""
+    return {"image": obs["image"][i].tolist(), "direction": int(obs["direction"][i])}
+
+
+def goal_of(info: Mapping[str, Any]) -> str:
+    return str(info.get("mission", ""))
+
+
+def hint_request(
+    obs: dict[str, Any],
+    mission: str,
+    *,
+    history: Sequence[str] = (),
+    options: dict[str, str] | None = None,
+    deadline_ms: int | None = None,
+) -> dict[str, Any]:
+    """The wire request for one env's observation (``hintrl_schemas`` validates it)."""
+    batch = {"image": obs["image"][None], "direction": np.asarray([obs["direction"]])}
+    return wire_request(
+        DOMAIN.name,
+        state_of(batch, 0),
+        mission,
+        history=history,
+        options=options,
+        deadline_ms=deadline_ms,
+    )
+
+
+class BotOracle:
+    """The BabyAI bot for one env: recreated at every reset, replanned every step.
+
+    It is told the action the agent really took, so it replans from where the agent is
+    when the agent did not follow it.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        self.env = env
+        self._bot: Any = None
+
+    def reset(self) -> int | None:
+        from minigrid.utils.baby_ai_bot import BabyAIBot
+
+        self._bot = BabyAIBot(self.env.unwrapped)  # type: ignore[no-untyped-call]
+        return self._suggest(None)
+
+    def step(self, action_taken: int) -> int | None:
+        return self._suggest(action_taken)
+
+    def _suggest(self, action_taken: int | None) -> int | None:
+        if self._bot is None:
+            return self.reset()
+        try:
+            return int(self._bot.replan(action_taken))
+        except Exception:
+            from minigrid.utils.baby_ai_bot import BabyAIBot
+
+            self._bot = BabyAIBot(self.env.unwrapped)  # type: ignore[no-untyped-call]
+            try:
+                return int(self._bot.replan())
+            except Exception:
+                return ACTIONS.index("done")
+
+
+WORD_VOCAB = 256
+WORD_DIM = 32
+MISSION_DIM = 64
+
+
+@cache
+def features_extractor() -> type[BaseFeaturesExtractor]:
+    """The policy's features: SB3's default for a 7×7×3 image is NatureCNN, which needs
+    images of at least 36×36. This is the small CNN of the BabyAI/rl-starter-files agents
+    for the image, a GRU over the mission's word ids when present, and every other key
+    (direction, hint, hint availability) flattened, already one-hot where it is discrete
+    (SB3's ``preprocess_obs`` does that). Built on first use, so that torch is imported
+    only with a model.
+    """
+    import torch
+    from stable_baselines3.common.preprocessing import get_flattened_obs_dim
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from torch import nn
+
+    class MinigridFeatures(BaseFeaturesExtractor):
+        def __init__(self, observation_space: spaces.Dict) -> None:
+            image = observation_space["image"]
+            assert image.shape is not None
+            # SB3 moves an image's channels first (VecTransposeImage); REINFORCE does not.
+            self.channels_first = image.shape[0] in (1, 3, 4) and image.shape[-1] not in (
+                1,
+                3,
+                4,
+            )
+            if self.channels_first:
+                channels, width, height = image.shape
+            else:
+                width, height, channels = image.shape
+            cnn = nn.Sequential(
+                nn.Conv2d(channels, 16, 2),
+                nn.ReLU(),
+                nn.MaxPool2d(2),
+                nn.Conv2d(16, 32, 2),
+                nn.ReLU(),
+                nn.Conv2d(32, 64, 2),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
+            with torch.no_grad():
+                cnn_dim = int(cnn(torch.zeros(1, channels, width, height)).shape[1])
+            others = [k for k in observation_space.spaces if k not in ("image", "mission")]
+            other_dim = sum(get_flattened_obs_dim(observation_space[k]) for k in others)
+            has_mission = "mission" in observation_space.spaces
+            super().__init__(
+                observation_space, cnn_dim + other_dim + (MISSION_DIM if has_mission else 0)
+            )
+            self.cnn = cnn
+            self.others = others
+            if has_mission:
+                self.words = nn.Embedding(WORD_VOCAB, WORD_DIM, padding_idx=0)
+                self.gru = nn.GRU(WORD_DIM, MISSION_DIM, batch_first=True)
+            self.has_mission = has_mission
+
+        def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+            # Minigrid's image holds small indices, not intensities: no /255.
+            image = observations["image"].float()
+            if not self.channels_first:
+                image = image.permute(0, 3, 1, 2)
+            parts = [self.cnn(image)]
+            parts += [observations[k].float().flatten(1) for k in self.others]
+            if self.has_mission:
+                _, hidden = self.gru(
+                    self.words(observations["mission"].long().clamp(0, WORD_VOCAB - 1))
+                )
+                parts.append(hidden[-1])
+            return torch.cat(parts, dim=1)
+
+    return MinigridFeatures
+
+
+DOMAIN = TrainerDomain(
+    name="minigrid",
+    actions=ACTIONS,
+    default_env="BabyAI-GoToObj-v0",
+    owns_env=owns_env,
+    env_factory=env_factory,
+    state_of=state_of,
+    goal_of=goal_of,
+    features_extractor=features_extractor,
+    env_options=MinigridOptions,
+)
