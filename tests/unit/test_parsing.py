@@ -5,6 +5,7 @@ from pydantic import TypeAdapter
 
 from hint_server.backends import BackendAnswer
 from hint_server.parsing import parse_answer
+from hint_server.prompts import render
 from hintrl_schemas import DOMAINS, HintRequest
 from tests.helpers import minigrid_request
 
@@ -94,3 +95,21 @@ def test_the_mapping_follows_the_state() -> None:
     )
     assert parse_answer(spec, ahead, BackendAnswer("Pickup(red ball)")).action_name == "pickup"  # type: ignore[union-attr]
     assert parse_answer(spec, ahead, BackendAnswer("GoTo(red ball)")).action_name == "done"  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize(
+    ("request_", "text"),
+    [
+        (subgoal, "Open(red ball)"),  # a ball is not opened
+        (subgoal, "GoTo(the red ball)"),  # not how the allowed answer is written
+        (subgoal, "Drop()"),  # the agent carries nothing
+        (instruction, "dropping things is bad"),
+        (instruction, "don't go to the red ball"),
+        (instruction, "drop what you carry"),  # carrying nothing
+    ],
+)
+def test_an_answer_outside_the_allowed_list_is_not_an_action(
+    request_: HintRequest, text: str
+) -> None:
+    assert text not in render(spec, request_).allowed_answers
+    assert parse_answer(spec, request_, BackendAnswer(text)) is None

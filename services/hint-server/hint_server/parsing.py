@@ -1,8 +1,10 @@
 """Turn a backend's raw answer into an allowed action, or say it is not one.
 
 The answer is the last non-empty line (after ``Answer:`` when it says so), in the request's
-abstraction; the domain normalises it and maps it to a primitive action. Anything else is not
-an action.
+abstraction. It must be one of the answers the prompt allowed (compared after the domain's
+normalisation); only then does the domain map it to a primitive action. Anything else is not
+an action: a domain's mapping is lenient, so free text that merely mentions an object or
+a verb must never reach it.
 """
 
 from __future__ import annotations
@@ -52,7 +54,9 @@ def parse_answer(
     """The proposal, or None when the answer does not mean exactly one allowed action."""
     domain = server_domain(spec.name)
     text = domain.normalise(request, final_answer(answer.text))
-    name = domain.to_action(request, text) if text else None
+    allowed = {domain.normalise(request, c): c for c in domain.candidates(request)}
+    candidate = allowed.get(text) if text else None
+    name = domain.to_action(request, candidate) if candidate is not None else None
     index = spec.action_index(name) if name is not None else None
     if name is None or index is None:
         return None
