@@ -30,7 +30,8 @@ def distinct_requests(n: int, **changes: Any) -> list[dict[str, Any]]:
 
 
 class RecordingBackend(MockBackend):
-    """The mock's rules, recording each batch; optionally held at a gate or failing."""
+    """The mock's rules, recording each batch; optionally held at a gate or failing, and
+    asking for rendered prompts as a model backend does (``needs_prompt``)."""
 
     def __init__(
         self,
@@ -40,9 +41,11 @@ class RecordingBackend(MockBackend):
         fail: bool = False,
         answers: Mapping[int, str] | None = None,
         model_id: str = "recording-v1",
+        needs_prompt: bool = False,
     ) -> None:
         super().__init__(ready_gate=ready_gate)
         self.model_id = model_id
+        self.needs_prompt = needs_prompt
         self.batches: list[list[BackendRequest]] = []
         self.gate = gate
         self.fail = fail
@@ -71,4 +74,25 @@ class RecordingBackend(MockBackend):
             self.finished.set()
 
 
-__all__ = ["RecordingBackend", "distinct_requests", "free_port", "minigrid_request"]
+def failing_render(monkeypatch: Any, goal: str) -> None:
+    """Make rendering raise for Minigrid requests with this goal: a server bug that only a
+    state that validates can reach."""
+    from hint_server.domains.minigrid import MinigridDomain
+
+    encode = MinigridDomain.encode
+
+    def broken(self: MinigridDomain, request: Any) -> str:
+        if request.goal == goal:
+            raise IndexError("an encoder bug")
+        return encode(self, request)
+
+    monkeypatch.setattr(MinigridDomain, "encode", broken)
+
+
+__all__ = [
+    "RecordingBackend",
+    "distinct_requests",
+    "failing_render",
+    "free_port",
+    "minigrid_request",
+]

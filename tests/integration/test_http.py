@@ -12,7 +12,7 @@ import pytest
 
 from hint_server.settings import Settings
 from hintrl_schemas import DOMAINS
-from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
+from tests.helpers import RecordingBackend, distinct_requests, failing_render, minigrid_request
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 
@@ -72,6 +72,21 @@ async def test_prompt_shows_what_a_model_sees_without_calling_one(make_client: A
     assert backend.prompts == 1  # only the /v1/hint call reached the backend
     assert body["cache_key"].startswith("hintrl:v1:")
     assert hint.status_code == 200
+
+
+async def test_a_request_that_cannot_be_rendered_is_a_500_envelope_on_prompt(
+    make_client: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    failing_render(monkeypatch, "explode")
+    async with make_client() as client:
+        response = await client.post("/v1/prompt", json=minigrid_request(goal="explode"))
+        fine = await client.post("/v1/prompt", json=minigrid_request())
+    # The request is valid: the server failed on it, and says so (not "internal error").
+    assert response.status_code == 500
+    error = response.json()["error"]
+    assert error["type"] == "render_error"
+    assert "could not render" in error["message"]
+    assert fine.status_code == 200
 
 
 async def test_readiness_is_503_until_the_backend_has_loaded(make_client: Any) -> None:

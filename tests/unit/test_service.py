@@ -13,7 +13,7 @@ from hint_server.metrics import Metrics
 from hint_server.service import HintService, InvalidRequest, Overloaded
 from hint_server.settings import Settings
 from hintrl_schemas import HintRequest, HintSource, UnavailableReason
-from tests.helpers import RecordingBackend, distinct_requests, minigrid_request
+from tests.helpers import RecordingBackend, distinct_requests, failing_render, minigrid_request
 
 single = TypeAdapter(HintRequest)
 
@@ -87,6 +87,25 @@ async def test_a_failing_backend_answers_every_waiter_and_caches_nothing(
     assert backend.prompts == 10  # nothing was cached
     assert counter(service, "hintrl_backend_errors_total") == 2
     assert counter(service, "hintrl_fallbacks_total", reason="backend_error") == 10
+
+
+async def test_a_request_that_cannot_be_rendered_fails_alone_and_is_counted(
+    make_service: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    failing_render(monkeypatch, "explode")
+    backend = RecordingBackend(needs_prompt=True)
+    service: HintService = await make_service(backend)  # type: ignore[operator]
+    good = distinct_requests(2)
+    bad = {**good[0], "goal": "explode"}
+    first, broken, second = await service.hints(models([good[0], bad, good[1]]))
+    assert broken.reason is UnavailableReason.backend_error
+    assert broken.action is None
+    assert first.available
+    assert second.available
+    assert backend.prompts == 2  # the broken one never reached the backend
+    assert counter(service, "hintrl_render_errors_total") == 1
+    assert counter(service, "hintrl_fallbacks_total", reason="backend_error") == 1
+    assert counter(service, "hintrl_backend_errors_total") == 0
 
 
 async def test_past_the_deadline_the_answer_is_timeout_and_the_cache_fills_later(

@@ -89,6 +89,12 @@ class Metrics:
         self.backend_errors = Counter(
             "hintrl_backend_errors", "Backend calls that raised.", registry=r
         )
+        self.render_errors = Counter(
+            "hintrl_render_errors",
+            "Valid requests whose prompt could not be rendered (a server bug; each answered "
+            "backend_error).",
+            registry=r,
+        )
         self.invalid_outputs = Counter(
             "hintrl_invalid_outputs",
             "Backend answers that were not an allowed action.",

@@ -19,7 +19,7 @@ from starlette.responses import Response
 from hint_server.errors import APIError, validation_error
 from hint_server.logs import client_id_var
 from hint_server.metrics import Metrics
-from hint_server.service import ANONYMOUS, HintService, InvalidRequest
+from hint_server.service import ANONYMOUS, HintService, InvalidRequest, RenderFailed
 from hintrl_schemas import (
     DOMAINS,
     ErrorResponse,
@@ -48,6 +48,7 @@ ERRORS: dict[int | str, dict[str, Any]] = {
         (401, "Missing or wrong API key"),
         (413, "Body too large"),
         (422, "Invalid request; `param` names the field"),
+        (500, "The server failed on this request (`render_error`: its prompt)"),
         (503, "Overloaded; retry after `Retry-After` seconds"),
     )
 }
@@ -171,7 +172,12 @@ async def create_hint(request: Request, service: ServiceDep, client: ClientDep) 
 )
 async def render_prompt(request: Request, service: ServiceDep) -> Response:
     hint_request = _single_request.validate_json(await request.body())
-    prompt, key = service.prompt_for(hint_request)
+    try:
+        prompt, key = service.prompt_for(hint_request)
+    except RenderFailed as exc:
+        # The request is valid and the server failed on it: a 5xx, never the caller's 422.
+        message = f"{exc}: a server bug, logged; its hints answer backend_error"
+        raise APIError(500, message, type="render_error") from None
     body = PromptResponse(
         prompt=prompt.text,
         allowed_actions=list(DOMAINS[hint_request.domain].actions),

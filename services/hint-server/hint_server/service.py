@@ -51,6 +51,10 @@ class Overloaded(Exception):
         self.retry_after_s = retry_after_s
 
 
+class RenderFailed(Exception):
+    """A request that validated could not be rendered: a server bug, logged and counted."""
+
+
 class InvalidRequest(Exception):
     """Request number ``index`` of a batch failed full validation."""
 
@@ -198,7 +202,13 @@ class HintService:
         )
 
     def prompt_for(self, request: HintRequestBase) -> tuple[RenderedPrompt, str]:
-        return render(DOMAINS[request.domain], request), self.key_for(request)
+        """The prompt and cache key of a validated request; ``RenderFailed`` when it cannot
+        be rendered."""
+        spec = DOMAINS[request.domain]
+        prompt = self._prompt(_Computation(self.key_for(request), spec, request, ANONYMOUS))
+        if isinstance(prompt, UnavailableReason):
+            raise RenderFailed(f"could not render the prompt of this {spec.name} request")
+        return prompt, self.key_for(request)
 
     async def hints(
         self,
@@ -348,12 +358,40 @@ class HintService:
 
     # The batch, in the batcher's worker ----------------------------------------------------
 
+    def _prompt(self, computation: _Computation) -> RenderedPrompt | UnavailableReason:
+        """The rendered prompt, or ``backend_error`` when this (valid) request cannot be
+        rendered: a server bug that costs this request its hint and no other's."""
+        try:
+            return render(computation.spec, computation.model)
+        except Exception:
+            self.metrics.render_errors.inc()
+            log.exception(
+                "prompt rendering failed",
+                extra={"domain": computation.spec.name, "client_id": computation.client},
+            )
+            return UnavailableReason.backend_error
+
     async def _compute(self, computations: list[_Computation]) -> list[Outcome]:
-        needs_prompt = self.backend.needs_prompt
-        batch = [
-            BackendRequest(c.model, c.spec, render(c.spec, c.model) if needs_prompt else None)
-            for c in computations
-        ]
+        outcomes: list[Outcome | None] = [None] * len(computations)
+        batch: list[BackendRequest] = []
+        asked: list[int] = []
+        for i, computation in enumerate(computations):
+            prompt = self._prompt(computation) if self.backend.needs_prompt else None
+            if isinstance(prompt, UnavailableReason):
+                outcomes[i] = prompt
+                continue
+            batch.append(BackendRequest(computation.model, computation.spec, prompt))
+            asked.append(i)
+        if batch:
+            answered = await self._propose([computations[i] for i in asked], batch)
+            for i, outcome in zip(asked, answered, strict=True):
+                outcomes[i] = outcome
+        return [o if o is not None else UnavailableReason.backend_error for o in outcomes]
+
+    async def _propose(
+        self, computations: list[_Computation], batch: list[BackendRequest]
+    ) -> list[Outcome]:
+        """The backend's answers to ``batch`` (one per computation), parsed and cached."""
         self.metrics.batch_size.observe(len(batch))
         started = time.perf_counter()
         try:
