@@ -257,8 +257,9 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
 
     provider = provider_for(args, seed, server_url)
     venv = make_vec_env(args, seed, oracle=provider is not None and provider.needs_oracle)
+    hinted: HintObservation | None = None
     if provider is not None:
-        venv = HintObservation(
+        venv = hinted = HintObservation(
             venv,
             provider,
             hint_every=args.hint_every,
@@ -279,6 +280,8 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     summary["domain"] = args.domain
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes)
+    if hinted is not None:
+        summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
     if isinstance(provider, ServerHints):
         stats = provider.client.stats
         latency = stats.latency_ms or [0.0]

@@ -13,7 +13,7 @@ the info of an episode's last step carries the episode's shares in ``hint_episod
 from __future__ import annotations
 
 import logging
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -77,6 +77,8 @@ class HintObservation(VecEnvWrapper):
         self._shown: list[int | None] = [None] * n
         self._last: list[int | None] = [None] * n
         self._episode = np.zeros((n, 3), dtype=np.int64)  # steps, under a hint, followed
+        self.unavailable: Counter[str] = Counter()
+        """Hints asked for and not shown, by reason (timeouts, a failed oracle, …)."""
         self._actions: np.ndarray | None = None
 
     # VecEnv ----------------------------------------------------------------------------------
@@ -139,6 +141,8 @@ class HintObservation(VecEnvWrapper):
         )
         for i, hint in zip(due, hints, strict=True):
             shown[i] = hint.action if hint.available else None
+            if not hint.available:
+                self.unavailable[str(hint.reason or "unknown")] += 1
             self._last[i] = shown[i]
         self._shown = shown
         out = dict(obs)

@@ -177,7 +177,8 @@ class BotOracle:
     """The BabyAI bot for one env: recreated at every reset, replanned every step.
 
     It is told the action the agent really took, so it replans from where the agent is
-    when the agent did not follow it.
+    when the agent did not follow it. When it cannot plan even afresh (BabyAI's bot gives
+    up on some states the agent led it into), it has no action: None, never a guess.
     """
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
@@ -205,7 +206,7 @@ class BotOracle:
             try:
                 return int(self._bot.replan())
             except Exception:
-                return ACTIONS.index("done")
+                return None
 
 
 WORD_VOCAB = 256
