@@ -21,6 +21,8 @@ from hint_server.middleware import ApiKeyMiddleware, BodyLimitMiddleware, Metric
 from hint_server.routes import router
 from hint_server.service import HintService, ServiceConfig
 from hint_server.settings import Settings
+from hint_server.ui import SHELL_PATHS as UI_SHELL_PATHS
+from hint_server.ui import router as ui_router
 from hintrl_schemas import HintBatchRequest, HintRequest
 
 ROUTES = ("/v1/hints", "/v1/hint", "/v1/prompt", "/healthz", "/readyz", "/metrics")
@@ -82,11 +84,15 @@ def create_app(
     app.state.metrics = metrics
     install_error_handlers(app)
     app.include_router(router)
+    if settings.ui_enabled:
+        app.include_router(ui_router)
 
     # Added innermost first: metrics see every answer, including 401 and 413.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     if settings.api_key is not None:
         open_paths = {"/healthz", "/metrics"} if settings.metrics_public else {"/healthz"}
+        if settings.ui_enabled:
+            open_paths |= UI_SHELL_PATHS  # the lab's page and files only, never its data
         app.add_middleware(
             ApiKeyMiddleware, api_key=settings.api_key.get_secret_value(), open_paths=open_paths
         )

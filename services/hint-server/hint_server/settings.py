@@ -54,6 +54,11 @@ class Settings(BaseSettings):
     drain_timeout_s: int = Field(
         default=10, gt=0, description="On SIGTERM, how long in-flight requests may finish."
     )
+    ui_enabled: bool = Field(
+        default=True,
+        description="Serve the prompt lab at /ui. Its page is static and open; what it shows "
+        "comes from routes that need the API key like every other.",
+    )
 
     # Security and limits
     api_key: SecretStr | None = Field(
