@@ -203,15 +203,15 @@ def test_self_play_uses_the_pushed_copy_and_rejects_its_illegal_moves() -> None:
     env.reset(seed=0)  # no copy yet: a random opening
     seen: list[Board] = []
 
-    def last_free(vector: np.ndarray) -> int:
-        seen.append(board_of(vector))
-        return int(np.flatnonzero(vector[27:])[-1])
+    def last_free(obs: dict[str, np.ndarray], mask: np.ndarray) -> int:
+        seen.append(board_of(obs["board"]))
+        return int(np.flatnonzero(mask)[-1])
 
     env.set_opponent_policy(last_free)
     env.reset(seed=1)
     assert env.board == (0, 0, 0, 0, 0, 0, 0, 0, X)
     assert seen == [EMPTY_BOARD]
-    env.set_opponent_policy(lambda vector: 8)
+    env.set_opponent_policy(lambda obs, mask: 8)
     with pytest.raises(IllegalMoveError, match="frozen agent"):
         env.step(0)
     with pytest.raises(TypeError):
@@ -234,5 +234,5 @@ def test_workers_compute_the_oracle_and_take_pushed_policies() -> None:
         venv.close()
 
 
-def _first_free(vector: np.ndarray) -> int:
-    return int(np.flatnonzero(vector[27:])[0])
+def _first_free(obs: dict[str, np.ndarray], mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])

@@ -154,8 +154,9 @@ def heuristic_move(board: Board) -> int:
 # The opponents --------------------------------------------------------------------------------
 
 
-Policy = Callable[[np.ndarray], int]
-"""A frozen agent: from the 36 values it sees (``observe``) to a legal cell."""
+Policy = Callable[[dict[str, np.ndarray], np.ndarray], int]
+"""A frozen agent: from what it sees (``{"board": observe(...)}``, without hint keys) and
+the legal moves' mask to a cell (``GreedyPolicy.act``, ``rl_trainer.self_play``)."""
 
 
 class Opponent(Protocol):
@@ -188,7 +189,7 @@ class SelfPlayOpponent:
     def move(self, board: Board, rng: np.random.Generator) -> int:
         if self.policy is None:
             return RandomOpponent().move(board, rng)
-        cell = int(self.policy(observe(board, to_move(board))))
+        cell = int(self.policy({"board": observe(board, to_move(board))}, mask_of(board)))
         if cell not in legal_moves(board):
             raise IllegalMoveError(f"the frozen agent chose cell {cell} on {board}")
         return cell
