@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import doctest
 import itertools
+import json
+from collections import Counter
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -13,6 +15,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hintrl_schemas.domains.dond
+import rl_trainer.dond_dataset
 import rl_trainer.dond_env
 import rl_trainer.dond_partners
 import rl_trainer.dond_scenarios
@@ -27,6 +30,7 @@ from hintrl_schemas.domains.dond import (
     remainder,
     worth,
 )
+from rl_trainer import dond_dataset
 from rl_trainer.dond_env import DondEnv, observe
 from rl_trainer.dond_partners import (
     BargainerPartner,
@@ -69,6 +73,7 @@ def env_on(
         rl_trainer.dond_scenarios,
         rl_trainer.dond_partners,
         rl_trainer.dond_env,
+        rl_trainer.dond_dataset,
     ],
     ids=lambda m: m.__name__,
 )
@@ -414,3 +419,51 @@ def test_the_expert_reads_the_bargainer_s_concessions() -> None:
         # Accepted at once, or after its concession when the expert insists a round later.
         now = p.accepts(share, insisted=False, turns_remaining=t - 1)
         assert now or (t >= 4 and p.accepts(share, insisted=True, turns_remaining=t - 3))
+
+
+# The dataset ---------------------------------------------------------------------------------
+
+
+def test_the_dataset_is_the_curated_seeded_hundred(tmp_path: Path, monkeypatch: Any) -> None:
+    out = tmp_path / "dond.jsonl"
+    monkeypatch.setattr("sys.argv", ["dond-dataset", "--out", str(out)])
+    dond_dataset.main()
+    contexts = dond_dataset.load(out)
+    assert len(contexts) == 100
+    assert [c["id"] for c in contexts] == list(range(100))
+    acts = Counter(c["expert"]["act_type"] for c in contexts)
+    assert acts == {"PROPOSE": 60, "AGREE": 30, "INSIST": 10}
+    keys = set()
+    for c in contexts:
+        # Each state is what the seeded episode showed, and its expert act is the oracle's.
+        scenario = Scenario(
+            *(tuple(c["scenario"][k]) for k in ("counts", "my_values", "partner_values"))
+        )
+        check_scenario(scenario)
+        state = c["state"]
+        keys.add(json.dumps([state, c["scenario"]], sort_keys=True))
+        negotiation = NegotiationState(
+            tuple(state["counts"]),
+            tuple(state["my_values"]),
+            Act(state["partner_last_act"]) if state["partner_last_act"] else None,
+            tuple(state["partner_offer"]) if state["partner_offer"] else None,
+            tuple(state["my_last_offer"]) if state["my_last_offer"] else None,
+            state["turns_remaining"],
+        )
+        expert = c["expert"]
+        assert expert["action"] in legal_actions(negotiation)
+        assert expert["action"] == expert_action(negotiation, scenario, HeuristicPartner(scenario))
+        assert ACTIONS[expert["action"]] == expert["action_name"]
+        if expert["act_type"] == "PROPOSE":
+            assert expert["action_name"] == "PROPOSE({},{},{})".format(*expert["oA"])
+    assert len(keys) == 100
+    # Seeded: the same file again.
+    again = dond_dataset.build(dond_dataset.DatasetArgs())
+    assert again == contexts
+
+
+def test_dataset_quotas_must_add_up() -> None:
+    with pytest.raises(ValueError, match="add up"):
+        dond_dataset.build(dond_dataset.DatasetArgs(size=5, quotas=(("PROPOSE", 3),)))
+    with pytest.raises(ValueError, match="unknown acts"):
+        dond_dataset.build(dond_dataset.DatasetArgs(size=3, quotas=(("OFFER", 3),)))

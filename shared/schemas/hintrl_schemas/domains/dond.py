@@ -16,6 +16,7 @@ moves. One flat action set serves the env, the hint and the mask: every allocati
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -100,7 +101,8 @@ def remainder(counts: Sequence[int], allocation: Sequence[int]) -> Allocation:
     return b, h, k
 
 
-def allocations_within(counts: Sequence[int]) -> tuple[Allocation, ...]:
+@functools.cache
+def allocations_within(counts: Allocation) -> tuple[Allocation, ...]:
     return tuple(a for a in ALLOCATIONS if within(a, counts))
 
 
@@ -132,11 +134,17 @@ def legal_acts(state: NegotiationState) -> list[Act]:
 
 def legal_actions(state: NegotiationState) -> list[int]:
     """The flat indices of the legal actions, in index order."""
-    out = [action_index(Act.PROPOSE, a) for a in allocations_within(state.counts)]
-    out += [action_index(act) for act in legal_acts(state) if act is not Act.PROPOSE]
-    return out
+    return list(_legal(state))
 
 
 def action_mask(state: NegotiationState) -> list[bool]:
-    legal = set(legal_actions(state))
+    legal = set(_legal(state))
     return [i in legal for i in range(N_ACTIONS)]
+
+
+# The env asks for the mask at every step, and a few thousand states cover most episodes.
+@functools.lru_cache(maxsize=8192)
+def _legal(state: NegotiationState) -> tuple[int, ...]:
+    out = [action_index(Act.PROPOSE, a) for a in allocations_within(state.counts)]
+    out += [action_index(act) for act in legal_acts(state) if act is not Act.PROPOSE]
+    return tuple(out)
