@@ -7,7 +7,7 @@ from hint_server.backends import BackendRequest, MockBackend
 from hint_server.backends.mock import MALFORMED_ANSWER, MockBackendError
 from hint_server.domains.minigrid import mock_rule
 from hintrl_schemas import DOMAINS, HintRequest
-from hintrl_schemas.domains.minigrid import ACTIONS, MinigridHintRequest
+from hintrl_schemas.domains.minigrid import ACTIONS, MinigridHintRequest, MinigridOptions
 from tests.helpers import minigrid_request
 
 single = TypeAdapter(HintRequest)
@@ -78,3 +78,27 @@ async def test_faults_are_injected_at_their_rates() -> None:
     with pytest.raises(MockBackendError):
         await failing.propose(batch)
     assert [a.text for a in await MockBackend().propose(batch[:2])] == ["forward", "forward"]
+
+
+def test_put_next_to_starts_by_picking_the_object_up() -> None:
+    goal = "put the red ball next to the blue key"
+    assert mock_rule(with_cell(3, 5, [6, 0, 0], goal)) == "pickup"
+    far = minigrid_request(goal=goal)  # the red ball two ahead, one to the left
+    assert mock_rule(single.validate_python(far)) == "forward"
+    subgoal = with_cell(3, 5, [6, 0, 0], goal).model_copy(
+        update={"options": MinigridOptions(abstraction="subgoal")}
+    )
+    assert mock_rule(subgoal) == "Pickup(red ball)"
+
+
+def test_put_next_to_then_carries_it_beside_the_other_object() -> None:
+    goal = "put the red ball next to the blue key"
+    carrying = minigrid_request(goal=goal)
+    image = [[[1, 0, 0] for _ in range(7)] for _ in range(7)]
+    image[3][6] = [6, 0, 0]  # the agent's own cell shows what it carries
+    image[3][4] = [5, 2, 0]  # the blue key two ahead, a free cell between
+    carrying["state"] = {"image": image, "direction": 0}
+    assert mock_rule(single.validate_python(carrying)) == "drop"
+    image[3][4] = [1, 0, 0]
+    image[5][2] = [5, 2, 0]  # the key farther off, to the right
+    assert mock_rule(single.validate_python(carrying)) == "forward"

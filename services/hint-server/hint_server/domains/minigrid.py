@@ -144,7 +144,7 @@ _ENCODERS: dict[MinigridEncoding, Callable[[MinigridState, str], str]] = {
 # The step rule ----------------------------------------------------------------------------
 
 _PASSABLE = {"empty", "floor", "goal"}
-_ACT_ON = {"goto": "done", "open": "toggle", "pickup": "pickup", "put": "drop"}
+_ACT_ON = {"goto": "done", "open": "toggle", "pickup": "pickup"}
 _PICKABLE = {"key", "ball", "box"}
 
 
@@ -166,7 +166,11 @@ def explore(state: MinigridState) -> str:
 
 
 def step_toward(state: MinigridState, target: Target | None) -> str:
-    """The next primitive action toward ``target``; exploration when it is not in view."""
+    """The next primitive action toward ``target``; exploration when it is not in view.
+
+    A ``put`` target is the object to drop next to: what is carried is dropped on the free
+    cell in front when the target is right behind it.
+    """
     if target is None:
         return explore(state)
     ax, ay = agent_cell(state)
@@ -174,6 +178,10 @@ def step_toward(state: MinigridState, target: Target | None) -> str:
         if not _matches(target, seen):
             continue
         ahead, side = ay - seen.y, seen.x - ax
+        if target.verb == "put" and side == 0 and ahead == 2 and _front_is_free(state):
+            return "drop"
+        if target.verb == "put" and side == 0 and ahead == 1:
+            return "left"  # no free cell between: step aside first
         if side == 0 and ahead == 1:
             return _ACT_ON[target.verb]
         if ahead == 0:
@@ -284,18 +292,49 @@ def to_action(request: MinigridHintRequest, answer: str) -> str | None:
     return step_toward(state, target) if _in_view(state, target) else None
 
 
+_NEXT_TO = re.compile(
+    rf"\bnext to\s+(?:the|a)\s+(?:(?P<color>{'|'.join(COLORS)})\s+)?"
+    r"(?P<kind>key|ball|box|door|goal|object)\b"
+)
+
+
+def _holds(state: MinigridState, target: Target) -> bool:
+    holding = carried(state)
+    if holding is None:
+        return False
+    color, kind = holding.split(" ", 1)
+    return target.kind in ("object", kind) and target.color in (None, color)
+
+
+def current_step(request: MinigridHintRequest) -> Target | None:
+    """The part of the mission to do now: "put X next to Y" is first to pick X up, then to
+    carry it next to Y (a ``put`` target naming Y)."""
+    target = parse_mission(request.goal)
+    if target is None or target.verb != "put":
+        return target
+    if not _holds(request.state, target):
+        return Target("pickup", target.kind, target.color)
+    match = _NEXT_TO.search(request.goal.lower())
+    return None if match is None else Target("put", match["kind"], match["color"])
+
+
 def mock_rule(request: MinigridHintRequest) -> str:
     """The mission's next step, said in the request's abstraction."""
-    target = parse_mission(request.goal)
+    target = current_step(request)
+    step = step_toward(request.state, target)
     abstraction = request.options.abstraction
     if abstraction is MinigridAbstraction.primitive:
-        return step_toward(request.state, target)
+        return step
     phrases = _PHRASES[abstraction]
     if target is None or not _in_view(request.state, target):
         return phrases["explore"]
-    name = " ".join(p for p in (target.color, target.kind) if p)
-    # "put X next to Y" starts by going to X.
-    return phrases["goto" if target.verb == "put" else target.verb].format(name)
+    if target.verb == "put":
+        return phrases["drop"] if step == "drop" else phrases["goto"].format(_target_name(target))
+    return phrases[target.verb].format(_target_name(target))
+
+
+def _target_name(target: Target) -> str:
+    return " ".join(p for p in (target.color, target.kind) if p)
 
 
 @cache
@@ -330,7 +369,7 @@ _BRACKETS = "()[]<>."
 
 class MinigridDomain(ServerDomain[MinigridHintRequest]):
     name = "minigrid"
-    rule_version = "1"
+    rule_version = "2"  # 2: "put X next to Y" picks X up first
 
     def task(self, request: MinigridHintRequest) -> str:
         return _TASK
