@@ -30,8 +30,13 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def local_server_args(backend: str | None) -> list[str]:
-    return ["--backend", backend] if backend else []
+def local_server_args(backend: str | None, torch_threads: int | None = None) -> list[str]:
+    """Flags for a local server: its backend, and its share of the cores when it shares
+    them with trainers (unset: the server's own default)."""
+    args = ["--backend", backend] if backend else []
+    if torch_threads:
+        args += ["--torch-threads", str(torch_threads)]
+    return args
 
 
 @dataclass(frozen=True)

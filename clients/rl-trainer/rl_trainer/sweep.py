@@ -17,7 +17,14 @@ from typing import Any
 
 import yaml
 
-from rl_trainer.train import TrainArgs, hint_server_for, run_dir_for, run_one
+from rl_trainer import threads
+from rl_trainer.train import (
+    TrainArgs,
+    hint_server_for,
+    run_dir_for,
+    run_one,
+    starts_local_server,
+)
 
 _FIELDS = {f.name for f in fields(TrainArgs)}
 _SWEEP_KEYS = {"envs", "seeds", "methods", "processes"}
@@ -64,7 +71,13 @@ def sweep(path: Path, **overrides: Any) -> list[Path]:
     todo = [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
     needs_server = [a for a, _ in todo if a.hints == "llm"]
-    with hint_server_for(needs_server[0] if needs_server else TrainArgs()) as url:
+    server_args = needs_server[0] if needs_server else TrainArgs()
+    # Every run process and a local hint server share the cores: each takes its share.
+    share = threads.share(min(processes, max(len(todo), 1)) + starts_local_server(server_args))
+    todo = [
+        (a if a.torch_threads is not None else replace(a, torch_threads=share), s) for a, s in todo
+    ]
+    with hint_server_for(server_args, torch_threads=share) as url:
         context = multiprocessing.get_context("spawn")  # torch and forked threads do not mix
         with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
             futures = [pool.submit(_run, a, s, url if a.hints == "llm" else None) for a, s in todo]

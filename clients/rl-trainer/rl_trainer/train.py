@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 
 from hintrl_schemas import Abstraction, Encoding, Prompting
+from rl_trainer import threads
 from rl_trainer.client import HintClient
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.hint_sources import (
@@ -89,6 +90,10 @@ class TrainArgs:
     """Each run gets a folder under it."""
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
+    torch_threads: int | None = None
+    """Torch's CPU threads in each run's process; unset: the cores divided among the
+    processes that share them (a sweep's processes, plus a local hint server when the run
+    starts one); 0: torch's default, one per core."""
     progress: bool = True
     """Show a progress bar."""
     plot: bool = True
@@ -224,21 +229,31 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     )
 
 
+def starts_local_server(args: TrainArgs) -> bool:
+    return args.hints == "llm" and args.server is None
+
+
 @contextlib.contextmanager
-def hint_server_for(args: TrainArgs) -> Iterator[str | None]:
-    """The URL LLM hints come from: the given one, or a local server for this block."""
+def hint_server_for(args: TrainArgs, *, torch_threads: int | None = None) -> Iterator[str | None]:
+    """The URL LLM hints come from: the given one, or a local server for this block, with
+    ``torch_threads`` (its share of the cores) when given."""
     if args.hints != "llm":
         yield None
     elif args.server is not None:
         yield args.server
     else:
-        with local_hint_server(local_server_args(args.backend)) as url:
+        with local_hint_server(local_server_args(args.backend, torch_threads)) as url:
             yield url
 
 
 def train(args: TrainArgs) -> list[RunResult]:
     args = resolved(args)
-    with hint_server_for(args) as url:
+    # The trainer and its own local server compute at the same time: hints the trainer
+    # stopped waiting for still finish on the server and fill its cache.
+    processes = 2 if starts_local_server(args) else 1
+    if args.torch_threads is None:
+        args = replace(args, torch_threads=threads.share(processes))
+    with hint_server_for(args, torch_threads=threads.share(processes)) as url:
         return [run_one(args, seed, url) for seed in args.seeds]
 
 
@@ -248,6 +263,9 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     from rl_trainer.wrappers import HintObservation
 
     args = resolved(args)
+    torch_threads = threads.share(1) if args.torch_threads is None else args.torch_threads
+    args = replace(args, torch_threads=torch_threads)
+    threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
@@ -278,6 +296,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
         venv.close()
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
     summary["domain"] = args.domain
+    summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes)
     if hinted is not None:
