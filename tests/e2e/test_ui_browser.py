@@ -86,6 +86,7 @@ def full_page_screenshot(driver: WebDriver, path: Path) -> None:
     width = driver.get_window_size()["width"]
     height = driver.execute_script("return document.documentElement.scrollHeight")
     driver.set_window_size(width, int(height) + 120)  # the headless window's own frame
+    driver.execute_script("window.scrollTo(0, 0)")
     assert driver.save_screenshot(str(path))
 
 
