@@ -12,6 +12,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from hintrl_schemas import HintRequest, cache_key
 from hintrl_schemas.domains import WireRequest
+from hintrl_schemas.wire import canonical_raw
 
 single = TypeAdapter(HintRequest)
 CONTEXT: dict[str, Any] = {"model_id": "m", "template_version": "v1", "decoding": {}}
@@ -68,3 +69,40 @@ def test_the_wire_accepts_a_subset_and_keys_agree(request: dict[str, Any], layou
     elif wire is not None:
         # Only the raw image may be wrong in what the wire accepted; full validation catches it.
         assert _image_error(model_error)
+
+
+json_values = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(json_values, layouts, st.booleans())
+def test_canonical_raw_is_the_canonical_json_of_any_document(
+    value: Any, layout: Any, ascii_only: bool
+) -> None:
+    from hintrl_schemas.cache_key import canonical_json
+
+    class Holder(msgspec.Struct):
+        raw: msgspec.Raw
+
+    holder = msgspec.json.decode(
+        json.dumps({"raw": value}, ensure_ascii=ascii_only, **layout), type=Holder
+    )
+    canonical_raw(holder, "raw")
+    assert bytes(holder.raw) == canonical_json(value)
+
+
+def test_canonical_raw_keeps_the_white_space_inside_strings() -> None:
+    class Holder(msgspec.Struct):
+        raw: msgspec.Raw
+
+    holder = msgspec.json.decode(b'{"raw": [ "a  b", {"y": 1, "x": "\\tc "} ]}', type=Holder)
+    canonical_raw(holder, "raw")
+    assert bytes(holder.raw) == b'["a  b",{"x":"\\tc ","y":1}]'

@@ -3,9 +3,9 @@
 pydantic stays the contract (OpenAPI, error messages, clients, and the validation of every
 state that reaches a model). The hint routes decode bodies into these structs instead, which
 validate every small field but leave a domain's bulky arrays (Minigrid's 7×7×3 image) as raw
-JSON with the white space taken out. For an array of integers that is its canonical JSON, so
-the cache key can be computed without building 147 Python objects per state: decoding
-64 Minigrid states takes about a tenth of pydantic's time here.
+JSON in canonical form (``canonical_bytes``), so the cache key can be computed without
+building 147 Python objects per state: decoding 64 Minigrid states takes about a tenth of
+pydantic's time here.
 
 A state is validated in full by pydantic when it misses the cache, before any model sees it.
 A hit needs no validation: an entry is written only for a request that was validated, under a
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import msgspec
 from msgspec import Meta, Raw, Struct
 from msgspec.structs import force_setattr
 
@@ -37,9 +38,26 @@ class WireRequestBase(
 
 
 _WHITESPACE = b" \t\r\n"
+_INTEGER_ARRAY = b"0123456789-,[]"
+_canonical = msgspec.json.Encoder(order="sorted")
+
+
+def canonical_bytes(raw: bytes) -> bytes:
+    """The canonical JSON (sorted keys, no white space, UTF-8, shortest numbers) of one
+    JSON document.
+
+    An array of integers (the hot path: Minigrid's image) is canonical once its white space
+    is gone, since white space means nothing outside strings; two ``bytes.translate`` calls
+    tell it apart. Anything else (a string, a fraction, an exponent, a literal, an object) is
+    decoded and encoded again, which keeps each string exactly as written.
+    """
+    compact = raw.translate(None, _WHITESPACE)
+    if compact.translate(None, _INTEGER_ARRAY):
+        return _canonical.encode(msgspec.json.decode(raw))
+    return compact
 
 
 def canonical_raw(struct: Struct, field: str) -> None:
-    """Replace a raw JSON field by its canonical form (exact for arrays of integers)."""
+    """Replace a raw JSON field of ``struct`` by its canonical form (``canonical_bytes``)."""
     raw = getattr(struct, field)
-    force_setattr(struct, field, Raw(bytes(raw).translate(None, _WHITESPACE)))
+    force_setattr(struct, field, Raw(canonical_bytes(bytes(raw))))
