@@ -1,0 +1,102 @@
+"""TicTacToe on the trainer's side: one seat of PettingZoo's ``tictactoe_v3`` against a chosen
+opponent (``rl_trainer.tictactoe_env``), its perfect oracle, the wire state of an
+observation, and the policy's features. Actions are the cells "0".."8" in PettingZoo's
+order (``squares[k]``), and so is the board on the wire.
+
+>>> env = DOMAIN.make_env(oracle=True, options=TicTacToeOptions("heuristic", seat="second"))
+>>> obs, info = env.reset(seed=0)
+>>> info["oracle_action"], state_of({"board": obs["board"][None]}, 0)
+(0, {'board': ['', '', '', '', 'X', '', '', '', ''], 'to_move': 'O', 'legal': [0, 1, 2, 3, 5, 6, 7, 8]})
+>>> DOMAIN.owns_env("tictactoe_v3"), DOMAIN.owns_env("BabyAI-GoToObj-v0")
+(True, False)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+
+from rl_trainer.domains.base import EnvSettings, TrainerDomain
+from rl_trainer.tictactoe_env import (
+    CELLS,
+    EMPTY,
+    X,
+    OpponentName,
+    Seat,
+    TicTacToeEnv,
+    board_of,
+    legal_moves,
+    to_move,
+)
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+ENV_ID = "tictactoe_v3"
+ACTIONS = tuple(str(k) for k in range(CELLS))
+MARKS = {EMPTY: "", X: "X"}
+
+
+@dataclass(frozen=True)
+class TicTacToeOptions:
+    """The env options a run may set (``TrainArgs`` fields of the same names)."""
+
+    opponent: OpponentName = "random"
+    """random, heuristic (win, block, centre, corner), minimax (perfect) or self (a frozen
+    copy of the agent, refreshed every --self-play-every games)."""
+    seat: Seat = "random"
+    """The agent's seat: first (X), second (O), or drawn at every reset."""
+
+
+def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
+    options = settings.options or TicTacToeOptions()
+    return TicTacToeEnv(options.opponent, seat=options.seat, oracle=settings.oracle)
+
+
+def owns_env(env_id: str) -> bool:
+    return env_id in (ENV_ID, "tictactoe")
+
+
+def _mark(cell: int) -> str:
+    return MARKS.get(cell, "O")
+
+
+def state_of(obs: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
+    """Env ``i``'s wire state: the board in action order ("X", "O" or "" per cell), the
+    player to move (the agent: its mark follows from the counts) and the legal moves."""
+    board = board_of(obs["board"][i])
+    return {
+        "board": [_mark(c) for c in board],
+        "to_move": _mark(to_move(board)),
+        "legal": list(legal_moves(board)),
+    }
+
+
+def goal_of(info: Mapping[str, Any]) -> str:
+    return ""
+
+
+def features_extractor() -> type[BaseFeaturesExtractor]:
+    """SB3's ``CombinedExtractor``: the 36 board values and the hint keys flattened, a
+    Discrete hint index one-hot (SB3's ``preprocess_obs``)."""
+    from stable_baselines3.common.torch_layers import CombinedExtractor
+
+    return CombinedExtractor
+
+
+DOMAIN = TrainerDomain(
+    name="tictactoe",
+    actions=ACTIONS,
+    default_env=ENV_ID,
+    owns_env=owns_env,
+    env_factory=env_factory,
+    state_of=state_of,
+    goal_of=goal_of,
+    features_extractor=features_extractor,
+    env_options=TicTacToeOptions,
+    has_action_masks=True,
+)
