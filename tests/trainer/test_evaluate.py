@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
+import httpx
 import pytest
 import tyro
 from fastapi.testclient import TestClient
@@ -44,13 +45,15 @@ def test_baselines_on_hand_made_visits() -> None:
     assert base.majority_action == "forward"
     assert base.majority == pytest.approx(0.75)
     assert base.uniform == pytest.approx(0.25)
-    assert (base.best, base.best_name) == (pytest.approx(0.75), "always forward")
+    assert base.best == pytest.approx(0.75)
+    assert base.best_name == "always forward"
 
 
 def test_uniform_is_the_best_baseline_when_no_action_dominates() -> None:
     visits = [visit(a, i) for i, a in enumerate(["forward", "left", "right", "pickup"])]
     base = baselines(visits, dict.fromkeys(visits, 0.5))
-    assert (base.best, base.best_name) == (pytest.approx(0.5), "uniform")
+    assert base.best == pytest.approx(0.5)
+    assert base.best_name == "uniform"
 
 
 def test_margin_is_over_the_best_baseline() -> None:
@@ -115,7 +118,8 @@ def test_an_evaluation_against_the_mock_writes_tables_that_the_states_recompute(
     )
     visits = bot_visits(GOTO, args.env_seeds(), args.max_states, args.history)
     with TestClient(create_app(Settings(backend="mock"))) as client:
-        table = evaluate_and_write(client, args, visits)
+        # The test client is an httpx.Client that calls the app in process.
+        table = evaluate_and_write(cast(httpx.Client, client), args, visits)
     assert "always" in table
     assert "95% CI" in table
     states = rows(tmp_path / "hint_eval_states.csv")

@@ -1,0 +1,89 @@
+"""hint-eval for TicTacToe: the square's symmetries, the references and the scores."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from rl_trainer.evaluate_tictactoe import (
+    SYMMETRIES,
+    Minimax,
+    Position,
+    Scores,
+    equivalent_moves,
+    game_positions,
+    matches_symmetrically,
+    score_hint,
+    score_uniform,
+    summary,
+    transform,
+)
+from rl_trainer.tictactoe_env import EMPTY, O, X, is_terminal, legal_moves, solve
+
+EMPTY_BOARD = (EMPTY,) * 9
+
+
+def position(board: tuple[int, ...], game: int = 0) -> Position:
+    return Position("random", game, 0, board, {}, {})
+
+
+def test_the_symmetries_are_the_whole_dihedral_group() -> None:
+    assert len(set(SYMMETRIES)) == 8
+    for f, g in itertools.product(SYMMETRIES, repeat=2):
+        assert tuple(f[g[k]] for k in range(9)) in SYMMETRIES  # closed under composition
+    assert equivalent_moves(EMPTY_BOARD, 0) == {0, 2, 6, 8}
+    assert equivalent_moves(EMPTY_BOARD, 1) == {1, 3, 5, 7}
+    assert equivalent_moves(EMPTY_BOARD, 4) == {4}
+
+
+def test_a_board_fixed_only_by_the_half_turn_matches_through_it() -> None:
+    # X in two opposite corners, O on the middles between them: no reflection fixes this
+    # board, only the half turn, so a check of the 4 reflections alone misses 2 ~ 6.
+    board = (X, O, EMPTY, EMPTY, EMPTY, EMPTY, EMPTY, O, X)
+    fixing = [g for g in SYMMETRIES if transform(board, g) == board]
+    assert len(fixing) == 2
+    assert matches_symmetrically(board, 2, 6)
+    assert matches_symmetrically(board, 3, 5)
+    assert not matches_symmetrically(board, 2, 3)
+    assert not matches_symmetrically(board, 4, 2)
+
+
+def test_an_occupied_cell_is_invalid_and_matches_nothing() -> None:
+    board = (X, EMPTY, EMPTY, EMPTY, O, EMPTY, EMPTY, EMPTY, EMPTY)
+    scores = Scores("v")
+    score_hint(scores, position(board, 1), 0, [Minimax()])
+    score_hint(scores, position(board, 2), None, [Minimax()])
+    score_hint(scores, position(board, 2), solve(board).moves[0], [Minimax()])
+    row = summary(scores, [Minimax()])
+    assert row["invalid_moves_pct"] == pytest.approx(66.7)
+    assert row["invalid_games_pct"] == 100.0
+    assert row["minimax_exact_pct"] == pytest.approx(33.3)
+
+
+def test_uniform_baseline_is_the_exact_expectation() -> None:
+    # X to move can win at once in cell 2, the only optimal move; 5 cells are free.
+    board = (X, X, EMPTY, O, O, EMPTY, EMPTY, EMPTY, EMPTY)
+    assert solve(board).moves == (2,)
+    scores = Scores("uniform")
+    score_uniform(scores, position(board), [Minimax()])
+    assert scores.hits["minimax_exact"] == pytest.approx(1 / 5)
+    assert scores.hits["minimax_optimal"] == pytest.approx(1 / 5)
+    empty = Scores("uniform")
+    score_uniform(empty, position(EMPTY_BOARD), [Minimax()])
+    # Every first move draws; the oracle's corner 0 has 4 symmetric cells.
+    assert empty.hits["minimax_optimal"] == pytest.approx(1.0)
+    assert empty.hits["minimax_symmetric"] == pytest.approx(4 / 9)
+
+
+def test_games_with_fixed_seeds_give_the_same_states_where_the_agent_moves() -> None:
+    first = game_positions(["random", "heuristic"], [0, 1, 2])
+    again = game_positions(["random", "heuristic"], [0, 1, 2])
+    assert [p.board for p in first] == [p.board for p in again]
+    assert {p.game for p in first} == {
+        f"{o}:{s}" for o in ("random", "heuristic") for s in range(3)
+    }
+    for p in first:
+        assert not is_terminal(p.board)
+        assert legal_moves(p.board)
+        assert p.info["oracle_action"] in solve(p.board).moves
