@@ -106,6 +106,7 @@ function selectDomain() {
       vary.append(el("option", { value: option.name }, `every ${option.name}`));
     }
   }
+  clearResults();
   loadExample();
 }
 
@@ -170,16 +171,25 @@ function buildRequest(optionOverrides = {}) {
 
 // --- what the server answers ---------------------------------------------------------------
 
-async function drawState(request) {
-  const target = $("svg");
+// The picture as a node, ready to show; a domain without a renderer gets a note instead.
+async function statePicture(request) {
   if (!currentDomain().picture) {
-    target.replaceChildren(el("p", { class: "muted" }, "No picture for this domain yet."));
-    return;
+    return el("p", { class: "muted" }, "No picture for this domain yet.");
   }
   const text = await call("POST", "/ui/state.svg", request);
   const parsed = new DOMParser().parseFromString(text, "image/svg+xml");
   if (parsed.querySelector("parsererror")) throw new Error("the server's SVG did not parse");
-  target.replaceChildren(document.importNode(parsed.documentElement, true));
+  return document.importNode(parsed.documentElement, true);
+}
+
+// Back to the empty panels: nothing shown may belong to another request than the form's.
+function clearResults() {
+  $("svg").replaceChildren(el("p", { class: "muted" }, "Ask to draw the state."));
+  $("prompt-meta").replaceChildren();
+  $("prompt").replaceChildren();
+  $("answer").replaceChildren(el("p", { class: "muted" }, "No answer yet."));
+  $("compare-results").hidden = true;
+  $("cards").replaceChildren();
 }
 
 function promptMeta(prompt) {
@@ -260,11 +270,13 @@ async function busy(work) {
 async function ask() {
   const request = buildRequest();
   const actions = currentDomain().actions;
-  const [, prompt, answer] = await Promise.all([
-    drawState(request),
+  clearResults();
+  const [picture, prompt, answer] = await Promise.all([
+    statePicture(request),
     call("POST", "/v1/prompt", request),
     askHint(request),
   ]);
+  $("svg").replaceChildren(picture);
   $("prompt-meta").replaceChildren(...promptMeta(prompt));
   $("prompt").replaceChildren(...promptText(prompt));
   $("answer").replaceChildren(...answerView(answer.hint, actions, answer.roundTripMs));
@@ -274,8 +286,8 @@ async function compare() {
   const name = $("vary").value;
   const option = currentDomain().options.find((o) => o.name === name);
   const actions = currentDomain().actions;
-  const base = buildRequest();
-  await drawState(base);
+  const picture = await statePicture(buildRequest());
+  $("svg").replaceChildren(picture);
   $("compare-title").textContent = `Compare: every ${name}, the same state`;
   const cards = await Promise.all(option.choices.map(async (choice) => {
     const request = buildRequest({ [name]: choice });
