@@ -65,7 +65,7 @@ class Result:
 def prompts(n: int) -> list[BackendRequest]:
     spec = DOMAINS["minigrid"]
     single: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
-    visits = bot_visits("BabyAI-GoToObj-v0", episodes=max(1, n // 6), max_states=8, history=4)
+    visits = bot_visits("BabyAI-GoToObj-v0", seeds=range(max(1, n // 6)), max_states=8, history=4)
     seen: dict[str, BackendRequest] = {}
     for visit in visits:
         request = single.validate_python(visit.request)

@@ -16,7 +16,7 @@ import itertools
 import math
 import statistics
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -68,6 +68,20 @@ class EvalArgs:
     """The local server's backend (mock, transformers, ...); unset: its default, the
     embedded model."""
     out: Path = Path("runs/hint-eval")
+    domain: str = "minigrid"
+    """minigrid (against the BabyAI bot on --envs) or tictactoe (against minimax and a
+    trained DQN, in games against --opponents)."""
+    opponents: tuple[str, ...] = ("random", "heuristic")
+    """TicTacToe: the opponents whose games give the states, one game per seed each."""
+    available_actions: tuple[bool, ...] = (True, False)
+    """TicTacToe: list the legal moves in the prompt, or not (then occupied cells can be
+    answered: Table 5.8's invalid moves)."""
+    dqn_path: Path | None = None
+    """TicTacToe: a saved masked DQN (``GreedyPolicy.save``) as the second reference; unset:
+    train one and save it as ``--out``/dqn.pt."""
+    dqn_frames: int = 20_000
+    """TicTacToe: frames of training against the random opponent when no --dqn-path."""
+    dqn_seed: int = 0
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))
@@ -406,19 +420,37 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 def run(args: EvalArgs) -> str:
+    runners = {"minigrid": _run_minigrid, "tictactoe": _run_tictactoe}
+    if args.domain not in runners:
+        raise SystemExit(f"hint-eval knows {sorted(runners)}, not {args.domain!r}")
+    return _at_server(args, runners[args.domain])
+
+
+def _run_minigrid(client: httpx.Client, args: EvalArgs) -> str:
     seeds = args.env_seeds()
     visits = [
         v for env_id in args.envs for v in bot_visits(env_id, seeds, args.max_states, args.history)
     ]
-    if args.server is None:
-        with local_hint_server(local_server_args(args.backend)) as url:
-            return _evaluate_at(url, args, visits)
-    return _evaluate_at(args.server, args, visits)
+    return evaluate_and_write(client, args, visits)
 
 
-def _evaluate_at(url: str, args: EvalArgs, visits: Sequence[Visit]) -> str:
-    with httpx.Client(base_url=url, timeout=args.deadline_ms / 1000 + 30) as client:
-        return evaluate_and_write(client, args, visits)
+def _run_tictactoe(client: httpx.Client, args: EvalArgs) -> str:
+    from rl_trainer.evaluate_tictactoe import run_tictactoe
+
+    return run_tictactoe(client, args)
+
+
+def _at_server(args: EvalArgs, work: Callable[[httpx.Client, EvalArgs], str]) -> str:
+    """``work`` with a client of ``--server``, or of a local server started for it."""
+    timeout = args.deadline_ms / 1000 + 30
+    if args.server is not None:
+        with httpx.Client(base_url=args.server, timeout=timeout) as client:
+            return work(client, args)
+    with (
+        local_hint_server(local_server_args(args.backend)) as url,
+        httpx.Client(base_url=url, timeout=timeout) as client,
+    ):
+        return work(client, args)
 
 
 def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> str:

@@ -347,3 +347,57 @@ def evaluate_tictactoe(
     table = markdown(rows, references)
     (out / "tictactoe_eval.md").write_text(table + "\n")
     return table
+
+
+def tictactoe_request(
+    position: Position, options: dict[str, Any], deadline_ms: int
+) -> dict[str, Any]:
+    """The wire request the trainer would send in this position (its domain's own state)."""
+    from rl_trainer.domains import get_domain
+    from rl_trainer.domains.base import wire_request
+
+    domain = get_domain("tictactoe")
+    state = domain.state_of({"board": position.obs["board"][None]}, 0)
+    return wire_request(
+        domain.name,
+        state,
+        domain.goal_of(position.info),
+        options=options,
+        deadline_ms=deadline_ms,
+    )
+
+
+def run_tictactoe(client: httpx.Client, args: Any) -> str:
+    """``hint-eval --domain tictactoe`` (``args`` is ``rl_trainer.evaluate.EvalArgs``)."""
+    positions = game_positions(args.opponents, args.env_seeds())
+    dqn = trained_dqn(args.dqn_path, args.dqn_frames, args.dqn_seed, args.out / "dqn.pt")
+    references: list[Reference] = [Minimax(), dqn]
+    variants = [
+        {"encoding": e, "prompting": p, "abstraction": a, "available_actions": listed}
+        for e, p, a in args.variants("tictactoe")
+        for listed in args.available_actions
+    ]
+    table = evaluate_tictactoe(
+        client,
+        positions,
+        variants,
+        references,
+        lambda p, options: tictactoe_request(p, options, args.deadline_ms),
+        batch_size=args.batch_size,
+        out=args.out,
+    )
+    model_id = client.post("/v1/prompt", json=tictactoe_request(positions[0], {}, 1000)).json()
+    seeds = ", ".join(map(str, args.env_seeds()))
+    dqn_from = (
+        args.dqn_path
+        or f"trained for {args.dqn_frames} frames against the random opponent, seed {args.dqn_seed}"
+    )
+    header = (
+        f"Model `{model_id['model_id']}`; {len(positions)} positions where the agent moves, from "
+        f"{len(args.env_seeds()) * len(args.opponents)} games against {', '.join(args.opponents)} "
+        f"(seeds {seeds}; the agent's seat plays uniformly random legal moves). Variants are "
+        "encoding/prompting/abstraction/available actions listed. The DQN: "
+        f"{dqn_from}. Each match figure: % of positions (95% Wilson interval).\n\n"
+    )
+    (args.out / "tictactoe_eval.md").write_text(header + table + "\n")
+    return header + table
