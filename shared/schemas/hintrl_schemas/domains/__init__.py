@@ -11,17 +11,21 @@ from typing import Annotated
 
 from pydantic import Field
 
-from hintrl_schemas.domains import minigrid
+from hintrl_schemas.domains import dond, minigrid, tictactoe
 from hintrl_schemas.domains.base import DomainSpec
+from hintrl_schemas.domains.dond import DondHintRequest, DondWireRequest
 from hintrl_schemas.domains.minigrid import MinigridHintRequest, MinigridWireRequest
+from hintrl_schemas.domains.tictactoe import TicTacToeHintRequest, TicTacToeWireRequest
 
-HintRequest = Annotated[MinigridHintRequest, Field(discriminator="domain")]
+HintRequest = Annotated[
+    MinigridHintRequest | TicTacToeHintRequest | DondHintRequest, Field(discriminator="domain")
+]
 """A request for one hint; ``domain`` (required) selects the model that validates the rest."""
 
-WireRequest = MinigridWireRequest
+WireRequest = MinigridWireRequest | TicTacToeWireRequest | DondWireRequest
 """The same union for the hot path's decoder (``hintrl_schemas.wire``)."""
 
-DOMAINS: dict[str, DomainSpec] = {spec.name: spec for spec in (minigrid.SPEC,)}
+DOMAINS: dict[str, DomainSpec] = {spec.name: spec for spec in (minigrid.SPEC, tictactoe.SPEC, dond.SPEC)}
 
 
 __all__ = ["DOMAINS", "DomainSpec", "HintRequest", "WireRequest"]

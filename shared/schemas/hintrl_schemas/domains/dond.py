@@ -1,5 +1,6 @@
 """Deal-or-No-Deal (Lewis et al. 2017; thesis section 5.3.2): the game's rules that the server
-and the trainer share — items, acts, the flat action set and which actions are legal.
+and the trainer share — items, acts, the flat action set and which actions are legal — and
+the domain's wire contract (options, the state at the agent's move, the request).
 
 Two agents split books, hats and balls over at most ten turns, counted over both agents'
 moves. One flat action set serves the env, the hint and the mask: every allocation for me
@@ -12,6 +13,8 @@ moves. One flat action set serves the env, the hint and the mask: every allocati
 >>> state = NegotiationState((1, 2, 3), (4, 0, 2), Act.PROPOSE, (1, 1, 1), None, 9)
 >>> [a.value for a in legal_acts(state)], len(legal_actions(state))
 (['PROPOSE', 'AGREE', 'DISAGREE', 'END'], 27)
+>>> DondHintRequest.model_validate(EXAMPLE_REQUEST).state.negotiation() == state
+True
 """
 
 from __future__ import annotations
@@ -21,7 +24,23 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Final
+from types import MappingProxyType
+from typing import Annotated, Any, Final, Literal
+
+from msgspec import Meta, Struct
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from hintrl_schemas.base import MAX_HISTORY, HintRequestBase, OptionsBase, Prompting
+from hintrl_schemas.domains.base import DomainSpec
+from hintrl_schemas.wire import WireRequestBase
 
 ITEMS: Final = ("book", "hat", "ball")
 MIN_COUNT: Final = 1
@@ -148,3 +167,194 @@ def _legal(state: NegotiationState) -> tuple[int, ...]:
     out = [action_index(Act.PROPOSE, a) for a in allocations_within(state.counts)]
     out += [action_index(act) for act in legal_acts(state) if act is not Act.PROPOSE]
     return tuple(out)
+
+
+# The wire contract ----------------------------------------------------------------------------
+
+
+class DondEncoding(StrEnum):
+    """How the state is written into the prompt."""
+
+    fields = "fields"
+    """The thesis's labelled fields (``COUNTS: 1,2,3`` …), one per line."""
+    natural = "natural"
+    """The same facts in sentences."""
+
+
+class DondAbstraction(StrEnum):
+    """What the model answers with: the thesis's strict single-line JSON."""
+
+    json = "json"
+
+
+DEFAULT_OPTIONS: Final[MappingProxyType[str, Any]] = MappingProxyType(
+    {"encoding": "fields", "prompting": "zero_shot", "abstraction": "json"}
+)
+"""The options a request gets for each one it leaves out: set here and nowhere else."""
+
+
+class DondOptions(OptionsBase):
+    encoding: DondEncoding = DondEncoding(DEFAULT_OPTIONS["encoding"])
+    prompting: Prompting = Prompting(DEFAULT_OPTIONS["prompting"])
+    abstraction: DondAbstraction = DondAbstraction(DEFAULT_OPTIONS["abstraction"])
+
+
+class DondWireOptions(Struct, frozen=True, forbid_unknown_fields=True):
+    encoding: DondEncoding = DondEncoding(DEFAULT_OPTIONS["encoding"])
+    prompting: Prompting = Prompting(DEFAULT_OPTIONS["prompting"])
+    abstraction: DondAbstraction = DondAbstraction(DEFAULT_OPTIONS["abstraction"])
+
+
+Count = Annotated[int, Field(ge=MIN_COUNT, le=MAX_COUNT, strict=True)]
+Value = Annotated[int, Field(ge=0, le=TOTAL_VALUE, strict=True)]
+Share = Annotated[int, Field(ge=0, le=MAX_COUNT, strict=True)]
+
+
+def _action_name(name: str) -> str:
+    if name not in _ACTION_SET:
+        raise ValueError(f"{name!r} is not a DoND action (PROPOSE(b,h,k), INSIST, AGREE, …)")
+    return name
+
+
+_ACTION_SET: Final = frozenset(ACTIONS)
+ActionName = Annotated[str, AfterValidator(_action_name)]
+
+
+class DondState(BaseModel):
+    """What the agent knows at its move; the partner's values are private to the partner."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    counts: tuple[Count, Count, Count] = Field(
+        description=f"Books, hats and balls: each {MIN_COUNT} to {MAX_COUNT}, "
+        f"{MIN_ITEMS} to {MAX_ITEMS} in all."
+    )
+    my_values: tuple[Value, Value, Value] = Field(
+        description=f"My value of one book, hat and ball; Σ count·value = {TOTAL_VALUE}."
+    )
+    partner_last_act: Act | None = Field(
+        default=None, description="The partner's last act; null before it has moved."
+    )
+    partner_offer: tuple[Share, Share, Share] | None = Field(
+        default=None, description="The partner's latest offer of items to me, within the counts."
+    )
+    my_last_offer: tuple[Share, Share, Share] | None = Field(
+        default=None, description="My latest offer for me (what INSIST repeats)."
+    )
+    turns_remaining: Annotated[int, Field(ge=1, le=MAX_TURNS, strict=True)] = Field(
+        description="Turns left, this move included (ten over both agents' moves)."
+    )
+
+    @field_validator("counts")
+    @classmethod
+    def _items_in_all(cls, counts: Allocation) -> Allocation:
+        if not MIN_ITEMS <= sum(counts) <= MAX_ITEMS:
+            raise ValueError(f"{MIN_ITEMS} to {MAX_ITEMS} items in all, got {sum(counts)}")
+        return counts
+
+    @field_validator("my_values")
+    @classmethod
+    def _total_value(cls, values: Allocation, info: ValidationInfo) -> Allocation:
+        counts = info.data.get("counts")
+        if counts is not None and worth(values, counts) != TOTAL_VALUE:
+            raise ValueError(
+                f"Σ count·value must be {TOTAL_VALUE}, got {worth(values, counts)} for "
+                f"counts {list(counts)}"
+            )
+        return values
+
+    @field_validator("partner_offer", "my_last_offer")
+    @classmethod
+    def _within_counts(cls, offer: Allocation | None, info: ValidationInfo) -> Allocation | None:
+        counts = info.data.get("counts")
+        if offer is not None and counts is not None and not within(offer, counts):
+            raise ValueError(f"the allocation {list(offer)} exceeds the counts {list(counts)}")
+        return offer
+
+    @model_validator(mode="after")
+    def _an_offer_backs_an_offer_act(self) -> DondState:
+        if self.partner_last_act in OFFER_ACTS and self.partner_offer is None:
+            raise ValueError(f"partner_last_act {self.partner_last_act} needs partner_offer")
+        return self
+
+    def negotiation(self) -> NegotiationState:
+        return NegotiationState(
+            self.counts,
+            self.my_values,
+            self.partner_last_act,
+            self.partner_offer,
+            self.my_last_offer,
+            self.turns_remaining,
+        )
+
+
+class DondHintRequest(HintRequestBase):
+    domain: Literal["dond"]
+    options: DondOptions = Field(default_factory=DondOptions)
+    state: DondState
+    history: Annotated[list[ActionName], Field(max_length=MAX_HISTORY)] = Field(
+        default_factory=list, description="My last p actions (flat action names), oldest first."
+    )
+
+
+WireCount = Annotated[int, Meta(ge=MIN_COUNT, le=MAX_COUNT)]
+WireValue = Annotated[int, Meta(ge=0, le=TOTAL_VALUE)]
+WireShare = Annotated[int, Meta(ge=0, le=MAX_COUNT)]
+
+
+class DondWireState(Struct, frozen=True, forbid_unknown_fields=True):
+    """``DondState`` for the hot path: the small fields only; pydantic checks the sums."""
+
+    counts: tuple[WireCount, WireCount, WireCount]
+    my_values: tuple[WireValue, WireValue, WireValue]
+    turns_remaining: Annotated[int, Meta(ge=1, le=MAX_TURNS)]
+    partner_last_act: Act | None = None
+    partner_offer: tuple[WireShare, WireShare, WireShare] | None = None
+    my_last_offer: tuple[WireShare, WireShare, WireShare] | None = None
+
+
+class DondWireRequest(WireRequestBase, frozen=True, tag="dond"):
+    state: DondWireState
+    options: DondWireOptions = DondWireOptions()
+    history: Annotated[list[str], Meta(max_length=MAX_HISTORY)] = []  # noqa: RUF012 - msgspec copies it
+
+
+EXAMPLE_REQUEST: Final[dict[str, Any]] = {
+    # The partner opened with one of each item; the book is worth 4 to me, a ball 2.
+    "domain": "dond",
+    "state": {
+        "counts": [1, 2, 3],
+        "my_values": [4, 0, 2],
+        "partner_last_act": "PROPOSE",
+        "partner_offer": [1, 1, 1],
+        "my_last_offer": None,
+        "turns_remaining": 9,
+    },
+    "goal": "",
+    "history": [],
+    "options": dict(DEFAULT_OPTIONS),
+    "deadline_ms": 500,
+}
+
+
+def table_allocation(state: NegotiationState, index: int) -> Allocation:
+    """The allocation for me that an action puts on the table: a PROPOSE's own, my last
+    offer for INSIST, the partner's offer for AGREE, zeros otherwise (the JSON's ``oA``)."""
+    act, allocation = decode_action(index)
+    if allocation is not None:
+        return allocation
+    if act is Act.INSIST and state.my_last_offer is not None:
+        return state.my_last_offer
+    if act is Act.AGREE and state.partner_offer is not None:
+        return state.partner_offer
+    return 0, 0, 0
+
+
+SPEC = DomainSpec(
+    name="dond",
+    actions=ACTIONS,
+    request_model=DondHintRequest,
+    wire_model=DondWireRequest,
+    options_model=DondOptions,
+    example=EXAMPLE_REQUEST,
+)
