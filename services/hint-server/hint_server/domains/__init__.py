@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from hint_server.domains import minigrid
+from hint_server.domains import dond, minigrid, tictactoe
 from hint_server.domains.base import ServerDomain
 
-SERVER_DOMAINS: dict[str, ServerDomain[Any]] = {d.name: d for d in (minigrid.DOMAIN,)}
+SERVER_DOMAINS: dict[str, ServerDomain[Any]] = {
+    d.name: d for d in (minigrid.DOMAIN, tictactoe.DOMAIN, dond.DOMAIN)
+}
 
 
 def server_domain(name: str) -> ServerDomain[Any]:
