@@ -327,7 +327,6 @@ EXAMPLE_REQUEST: Final[dict[str, Any]] = {
         "my_values": [4, 0, 2],
         "partner_last_act": "PROPOSE",
         "partner_offer": [1, 1, 1],
-        "my_last_offer": None,
         "turns_remaining": 9,
     },
     "goal": "",
