@@ -15,6 +15,7 @@ from hint_server import __doc__ as DESCRIPTION
 from hint_server.backends import Backend, build_backend
 from hint_server.cache import HintCache, MemoryCache, RedisCache
 from hint_server.errors import install_error_handlers
+from hint_server.hint_log import HintLog
 from hint_server.logs import configure_logging
 from hint_server.metrics import Metrics
 from hint_server.middleware import ApiKeyMiddleware, BodyLimitMiddleware, MetricsMiddleware
@@ -37,6 +38,16 @@ def build_cache(settings: Settings, metrics: Metrics) -> HintCache:
             metrics=metrics,
         )
     return MemoryCache(settings.cache_max_entries)
+
+
+def build_hint_log(settings: Settings) -> HintLog | None:
+    if settings.hint_log_path is None:
+        return None
+    return HintLog(
+        settings.hint_log_path.expanduser(),
+        max_bytes=settings.hint_log_max_bytes,
+        backups=settings.hint_log_backups,
+    )
 
 
 def service_config(settings: Settings) -> ServiceConfig:
@@ -66,6 +77,7 @@ def create_app(
         cache or build_cache(settings, metrics),
         metrics,
         service_config(settings),
+        hint_log=build_hint_log(settings),
     )
 
     @asynccontextmanager

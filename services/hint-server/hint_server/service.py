@@ -21,9 +21,10 @@ import msgspec
 import orjson
 from pydantic import ValidationError
 
-from hint_server.backends import Backend, BackendRequest
+from hint_server.backends import Backend, BackendAnswer, BackendRequest
 from hint_server.batcher import BatcherClosed, MicroBatcher
 from hint_server.cache import HintCache
+from hint_server.hint_log import HintLog
 from hint_server.metrics import Metrics
 from hint_server.parsing import Proposal, parse_answer
 from hint_server.prompts import RenderedPrompt, render, template_version
@@ -129,12 +130,18 @@ def _cached_hint(raw: bytes, latency_ms: float) -> Hint:
 
 class HintService:
     def __init__(
-        self, backend: Backend, cache: HintCache, metrics: Metrics, config: ServiceConfig
+        self,
+        backend: Backend,
+        cache: HintCache,
+        metrics: Metrics,
+        config: ServiceConfig,
+        hint_log: HintLog | None = None,
     ) -> None:
         self.backend = backend
         self.cache = cache
         self.metrics = metrics
         self.config = config
+        self.hint_log = hint_log
         self._batcher: MicroBatcher[_Computation, Outcome] = MicroBatcher(
             self._compute,
             max_batch_size=config.max_batch_size,
@@ -177,6 +184,8 @@ class HintService:
             self._backend_start.cancel()
         await self.backend.close()
         await self.cache.close()
+        if self.hint_log is not None:
+            self.hint_log.close()
 
     async def readiness(self) -> Readiness:
         if self._backend_failed is not None:
@@ -417,6 +426,7 @@ class HintService:
                 outcomes.append(UnavailableReason.backend_error)
                 continue
             proposal = parse_answer(computation.spec, computation.model, answer)
+            self._log_answer(computation, answer, proposal)
             if proposal is None:
                 self.metrics.invalid_outputs.inc()
                 log.warning(
@@ -433,6 +443,24 @@ class HintService:
             to_cache[computation.key] = (_encode(proposal), self._ttl())
         await self.cache.set_many(to_cache)
         return outcomes
+
+    def _log_answer(
+        self, computation: _Computation, answer: BackendAnswer, proposal: Proposal | None
+    ) -> None:
+        if self.hint_log is None:
+            return
+        try:
+            self.hint_log.write(
+                computation.model,
+                model_id=self.backend.model_id,
+                template_version=_TEMPLATE_VERSIONS[computation.spec.name],
+                answer=answer.text,
+                action=proposal.action_name if proposal is not None else None,
+                distribution=proposal.distribution if proposal is not None else None,
+            )
+        except OSError:
+            # A full disk must not cost a hint: the log is a record, not the service.
+            log.exception("hint log write failed", extra={"path": str(self.hint_log.path)})
 
     def _ttl(self) -> float:
         # Jitter spreads the expiry of entries written together (no thundering herd).

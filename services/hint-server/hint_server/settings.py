@@ -121,6 +121,20 @@ class Settings(BaseSettings):
     )
     mock_seed: int = Field(default=0, description="Mock: seed of its failure draws.")
 
+    # The hint log
+    hint_log_path: Path | None = Field(
+        default=None,
+        description="Append every model answer with its request here as JSON lines (the "
+        "debugging record and hint-tune's distillation set); unset: no log. No secret is "
+        "written: no headers, no keys, no client ids.",
+    )
+    hint_log_max_bytes: int = Field(
+        default=64 * 1024 * 1024, ge=1024, description="The hint log rotates past this size."
+    )
+    hint_log_backups: int = Field(
+        default=3, ge=0, description="Rotated hint log files kept (file.1, file.2, ...)."
+    )
+
     # Batching and deadlines
     max_batch_size: int = Field(default=32, ge=1, description="Prompts per backend call.")
     max_wait_ms: float = Field(
