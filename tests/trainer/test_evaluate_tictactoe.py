@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import csv
 import itertools
+from pathlib import Path
+from typing import cast
 
+import httpx
 import pytest
+import tyro
+from fastapi.testclient import TestClient
 
+from hint_server.app import create_app
+from hint_server.settings import Settings
+from rl_trainer.evaluate import EvalArgs
 from rl_trainer.evaluate_tictactoe import (
     SYMMETRIES,
     Minimax,
@@ -14,6 +23,7 @@ from rl_trainer.evaluate_tictactoe import (
     equivalent_moves,
     game_positions,
     matches_symmetrically,
+    run_tictactoe,
     score_hint,
     score_uniform,
     summary,
@@ -87,3 +97,64 @@ def test_games_with_fixed_seeds_give_the_same_states_where_the_agent_moves() -> 
         assert not is_terminal(p.board)
         assert legal_moves(p.board)
         assert p.info["oracle_action"] in solve(p.board).moves
+
+
+def test_a_tictactoe_evaluation_against_the_mock(tmp_path: Path) -> None:
+    # The mock's TicTacToe rule is the heuristic, so its variants must score exactly as the
+    # heuristic baseline, listed or not.
+    args = tyro.cli(
+        EvalArgs,
+        args=[
+            *("--domain", "tictactoe", "--seeds", "0", "1", "2", "--out", str(tmp_path)),
+            *("--encodings", "matrix_symbolic", "--promptings", "zero_shot"),
+            *("--dqn-frames", "200"),
+        ],
+    )
+    settings = Settings(backend="mock")
+    with TestClient(create_app(settings)) as client:
+        table = run_tictactoe(cast(httpx.Client, client), args)
+    assert "baseline: uniform legal move" in table
+    assert (tmp_path / "dqn.pt").stat().st_size > 0
+    rows = {r["variant"]: r for r in csv_rows(tmp_path / "tictactoe_eval.csv")}
+    heuristic = rows["baseline: win/block/centre/corner"]
+    for listed in ("True", "False"):
+        mock = rows[f"matrix_symbolic/zero_shot/primitive/{listed}"]
+        assert mock["invalid_moves_pct"] == "0.0"
+        for key in ("minimax_exact_pct", "minimax_optimal_pct", "minimax_symmetric_pct"):
+            assert mock[key] == heuristic[key]
+        assert mock["dqn_exact_pct"] == heuristic["dqn_exact_pct"]
+    states = csv_rows(tmp_path / "tictactoe_eval_states.csv")
+    assert len(states) == 2 * int(heuristic["states"])
+    assert {s["game"].split(":")[0] for s in states} == {"random", "heuristic"}
+
+
+def test_malformed_answers_count_as_invalid_moves_and_games(tmp_path: Path) -> None:
+    args = tyro.cli(
+        EvalArgs,
+        args=[
+            *("--domain", "tictactoe", "--seeds", "0", "1", "2", "3", "--out", str(tmp_path)),
+            *("--encodings", "vector_numeric", "--promptings", "few_shot"),
+            *("--available-actions", "False", "--dqn-frames", "200"),
+        ],
+    )
+    settings = Settings(backend="mock", mock_malformed_rate=0.3, mock_seed=1)
+    with TestClient(create_app(settings)) as client:
+        run_tictactoe(cast(httpx.Client, client), args)
+    states = csv_rows(tmp_path / "tictactoe_eval_states.csv")
+    invalid = [s for s in states if s["hint"] == ""]
+    assert invalid
+    assert {s["reason"] for s in invalid} == {"invalid_output"}
+    [row] = [r for r in csv_rows(tmp_path / "tictactoe_eval.csv") if "vector" in r["variant"]]
+    assert float(row["invalid_moves_pct"]) == pytest.approx(
+        100 * len(invalid) / len(states), abs=0.05
+    )
+    games = {s["game"] for s in states}
+    bad_games = {s["game"] for s in invalid}
+    assert float(row["invalid_games_pct"]) == pytest.approx(
+        100 * len(bad_games) / len(games), abs=0.05
+    )
+
+
+def csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
