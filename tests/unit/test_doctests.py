@@ -12,6 +12,7 @@ import hint_server.domains.minigrid
 import hintrl_schemas.domains.minigrid
 import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
+import rl_trainer.hint_quality
 
 
 @pytest.mark.parametrize(
@@ -22,6 +23,7 @@ import rl_trainer.domains.minigrid
         hint_server.backends.openai,
         rl_trainer.domains.base,
         rl_trainer.domains.minigrid,
+        rl_trainer.hint_quality,
     ],
     ids=lambda m: m.__name__,
 )

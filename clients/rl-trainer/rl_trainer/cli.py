@@ -10,6 +10,7 @@ from typing import Annotated
 
 import tyro
 
+from rl_trainer.hint_quality import describe
 from rl_trainer.train import TrainArgs, train
 
 
@@ -47,6 +48,9 @@ def main() -> None:
     if isinstance(command, TrainArgs):
         for result in train(command):
             print(json.dumps(result.summary, indent=2))
+            quality = result.summary.get("hint_quality")
+            if quality:
+                print(describe(quality))
             plot = result.run_dir / "learning_curve.png"
             if plot.exists():
                 print(f"plot: {plot}")

@@ -8,7 +8,7 @@ import json
 import logging
 import platform
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -31,6 +31,8 @@ from rl_trainer.runlog import EpisodeLog, summarize
 log = logging.getLogger(__name__)
 
 Algo = Literal["ppo", "a2c", "dqn", "reinforce"]
+POLICY_FILE = "policy.pt"
+"""The masked DQN's greedy policy, in its run's folder (``GreedyPolicy.load``)."""
 Hints = Literal["none", "oracle", "random", "noisy", "llm"]
 
 
@@ -46,7 +48,10 @@ class TrainArgs:
     """An env id of the domain, e.g. a Minigrid or BabyAI id; unset: the domain's default
     (BabyAI-GoToObj-v0 for minigrid)."""
     algo: Algo = "ppo"
-    """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline)."""
+    """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline).
+    For a domain with action masks (tictactoe), dqn is our masked DQN
+    (rl_trainer.masked_dqn) and ppo is sb3-contrib's MaskablePPO; a2c and reinforce do
+    not mask, so they are refused there."""
     hints: Hints = "none"
     """none (the baseline), oracle (the domain's expert: the BabyAI bot for minigrid),
     random, noisy (the oracle, wrong with probability --noise) or llm (the hint server)."""
@@ -60,8 +65,23 @@ class TrainArgs:
     """Between queries: the neutral hint (the thesis), or hold the last one."""
     noise: float = 0.2
     """q for --hints noisy."""
+    hint_quality: bool = True
+    """Count how many shown hints matched the oracle, beside always its most common action
+    (summary.json's hint_quality). The envs then compute the oracle for this count only;
+    the agent never sees it."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
+    opponent: Literal["random", "heuristic", "minimax", "self"] = "random"
+    """Two-player games (tictactoe): random, heuristic (win, block, centre, corner), minimax
+    (perfect) or self (a frozen copy of the agent, refreshed every --self-play-every games)."""
+    seat: Literal["random", "first", "second"] = "random"
+    """Two-player games: the agent's seat, drawn at every reset by default."""
+    self_play_every: int = 500
+    """Games between two refreshes of the self-play opponent (--opponent self)."""
+    dqn_hidden: tuple[int, ...] = (128,)
+    """The masked DQN's hidden layers (the thesis: 128; its code: 64 32)."""
+    dqn_lr: float = 5e-5
+    """The masked DQN's Adam learning rate (the thesis: 5e-5; its code: 1e-4)."""
     frames: int = 50_000
     """Environment frames per run (all envs together)."""
     seeds: tuple[int, ...] = (0,)
@@ -127,12 +147,24 @@ def method_label(args: TrainArgs) -> str:
     label = "baseline" if args.hints == "none" else f"{args.hints} f={args.hint_every}"
     if args.hints == "noisy":
         label += f" q={args.noise}"
+    if args.hints != "none" and args.hint_encoding != "onehot":
+        label += f" {args.hint_encoding}"
     return label + (" +text" if args.mission_tokens else "")
+
+
+def has_opponent(args: TrainArgs) -> bool:
+    return "opponent" in {f.name for f in fields(domain_of(args).env_options)}
+
+
+def env_label(args: TrainArgs) -> str:
+    """The env id, and the opponent where the domain has one: runs group by it."""
+    env = str(resolved(args).env)
+    return f"{env}-vs-{args.opponent}" if has_opponent(args) else env
 
 
 def run_dir_for(args: TrainArgs, seed: int) -> Path:
     slug = method_label(args).replace(" ", "_").replace("=", "").replace("+", "")
-    return args.out / str(resolved(args).env) / f"{args.algo}-{slug}" / f"seed{seed}"
+    return args.out / env_label(args) / f"{args.algo}-{slug}" / f"seed{seed}"
 
 
 def _make_env(domain: str, env_id: str | None, oracle: bool, options: Any) -> Any:
@@ -187,7 +219,10 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
 
     from rl_trainer.reinforce import Reinforce
 
-    features = domain_of(args).features_extractor()
+    domain = domain_of(args)
+    features = domain.features_extractor()
+    if domain.has_action_masks:
+        return build_masked_model(args, venv, seed, tb_dir, features)
     if args.algo == "reinforce":
         return Reinforce(venv, seed=seed, features_extractor=features)
     policy_kwargs = {"features_extractor_class": features, "normalize_images": False}
@@ -226,6 +261,41 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         learning_rate=2.5e-4,
         policy_kwargs=policy_kwargs,
         **common,
+    )
+
+
+def build_masked_model(
+    args: TrainArgs, venv: Any, seed: int, tb_dir: Path, features: type[Any]
+) -> Any:
+    """The algorithms that never choose a masked action: our DQN and MaskablePPO."""
+    if args.algo == "dqn":
+        from rl_trainer.masked_dqn import DQNConfig, MaskedDQN
+
+        config = DQNConfig(
+            hidden=tuple(args.dqn_hidden),
+            learning_rate=args.dqn_lr,
+            learning_starts=min(1_000, args.frames // 10),  # short runs update too
+        )
+        return MaskedDQN(venv, seed=seed, config=config)
+    if args.algo == "ppo":
+        from sb3_contrib import MaskablePPO
+
+        return MaskablePPO(
+            "MultiInputPolicy",
+            venv,
+            n_steps=128,
+            batch_size=256,
+            n_epochs=4,
+            learning_rate=2.5e-4,
+            ent_coef=0.01,
+            policy_kwargs={"features_extractor_class": features},
+            seed=seed,
+            verbose=0,
+            tensorboard_log=str(tb_dir),
+            device="cpu",
+        )
+    raise ValueError(
+        f"--algo {args.algo} does not mask actions; domain {args.domain} needs dqn or ppo"
     )
 
 
@@ -274,7 +344,8 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 
     provider = provider_for(args, seed, server_url)
-    venv = make_vec_env(args, seed, oracle=provider is not None and provider.needs_oracle)
+    oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
+    venv = make_vec_env(args, seed, oracle=oracle)
     hinted: HintObservation | None = None
     if provider is not None:
         venv = hinted = HintObservation(
@@ -291,16 +362,24 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     try:
         model = build_model(args, venv, seed, run_dir / "tb")
         _learn(model, args, episodes, run_dir)
+        from rl_trainer.masked_dqn import MaskedDQN
+
+        if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
+            model.save(run_dir / POLICY_FILE)
     finally:
         episodes.close()
         venv.close()
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
     summary["domain"] = args.domain
+    if has_opponent(args):
+        summary["opponent"] = args.opponent
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes)
     if hinted is not None:
         summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
+        if args.hint_quality:
+            summary["hint_quality"] = hinted.quality.summary(domain_of(args).actions)
     if isinstance(provider, ServerHints):
         stats = provider.client.stats
         latency = stats.latency_ms or [0.0]
@@ -326,17 +405,25 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
 
 
 def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> None:
+    from rl_trainer.masked_dqn import MaskedDQN
     from rl_trainer.reinforce import Reinforce
+    from rl_trainer.self_play import SelfPlayCallback, SelfPlayRefresh
 
-    if isinstance(model, Reinforce):
+    self_play = has_opponent(args) and args.opponent == "self"
+    if isinstance(model, Reinforce | MaskedDQN):
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
-        writer = SummaryWriter(str(run_dir / "tb" / "reinforce"))
+        writer = SummaryWriter(str(run_dir / "tb" / args.algo))
+        refresh = SelfPlayRefresh(model.env, model, args.self_play_every) if self_play else None
+        if refresh is not None:
+            refresh.on_step([])
         with tqdm(total=args.frames, disable=not args.progress, unit="frames") as bar:
 
             def on_step(frames: int, infos: list[dict[str, Any]]) -> None:
                 episodes.on_step(frames, infos)
+                if refresh is not None:
+                    refresh.on_step(infos)
                 bar.update(frames - bar.n)
 
             def on_update(scalars: dict[str, float]) -> None:
@@ -348,9 +435,12 @@ def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> 
         return
     from rl_trainer.callbacks import EpisodeLogCallback
 
+    callbacks: list[Any] = [EpisodeLogCallback(episodes)]
+    if self_play:
+        callbacks.append(SelfPlayCallback(args.self_play_every))
     model.learn(
         total_timesteps=args.frames,
-        callback=EpisodeLogCallback(episodes),
+        callback=callbacks,
         progress_bar=args.progress,
         tb_log_name=args.algo,
     )

@@ -24,6 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from hintrl_schemas import Hint, UnavailableReason
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
+from rl_trainer.hint_quality import HintQuality
 from rl_trainer.hint_sources import HintProvider, HintQuery
 
 log = logging.getLogger(__name__)
@@ -79,6 +80,8 @@ class HintObservation(VecEnvWrapper):
         self._episode = np.zeros((n, 3), dtype=np.int64)  # steps, under a hint, followed
         self.unavailable: Counter[str] = Counter()
         """Hints asked for and not shown, by reason (timeouts, a failed oracle, …)."""
+        self.quality = HintQuality()
+        """Shown hints against the oracle, where the envs compute it (never shown)."""
         self._actions: np.ndarray | None = None
 
     # VecEnv ----------------------------------------------------------------------------------
@@ -143,6 +146,10 @@ class HintObservation(VecEnvWrapper):
             shown[i] = hint.action if hint.available else None
             if not hint.available:
                 self.unavailable[str(hint.reason or "unknown")] += 1
+            elif hint.action is not None:
+                oracle = contexts[i].get("oracle_action")
+                if oracle is not None:
+                    self.quality.add(hint.action, int(oracle))
             self._last[i] = shown[i]
         self._shown = shown
         out = dict(obs)
