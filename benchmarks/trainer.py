@@ -73,7 +73,11 @@ def main() -> None:
     parser.add_argument("--no-write", action="store_true", help="print only")
     args_cli = parser.parse_args()
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
-    base = TrainArgs(frames=args_cli.frames, out=out, progress=False, plot=False, n_envs=8)
+    # Without the hint-quality count, whose oracle (the BabyAI bot in every env) is the
+    # "oracle f=1" case's cost: the server cases measure the hint path alone.
+    base = TrainArgs(
+        frames=args_cli.frames, out=out, progress=False, plot=False, n_envs=8, hint_quality=False
+    )
     cases = []
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     fps, summary = timed(replace(base, name="none"), None)
@@ -142,7 +146,8 @@ def main() -> None:
             f"Command: `python benchmarks/trainer.py --frames {args_cli.frames}`; SB3 PPO, "
             "MultiInputPolicy with the Minigrid CNN, 8 DummyVecEnv envs, n_steps 128, "
             "4 epochs; the hint server is `hint-server --backend mock` in its own process "
-            "(one worker, in-process cache), reached over loopback by the pooled client.",
+            "(one worker, in-process cache), reached over loopback by the pooled client; "
+            "`--no-hint-quality`, so that no server case runs the bot.",
             "\n".join(lines),
             TARGETS,
         ]

@@ -68,7 +68,8 @@ class TrainArgs:
     hint_quality: bool = True
     """Count how many shown hints matched the oracle, beside always its most common action
     (summary.json's hint_quality). The envs then compute the oracle for this count only;
-    the agent never sees it."""
+    the agent never sees it. It costs the oracle's time at every step (for Minigrid, the
+    BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
     opponent: Literal["random", "heuristic", "minimax", "self"] = "random"
