@@ -25,7 +25,9 @@ HintRequest = Annotated[
 WireRequest = MinigridWireRequest | TicTacToeWireRequest | DondWireRequest
 """The same union for the hot path's decoder (``hintrl_schemas.wire``)."""
 
-DOMAINS: dict[str, DomainSpec] = {spec.name: spec for spec in (minigrid.SPEC, tictactoe.SPEC, dond.SPEC)}
+DOMAINS: dict[str, DomainSpec] = {
+    spec.name: spec for spec in (minigrid.SPEC, tictactoe.SPEC, dond.SPEC)
+}
 
 
 __all__ = ["DOMAINS", "DomainSpec", "HintRequest", "WireRequest"]
