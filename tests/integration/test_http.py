@@ -89,6 +89,20 @@ async def test_a_request_that_cannot_be_rendered_is_a_500_envelope_on_prompt(
     assert fine.status_code == 200
 
 
+async def test_a_request_without_a_domain_is_a_422_on_every_route(make_client: Any) -> None:
+    request = minigrid_request()
+    del request["domain"]
+    async with make_client() as client:
+        batch = await client.post("/v1/hints", json={"requests": [request]})
+        one = await client.post("/v1/hint", json=request)
+        prompt = await client.post("/v1/prompt", json=request)
+    assert batch.status_code == 422, batch.text
+    assert batch.json()["error"]["param"] == "requests[0].domain"
+    for response in (one, prompt):
+        assert response.status_code == 422, response.text
+        assert response.json()["error"]["param"] == "domain"
+
+
 async def test_readiness_is_503_until_the_backend_has_loaded(make_client: Any) -> None:
     loaded = asyncio.Event()
     backend = RecordingBackend(ready_gate=loaded)
@@ -252,7 +266,7 @@ async def test_openapi_documents_the_bodies_with_examples(make_client: Any) -> N
         for name, example in body["examples"].items():
             value = example["value"]["requests"][0] if batch else example["value"]
             assert value["domain"] == name
-            assert value == DOMAINS[name].example
+            assert value == json.loads(json.dumps(DOMAINS[name].example))
     assert "422" in spec["paths"]["/v1/hints"]["post"]["responses"]
 
 

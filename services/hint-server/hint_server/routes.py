@@ -109,18 +109,23 @@ MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 ClientDep = Annotated[str, Depends(get_client_id)]
 
 
+# msgspec gives up on nesting deeper than it recurses (a tagged union skips every field it
+# reads before the tag); pydantic then writes the error.
+_FAST_PATH_REFUSED = (msgspec.MsgspecError, RecursionError)
+
+
 def decode_batch(body: bytes) -> list[WireRequestBase]:
     """The fast decoder first; pydantic writes the error (or accepts what it was stricter on)."""
     try:
         return list(_wire_batch.decode(body).requests)
-    except msgspec.MsgspecError:
+    except _FAST_PATH_REFUSED:
         return [to_wire(r) for r in _batch_request.validate_json(body).requests]
 
 
 def decode_single(body: bytes) -> WireRequestBase:
     try:
         return _wire_single.decode(body)
-    except msgspec.MsgspecError:
+    except _FAST_PATH_REFUSED:
         return to_wire(_single_request.validate_json(body))
 
 
