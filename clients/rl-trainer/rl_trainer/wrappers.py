@@ -1,7 +1,9 @@
 """The hint wrapper: o'_t = {o_t, h_t, h_avail} for every env of a VecEnv (thesis 4.4).
 
 At every k-th step of an episode (``hint_every``) an env is due; one batched call asks the
-hint source for all envs that are due. In between, an env shows the neutral hint (all zeros,
+hint source for all envs that are due. A ``HintSchedule`` (``rl_trainer.schedule``) may
+decide instead: an aligned cadence, a cadence that lengthens with success, the policy's
+uncertainty, a hint probability. In between, an env shows the neutral hint (all zeros,
 ``hint_available=0``), as in the thesis; ``hold`` mode repeats the last hint instead. Any
 failure of the source is the neutral hint. The terminal observation in ``infos`` gets the
 same keys, with the neutral hint (no hint is asked for a state that ends the episode).
@@ -24,8 +26,10 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from hintrl_schemas import Hint, UnavailableReason
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
+from rl_trainer.domains.base import is_success
 from rl_trainer.hint_quality import HintQuality
 from rl_trainer.hint_sources import HintProvider, HintQuery
+from rl_trainer.schedule import HintSchedule, ScheduleConfig
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +55,7 @@ class HintObservation(VecEnvWrapper):
         encoding: str = "onehot",
         mode: HintMode = "neutral",
         domain: TrainerDomain | None = None,
+        schedule: HintSchedule | None = None,
     ) -> None:
         if hint_every < 1:
             raise ValueError(f"hint_every must be at least 1, got {hint_every}")
@@ -70,6 +75,9 @@ class HintObservation(VecEnvWrapper):
         super().__init__(venv, observation_space=observation_space)
         self.provider = provider
         self.hint_every = hint_every
+        self.schedule = schedule or HintSchedule(
+            ScheduleConfig(every=hint_every), len(self.domain.actions)
+        )
         self.mode = mode
         self.actions = self.domain.actions
         n = venv.num_envs
@@ -89,6 +97,7 @@ class HintObservation(VecEnvWrapper):
     def reset(self) -> VecEnvObs:
         obs = self.venv.reset()
         self._steps[:] = 0
+        self.schedule.reset()
         for h in self._history:
             h.clear()
         self._last = [None] * self.num_envs
@@ -110,6 +119,7 @@ class HintObservation(VecEnvWrapper):
             self._episode[i] += (1, shown is not None, followed)
             self._history[i].append(self.actions[action])
             if dones[i]:
+                self.schedule.episode_ended(is_success(info))
                 steps, hinted, n_followed = self._episode[i]
                 info["hint_episode"] = {
                     "available": hinted / max(steps, 1),
@@ -137,7 +147,7 @@ class HintObservation(VecEnvWrapper):
 
     def _with_hints(self, obs: VecEnvObs, contexts: list[dict[str, Any]]) -> dict[str, np.ndarray]:
         assert isinstance(obs, dict)
-        due = [i for i in range(self.num_envs) if self._steps[i] % self.hint_every == 0]
+        due = self.schedule.due(self._steps, lambda: self._neutral_batch(obs))
         hints = self._ask(obs, due, contexts) if due else []
         shown: list[int | None] = (
             list(self._last) if self.mode == "hold" else [None] * self.num_envs
@@ -187,6 +197,12 @@ class HintObservation(VecEnvWrapper):
             ):
                 hints[k] = Hint.neutral(UnavailableReason.invalid_output)
         return hints
+
+    def _neutral_batch(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = dict(obs)
+        out["hint"] = self.encoder.encode([None] * self.num_envs)
+        out["hint_available"] = np.zeros((self.num_envs, 1), dtype=np.float32)
+        return out
 
     def _neutral_one(self, observation: dict[str, Any]) -> dict[str, Any]:
         out = dict(observation)

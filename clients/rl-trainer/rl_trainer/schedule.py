@@ -1,0 +1,175 @@
+"""When a hint is asked for: the cadence, the schedule and the hint probability.
+
+The wrapper asks ``HintSchedule.due`` once per vector step which envs get a hint; every env
+not chosen shows the neutral hint, exactly as between two hints of the fixed cadence.
+
+- Cadence. ``episode`` (the thesis's, the default): an env is due at every k-th step of its
+  own episode, so the envs fall out of step after their first episodes and, with 8 envs at
+  k=5, some env is due at about 83% of the vector steps (1 − (4/5)^8). ``aligned``: every
+  env is due at the same vector steps (every k-th), so k=5 makes one call every 5 vector
+  steps; an env's first step of an episode is then not always hinted.
+- Schedule. ``fixed``: k is ``every``. ``progress``: k grows linearly from ``every`` to
+  ``every_max`` as the rolling success rate (the last ``window`` episodes) goes from 0 to 1,
+  so a policy that succeeds asks less. ``uncertainty``: at each step the cadence makes due,
+  ask only for the envs where the policy's action entropy, on the observation with the
+  neutral hint, is above ``threshold`` (as a share of the largest entropy, log |A|): one
+  extra forward pass, far cheaper than a model call. Until the policy exists (the first
+  reset), every due env is asked.
+- Probability. A due hint is given only with probability ``probability`` (the thesis used
+  0.5 for its LLM runs and 1 for the oracle).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+Cadence = Literal["episode", "aligned"]
+ScheduleKind = Literal["fixed", "progress", "uncertainty"]
+PolicyEntropy = Callable[[Mapping[str, np.ndarray]], np.ndarray]
+"""(a batched observation with the neutral hint) → the policy's action entropy per env."""
+
+
+@dataclass(frozen=True)
+class ScheduleConfig:
+    kind: ScheduleKind = "fixed"
+    cadence: Cadence = "episode"
+    every: int = 1
+    """k, and progress's shortest cadence."""
+    every_max: int = 20
+    """progress: k at a rolling success rate of 1."""
+    window: int = 100
+    """progress: episodes in the rolling success rate."""
+    threshold: float = 0.5
+    """uncertainty: ask when entropy / log |A| is above this."""
+    probability: float = 1.0
+    """A due hint is given with this probability."""
+
+    def __post_init__(self) -> None:
+        if self.every < 1 or self.every_max < self.every:
+            raise ValueError(
+                f"need 1 <= every <= every_max, got every={self.every}, every_max={self.every_max}"
+            )
+        if not 0 <= self.probability <= 1:
+            raise ValueError(f"the hint probability must be in [0, 1], got {self.probability}")
+        if not 0 <= self.threshold <= 1:
+            raise ValueError(f"the entropy threshold must be in [0, 1], got {self.threshold}")
+        if self.window < 1:
+            raise ValueError(f"the success window must be at least 1, got {self.window}")
+
+
+class HintSchedule:
+    """Decides, per vector step, which envs are asked for a hint, and counts its decisions."""
+
+    def __init__(self, config: ScheduleConfig, n_actions: int, seed: int = 0) -> None:
+        self.config = config
+        self.max_entropy = math.log(n_actions) if n_actions > 1 else 1.0
+        self._rng = np.random.default_rng(seed)
+        self._successes: deque[bool] = deque(maxlen=config.window)
+        self._vector_step = 0
+        self.policy_entropy: PolicyEntropy | None = None
+        """Set by the trainer once the policy exists (``uncertainty`` only)."""
+        self.asked = 0
+        """Hints asked for (env steps)."""
+        self.calls = 0
+        """Vector steps with at least one hint asked for (one batched call each)."""
+        self.skipped: Counter[str] = Counter()
+        """Due hints not asked for, by why: ``certain`` (the policy was sure) or
+        ``probability``."""
+
+    @property
+    def needs_policy(self) -> bool:
+        return self.config.kind == "uncertainty"
+
+    def set_policy(self, entropy: PolicyEntropy) -> None:
+        self.policy_entropy = entropy
+
+    @property
+    def every(self) -> int:
+        """The cadence k now."""
+        c = self.config
+        if c.kind != "progress" or not self._successes:
+            return c.every
+        rate = sum(self._successes) / len(self._successes)
+        return round(c.every + (c.every_max - c.every) * rate)
+
+    def success_rate(self) -> float | None:
+        return sum(self._successes) / len(self._successes) if self._successes else None
+
+    def reset(self) -> None:
+        """All envs were reset: the aligned cadence starts again (the success rate stays)."""
+        self._vector_step = 0
+
+    def episode_ended(self, success: bool) -> None:
+        self._successes.append(success)
+
+    def due(
+        self,
+        episode_steps: np.ndarray,
+        neutral_obs: Callable[[], Mapping[str, np.ndarray]],
+    ) -> list[int]:
+        """The envs asked for a hint at this vector step (call once per step).
+
+        ``episode_steps`` is each env's step within its episode; ``neutral_obs`` builds the
+        observation with the neutral hint, called only when the policy must judge.
+        """
+        k = self.every
+        if self.config.cadence == "aligned":
+            mask = np.full(len(episode_steps), self._vector_step % k == 0)
+        else:
+            mask = episode_steps % k == 0
+        self._vector_step += 1
+        if mask.any() and self.needs_policy and self.policy_entropy is not None:
+            entropy = np.asarray(self.policy_entropy(neutral_obs())) / self.max_entropy
+            uncertain = entropy > self.config.threshold
+            self.skipped["certain"] += int((mask & ~uncertain).sum())
+            mask &= uncertain
+        if mask.any() and self.config.probability < 1:
+            given = self._rng.random(len(mask)) < self.config.probability
+            self.skipped["probability"] += int((mask & ~given).sum())
+            mask &= given
+        due = [int(i) for i in np.flatnonzero(mask)]
+        self.asked += len(due)
+        self.calls += bool(due)
+        return due
+
+    def summary(self) -> dict[str, Any]:
+        """What the run's summary.json records of the schedule."""
+        c = self.config
+        return {
+            "kind": c.kind,
+            "cadence": c.cadence,
+            "every": c.every,
+            "every_max": c.every_max if c.kind == "progress" else None,
+            "threshold": c.threshold if c.kind == "uncertainty" else None,
+            "probability": c.probability,
+            "asked": self.asked,
+            "calls": self.calls,
+            "skipped": dict(sorted(self.skipped.items())),
+            "every_at_end": self.every,
+        }
+
+
+def sb3_policy_entropy(model: Any) -> PolicyEntropy:
+    """The action entropy of an SB3 actor-critic policy (PPO, A2C) on a batched observation."""
+    import torch
+
+    policy = model.policy
+    if not hasattr(policy, "get_distribution"):
+        raise ValueError(
+            f"--schedule uncertainty needs a policy with an action distribution (ppo, a2c); "
+            f"{type(model).__name__} has none"
+        )
+
+    def entropy(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        with torch.no_grad():
+            tensor, _ = policy.obs_to_tensor(dict(obs))
+            values: np.ndarray = policy.get_distribution(tensor).entropy().cpu().numpy()
+        return values
+
+    return entropy

@@ -1,0 +1,161 @@
+"""Hint schedules: the cadences, progress, uncertainty and the hint probability."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from hintrl_schemas import Hint
+from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.hint_sources import HintQuery
+from rl_trainer.schedule import HintSchedule, ScheduleConfig, sb3_policy_entropy
+from rl_trainer.wrappers import HintObservation
+from tests.trainer.toy_env import ToyGrid
+
+FORWARD = ACTIONS.index("forward")
+
+
+class Recorder:
+    needs_oracle = False
+
+    def __init__(self) -> None:
+        self.calls: list[list[int]] = []
+
+    def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
+        self.calls.append([q.env_index for q in queries])
+        return [Hint(action=0, action_name="left", available=True, source="oracle")] * len(queries)
+
+
+def schedule(**config: object) -> HintSchedule:
+    return HintSchedule(ScheduleConfig(**config), n_actions=len(ACTIONS))  # type: ignore[arg-type]
+
+
+def uneven_venv() -> DummyVecEnv:
+    """Two envs whose episodes last 3 and 5 steps: per-episode cadences fall out of step."""
+    return DummyVecEnv([lambda: ToyGrid(3), lambda: ToyGrid(5)])
+
+
+def run(venv: HintObservation, steps: int) -> list[np.ndarray]:
+    shown = [venv.reset()["hint_available"][:, 0].copy()]  # type: ignore[index]
+    for _ in range(steps):
+        obs, *_ = venv.step(np.full(venv.num_envs, FORWARD))
+        shown.append(obs["hint_available"][:, 0].copy())  # type: ignore[index]
+    return shown
+
+
+def test_the_aligned_cadence_asks_every_env_at_the_same_vector_steps() -> None:
+    source = Recorder()
+    venv = HintObservation(uneven_venv(), source, schedule=schedule(every=4, cadence="aligned"))
+    shown = run(venv, 19)
+    assert source.calls == [[0, 1]] * 5  # vector steps 0, 4, 8, 12, 16
+    assert [t for t, s in enumerate(shown) if s.any()] == [0, 4, 8, 12, 16]
+
+
+def test_the_episode_cadence_falls_out_of_step_and_calls_more_often() -> None:
+    source = Recorder()
+    venv = HintObservation(uneven_venv(), source, schedule=schedule(every=4))
+    run(venv, 19)
+    # Each env is due at the first step of each of its episodes (lengths 3 and 5) and at
+    # its step 4: more vector steps with a call than the aligned cadence's 5.
+    assert len(source.calls) > 5
+    assert [0] in source.calls
+    assert [1] in source.calls
+
+
+def test_progress_lengthens_the_cadence_as_the_success_rate_rises() -> None:
+    plan = schedule(kind="progress", every=1, every_max=9, window=4)
+    assert plan.every == 1
+    for success in (False, True):
+        plan.episode_ended(success)
+    assert plan.every == 5  # half the window succeeded: halfway from 1 to 9
+    for _ in range(4):
+        plan.episode_ended(True)
+    assert plan.every == 9
+    for _ in range(4):
+        plan.episode_ended(False)
+    assert plan.every == 1
+
+
+def test_progress_in_the_wrapper_asks_less_once_the_episodes_succeed() -> None:
+    source = Recorder()
+    # ToyGrid's episodes all succeed: after the first, the cadence is every_max.
+    venv = HintObservation(
+        DummyVecEnv([lambda: ToyGrid(10)]),
+        source,
+        schedule=schedule(kind="progress", every=1, every_max=5, window=10),
+    )
+    shown = run(venv, 29)
+    first, later = shown[:10], shown[10:]
+    assert sum(s[0] for s in first) == 10  # k=1 in the first episode
+    assert [t for t, s in enumerate(later) if s[0]] == [0, 5, 10, 15]  # then k=5
+
+
+def test_uncertainty_asks_only_where_the_policy_is_unsure_on_the_neutral_observation() -> None:
+    source = Recorder()
+    plan = schedule(kind="uncertainty", threshold=0.5)
+    seen: list[Mapping[str, np.ndarray]] = []
+
+    def entropy(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        seen.append(obs)
+        return np.array([0.9, 0.1]) * math.log(len(ACTIONS))  # env 0 unsure, env 1 sure
+
+    venv = HintObservation(uneven_venv(), source, schedule=plan)
+    venv.reset()  # before the policy exists: every due env is asked
+    assert source.calls == [[0, 1]]
+    plan.set_policy(entropy)
+    for _ in range(6):
+        venv.step(np.full(2, FORWARD))
+    assert source.calls[1:] == [[0]] * 6
+    assert plan.skipped["certain"] == 6
+    assert all(obs["hint_available"].sum() == 0 and obs["hint"].sum() == 0 for obs in seen)
+    assert plan.asked == 8
+
+
+def test_a_hint_is_given_with_the_hint_probability() -> None:
+    plan = schedule(probability=0.5)
+    steps = np.zeros(8, dtype=np.int64)
+    asked = sum(len(plan.due(steps, dict)) for _ in range(500))
+    assert 0.45 < asked / 4000 < 0.55
+    assert plan.skipped["probability"] == 4000 - asked
+    never = schedule(probability=0.0)
+    assert all(not never.due(steps, dict) for _ in range(50))
+
+
+def test_a_skipped_hint_is_the_neutral_one() -> None:
+    venv = HintObservation(uneven_venv(), Recorder(), schedule=schedule(probability=0.0))
+    for available in run(venv, 5):
+        assert available.sum() == 0
+
+
+@pytest.mark.parametrize(
+    "config",
+    [{"every": 0}, {"every": 5, "every_max": 2}, {"probability": 1.5}, {"threshold": -0.1}],
+)
+def test_impossible_settings_are_refused(config: dict[str, float]) -> None:
+    with pytest.raises(ValueError, match=r"must be|need"):
+        ScheduleConfig(**config)  # type: ignore[arg-type]
+
+
+def test_the_entropy_of_a_real_ppo_policy_is_one_number_per_env_within_its_bounds() -> None:
+    from stable_baselines3 import PPO
+
+    from rl_trainer.domains.minigrid import features_extractor
+
+    venv = HintObservation(uneven_venv(), Recorder())
+    model = PPO(
+        "MultiInputPolicy",
+        venv,
+        n_steps=8,
+        batch_size=16,
+        policy_kwargs={"features_extractor_class": features_extractor(), "normalize_images": False},
+        device="cpu",
+    )
+    obs = venv.reset()
+    assert isinstance(obs, dict)
+    entropy = sb3_policy_entropy(model)(obs)
+    assert entropy.shape == (2,)
+    assert np.all((entropy > 0) & (entropy <= math.log(len(ACTIONS)) + 1e-6))
