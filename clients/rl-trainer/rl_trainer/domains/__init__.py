@@ -12,6 +12,7 @@ from rl_trainer.domains.base import TrainerDomain, is_success
 
 _MODULES: dict[str, str] = {
     "minigrid": "rl_trainer.domains.minigrid",
+    "dond": "rl_trainer.domains.dond",
 }
 
 DEFAULT_DOMAIN = "minigrid"
