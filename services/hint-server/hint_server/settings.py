@@ -78,6 +78,11 @@ class Settings(BaseSettings):
         description="transformers/vllm: a local Hugging Face folder or GGUF file; unset means "
         "the embedded Gemma 3 270M. openai: the served model's name.",
     )
+    adapter: Path | None = Field(
+        default=None,
+        description="transformers: a LoRA adapter folder (hint-tune train's output), merged "
+        "into the model at load; its hash joins the model id and so the cache key.",
+    )
     model_cache_dir: Path = Field(
         default=Path("~/.cache/hintrl/models").expanduser(),
         description="Where a GGUF is converted once, so that later starts load fast.",

@@ -9,6 +9,7 @@ Face folder is used as it is. Nothing is ever downloaded.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import shutil
@@ -55,6 +56,25 @@ def resolve(model: str | None) -> ModelSource:
     stat = (path / "config.json" if path.is_dir() else path).stat()
     # Size and mtime stand in for a content hash: hashing gigabytes at start-up costs more.
     return ModelSource(path, f"{path.name}@{stat.st_size:x}-{int(stat.st_mtime):x}")
+
+
+ADAPTER_FILES = ("adapter_config.json", "adapter_model.safetensors")
+"""What a LoRA adapter folder (peft's ``save_pretrained``) holds that changes answers."""
+
+
+def adapter_id(folder: Path) -> str:
+    """Names an adapter by its content: ``lora-<folder>@<sha256 of its files, 12 hex>``.
+
+    An adapter is a few megabytes, so hashing it at start-up is cheap, and a retrained
+    adapter at the same path gets new cache keys.
+    """
+    missing = [name for name in ADAPTER_FILES if not (folder / name).is_file()]
+    if missing:
+        raise ModelUnavailable(f"{folder} is not a LoRA adapter folder (no {', '.join(missing)})")
+    digest = hashlib.sha256()
+    for name in ADAPTER_FILES:
+        digest.update((folder / name).read_bytes())
+    return f"lora-{folder.resolve().name}@{digest.hexdigest()[:12]}"
 
 
 def converted_folder(source: ModelSource, cache_dir: Path) -> Path:

@@ -11,6 +11,10 @@ The prompt's static prefix (task, legend, worked examples) is run once; its KV c
 kept and copied under every batch that shares it.
 Chain-of-thought prompts first generate a bounded reasoning, then are scored the same way.
 
+A LoRA adapter (``--adapter``, made by ``hint-tune train``) is merged into the weights at
+load, so the tuned model answers as fast as the base; the adapter's hash joins the model id,
+and so every cache key.
+
 torch and transformers are imported in ``start``, so the server with another backend never
 loads them.
 """
@@ -30,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 from cachetools import LRUCache
 
 from hint_server.backends.base import BackendAnswer, BackendRequest
-from hint_server.backends.model_store import converted_folder, resolve
+from hint_server.backends.model_store import adapter_id, converted_folder, resolve
 from hint_server.domains import SERVER_DOMAINS, server_domain
 from hint_server.prompts import ANSWER_LEAD, render
 from hint_server.settings import Settings
@@ -66,8 +70,10 @@ class TransformersBackend:
         cot_max_tokens: int = 64,
         prefix_reuse: bool = True,
         max_rows: int = 64,
+        adapter: Path | None = None,
     ) -> None:
         self._model_arg = model
+        self.adapter = adapter
         self._cache_dir = cache_dir
         self._dtype_name = dtype
         self._device_name = device
@@ -76,6 +82,8 @@ class TransformersBackend:
         self.prefix_reuse = prefix_reuse
         self.max_rows = max_rows
         self.model_id = resolve(model).model_id
+        if adapter is not None:
+            self.model_id += f"+{adapter_id(adapter)}"
         self._ready = False
         self._lock = threading.Lock()  # one forward pass at a time, whatever the batcher does
         self._prefixes: LRUCache[str, tuple[int, Any]] = LRUCache(maxsize=32)
@@ -92,7 +100,24 @@ class TransformersBackend:
             threads=settings.torch_threads,
             cot_max_tokens=settings.cot_max_tokens,
             prefix_reuse=settings.prefix_reuse,
+            adapter=settings.adapter,
         )
+
+    @classmethod
+    def from_loaded(
+        cls, model: Any, tokenizer: Any, *, model_id: str, cot_max_tokens: int = 64
+    ) -> TransformersBackend:
+        """A backend over a model already in memory (``hint-tune`` scores its held-out split
+        with the model it is training, exactly as the server would)."""
+        backend = cls(cache_dir=Path(), cot_max_tokens=cot_max_tokens)
+        backend.model_id = model_id
+        backend._attach(model, tokenizer)
+        backend._ready = True
+        return backend
+
+    def forget_prefixes(self) -> None:
+        """Drop the prefixes' KV caches: needed after the weights changed."""
+        self._prefixes.clear()
 
     @property
     def decoding(self) -> Mapping[str, Any]:
@@ -146,15 +171,25 @@ class TransformersBackend:
         if not isinstance(dtype, torch.dtype):
             raise ValueError(f"unknown dtype {self._dtype_name!r}")
         folder = converted_folder(resolve(self._model_arg), self._cache_dir)
-        self._tokenizer = AutoTokenizer.from_pretrained(folder)
+        tokenizer = AutoTokenizer.from_pretrained(folder)
         model: Any = AutoModelForCausalLM.from_pretrained(folder, dtype=dtype)
-        self._model = model.to(device).eval()
-        self._device = torch.device(device)
-        self._pad_id = self._tokenizer.pad_token_id or self._tokenizer.eos_token_id or 0
-        # transformers 5.x renamed past_key_values to cache (the old name warns, then goes).
-        forward = inspect.signature(self._model.forward).parameters
-        self._cache_arg = "cache" if "cache" in forward else "past_key_values"
+        if self.adapter is not None:
+            from peft import PeftModel
+
+            # Merged, not wrapped: the tuned model then costs what the base does per hint.
+            model = PeftModel.from_pretrained(model, self.adapter).merge_and_unload()
+        self._attach(model.to(device).eval(), tokenizer)
         log.info("model loaded", extra={"model_id": self.model_id, "device": device})
+
+    def _attach(self, model: Any, tokenizer: Any) -> None:
+        self._model = model
+        self._tokenizer = tokenizer
+        self._device = next(model.parameters()).device
+        self._pad_id = tokenizer.pad_token_id or tokenizer.eos_token_id or 0
+        # transformers 5.x renamed past_key_values to cache (the old name warns, then goes).
+        base = model.get_base_model() if hasattr(model, "get_base_model") else model
+        forward = inspect.signature(base.forward).parameters
+        self._cache_arg = "cache" if "cache" in forward else "past_key_values"
 
     # Answering -------------------------------------------------------------------------------
 
