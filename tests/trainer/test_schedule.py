@@ -40,10 +40,14 @@ def uneven_venv() -> DummyVecEnv:
 
 
 def run(venv: HintObservation, steps: int) -> list[np.ndarray]:
-    shown = [venv.reset()["hint_available"][:, 0].copy()]  # type: ignore[index]
+    """Each step's ``hint_available`` per env, from the reset on."""
+    obs = venv.reset()
+    assert isinstance(obs, dict)
+    shown = [obs["hint_available"][:, 0].copy()]
     for _ in range(steps):
         obs, *_ = venv.step(np.full(venv.num_envs, FORWARD))
-        shown.append(obs["hint_available"][:, 0].copy())  # type: ignore[index]
+        assert isinstance(obs, dict)
+        shown.append(obs["hint_available"][:, 0].copy())
     return shown
 
 
