@@ -273,6 +273,38 @@ def test_every_domains_example_is_drawn_prompted_and_answered(
         assert json.loads(select.get_attribute("value") or "null") == value
 
 
+def test_tictactoe_board_and_its_own_options(server: ServerProcess, browser: WebDriver) -> None:
+    open_lab(browser, server.url)
+    Select(browser.find_element(By.ID, "domain")).select_by_value("tictactoe")
+    idle(browser)
+    ask(browser)
+    cells = browser.find_elements(By.CSS_SELECTOR, "#svg svg g.cell")
+    assert [c.get_attribute("data-cell") for c in cells] == [str(k) for k in range(9)]
+    example = DOMAINS["tictactoe"].example
+    marks = [c.get_attribute("data-mark") for c in cells]
+    assert marks == example["state"]["board"]
+    legal = ", ".join(map(str, example["state"]["legal"]))
+    assert text_of(browser, "#prompt-meta dd[data-meta='allowed']") == legal
+
+    # The domain's own option: without the legal moves listed, every cell is an answer.
+    Select(browser.find_element(By.ID, "option-available_actions")).select_by_value("false")
+    ask(browser)
+    allowed = text_of(browser, "#prompt-meta dd[data-meta='allowed']")
+    assert allowed == ", ".join(str(k) for k in range(9))
+    vary = [
+        o.get_attribute("value") for o in browser.find_elements(By.CSS_SELECTOR, "#vary option")
+    ]
+    assert {"encoding", "prompting", "task_description", "available_actions"} <= set(vary)
+
+    Select(browser.find_element(By.ID, "vary")).select_by_value("encoding")
+    browser.find_element(By.ID, "compare").click()
+    idle(browser)
+    cards = browser.find_elements(By.CSS_SELECTOR, "#cards .card")
+    assert [c.get_attribute("data-choice") for c in cards] == list(DOMAINS["tictactoe"].encodings)
+    for card in cards:
+        assert text_of(card, ".action") in {str(k) for k in range(9)}
+
+
 class ScoringBackend(MockBackend):
     """A stand-in for a scoring model: the mock's answer, with a distribution that favours it
     three to one over each other allowed answer, summed per action as the real one does."""

@@ -6,9 +6,10 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from hint_server.state_svg import SVG_RENDERERS, minigrid_svg
+from hint_server.state_svg import SVG_RENDERERS, minigrid_svg, tictactoe_svg
 from hintrl_schemas import DOMAINS
 from hintrl_schemas.domains.minigrid import MinigridState
+from hintrl_schemas.domains.tictactoe import TicTacToeState
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
 
@@ -108,3 +109,45 @@ def test_minigrid_shows_what_the_agent_carries() -> None:
     )
     empty_handed = parse(minigrid_svg(minigrid_state()))
     assert cells(empty_handed)[(3, 6)].find("svg:g[@class='carried']", NS) is None
+
+
+def tictactoe(board: str, to_move: str = "X") -> TicTacToeState:
+    """A board written row by row, ``.`` for an empty cell: ``"XO..X...."``."""
+    marks = ["" if c == "." else c for c in board]
+    legal = [k for k, m in enumerate(marks) if not m]
+    return TicTacToeState.model_validate({"board": marks, "to_move": to_move, "legal": legal})
+
+
+def test_tictactoe_draws_nine_cells_numbered_as_the_actions() -> None:
+    root = parse(tictactoe_svg(tictactoe("XO..XO...")))
+    drawn = root.findall(".//svg:g[@class='cell']", NS)
+    assert len(drawn) == 9
+    for cell in drawn:
+        k = int(cell.attrib["data-cell"])
+        # Row r holds cells 3r..3r+2: cell k is in row k // 3, column k % 3.
+        assert (int(cell.attrib["data-y"]), int(cell.attrib["data-x"])) == divmod(k, 3)
+        assert cell.findtext("svg:text[@class='number']", namespaces=NS) == str(k)
+        ground = cell.find("svg:rect[@class='ground']", NS)
+        assert ground is not None
+        assert (float(ground.attrib["x"]), float(ground.attrib["y"])) == (
+            (k % 3) * 72,
+            (k // 3) * 72,
+        )
+
+
+def test_tictactoe_marks_and_legal_moves_are_drawn_where_the_board_has_them() -> None:
+    drawn = cells(parse(tictactoe_svg(tictactoe("XO..XO...", "X"))))
+    by_cell = {int(c.attrib["data-cell"]): c for c in drawn.values()}
+    for k, expected in enumerate("XO..XO..."):
+        cell = by_cell[k]
+        x_marks = cell.findall("svg:path[@class='mark mark-x']", NS)
+        o_marks = cell.findall("svg:circle[@class='mark mark-o']", NS)
+        assert (len(x_marks), len(o_marks)) == (expected == "X", expected == "O"), k
+        assert cell.attrib["data-legal"] == ("true" if expected == "." else "false"), k
+    assert (
+        by_cell[7].findtext("svg:title", namespaces=NS) == "cell 7 (row 2, column 1): empty, legal"
+    )
+    root = parse(tictactoe_svg(tictactoe("X........", "O")))
+    assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
+        "O to move · legal: 1, 2, 3, 4, 5, 6, 7, 8"
+    )

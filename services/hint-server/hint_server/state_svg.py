@@ -24,6 +24,7 @@ from hintrl_schemas.domains.minigrid import (
     MinigridState,
     agent_cell,
 )
+from hintrl_schemas.domains.tictactoe import TicTacToeState
 
 SVG_NS = "http://www.w3.org/2000/svg"
 ET.register_namespace("", SVG_NS)
@@ -296,8 +297,113 @@ def minigrid_svg(state: MinigridState) -> str:
     return _to_text(root)
 
 
+# --- TicTacToe -----------------------------------------------------------------------------
+
+_TTT_CELL = 72
+_TTT_MARKS = {"X": "#2f6fde", "O": "#d9480f"}
+
+
+def tictactoe_svg(state: TicTacToeState) -> str:
+    """The 3×3 board with each cell's number as the actions number them (row r holds cells
+    3r, 3r+1, 3r+2), the marks, and the legal moves shaded."""
+    s = _TTT_CELL
+    margin = 2  # the outer lines' full width inside the picture
+    width, height = 3 * s + 2 * margin, 3 * s + 2 * margin + _CAPTION
+    legal = set(state.legal)
+    root = _svg(width, height, f"TicTacToe board, {state.to_move} to move")
+    grid = ET.SubElement(root, "g", {"class": "grid", "transform": f"translate({margin} {margin})"})
+    for k, mark in enumerate(state.board):
+        row, column = divmod(k, 3)
+        x0, y0 = column * s, row * s
+        cell = ET.SubElement(
+            grid,
+            "g",
+            {
+                "class": "cell",
+                "data-cell": str(k),
+                "data-x": str(column),
+                "data-y": str(row),
+                "data-mark": mark,
+                "data-legal": "true" if k in legal else "false",
+            },
+        )
+        ET.SubElement(
+            cell,
+            "rect",
+            {
+                "x": f"{x0:g}",
+                "y": f"{y0:g}",
+                "width": f"{s:g}",
+                "height": f"{s:g}",
+                "fill": "#eef6ee" if k in legal else "#ffffff",
+                "stroke": "#1d2330",
+                "stroke-width": "2",
+                "class": "ground",
+            },
+        )
+        number = ET.SubElement(
+            cell,
+            "text",
+            {
+                "x": f"{x0 + 6:g}",
+                "y": f"{y0 + 16:g}",
+                "font-family": "sans-serif",
+                "font-size": "13",
+                "fill": "#6b7280",
+                "class": "number",
+            },
+        )
+        number.text = str(k)
+        pad = s * 0.25
+        if mark == "X":
+            ET.SubElement(
+                cell,
+                "path",
+                {
+                    "d": f"M{x0 + pad:g} {y0 + pad:g} L{x0 + s - pad:g} {y0 + s - pad:g} "
+                    f"M{x0 + s - pad:g} {y0 + pad:g} L{x0 + pad:g} {y0 + s - pad:g}",
+                    "stroke": _TTT_MARKS["X"],
+                    "stroke-width": "7",
+                    "stroke-linecap": "round",
+                    "class": "mark mark-x",
+                },
+            )
+        elif mark == "O":
+            ET.SubElement(
+                cell,
+                "circle",
+                {
+                    "cx": f"{x0 + s / 2:g}",
+                    "cy": f"{y0 + s / 2:g}",
+                    "r": f"{s / 2 - pad:g}",
+                    "fill": "none",
+                    "stroke": _TTT_MARKS["O"],
+                    "stroke-width": "7",
+                    "class": "mark mark-o",
+                },
+            )
+        shown = mark or ("empty, legal" if k in legal else "empty")
+        ET.SubElement(cell, "title").text = f"cell {k} (row {row}, column {column}): {shown}"
+    caption = ET.SubElement(
+        root,
+        "text",
+        {
+            "x": f"{width / 2:g}",
+            "y": f"{3 * s + 2 * margin + 16:g}",
+            "text-anchor": "middle",
+            "font-family": "sans-serif",
+            "font-size": "12",
+            "fill": "currentColor",
+            "class": "caption",
+        },
+    )
+    caption.text = f"{state.to_move} to move · legal: {', '.join(map(str, state.legal))}"
+    return _to_text(root)
+
+
 SVG_RENDERERS: Mapping[str, Callable[[Any], str]] = {
     "minigrid": minigrid_svg,
+    "tictactoe": tictactoe_svg,
     # Deal-or-No-Deal: its renderer goes here once the domain exists (the items, each with
     # its count and both sides' values, one <g class="cell"> per item).
 }
