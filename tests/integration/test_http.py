@@ -43,6 +43,36 @@ async def test_the_example_gets_a_mock_hint_then_a_cached_one(make_client: Any) 
     assert second.json()["source"] == "cache"
 
 
+async def test_the_tictactoe_examples_get_legal_cells(make_client: Any) -> None:
+    one = (EXAMPLES / "tictactoe_hint.json").read_bytes()
+    batch = (EXAMPLES / "tictactoe_hints.json").read_bytes()
+    async with make_client() as client:
+        hint = (await client.post("/v1/hint", content=one)).json()
+        hints = (await client.post("/v1/hints", content=batch)).json()["hints"]
+        prompt = (await client.post("/v1/prompt", content=one)).json()
+    assert hint["source"] == "mock"
+    assert (hint["action"], hint["action_name"]) == (8, "8")  # X completes 0-4-8
+    legal = [r["state"]["legal"] for r in json.loads(batch)["requests"]]
+    assert all(
+        h["available"] and h["action"] in cells for h, cells in zip(hints, legal, strict=True)
+    )
+    assert [h["action_name"] for h in hints] == ["8", "8", "3"]
+    assert prompt["allowed_actions"] == [str(k) for k in range(9)]
+    assert prompt["allowed_answers"] == ["2", "3", "6", "7", "8"]
+
+
+async def test_an_occupied_cell_is_counted_as_an_invalid_output(make_client: Any) -> None:
+    request = json.loads((EXAMPLES / "tictactoe_hint.json").read_text())
+    request["options"]["available_actions"] = False
+    backend = RecordingBackend(answers={0: "0"})  # cell 0 holds an X
+    async with make_client(backend=backend) as client:
+        hint = (await client.post("/v1/hint", json=request)).json()
+        metrics = (await client.get("/metrics")).text
+    assert hint["available"] is False
+    assert hint["reason"] == "invalid_output"
+    assert "hintrl_invalid_outputs_total 1.0" in metrics
+
+
 async def test_a_batch_is_answered_in_order(make_client: Any) -> None:
     requests = [
         minigrid_request(goal=g)
