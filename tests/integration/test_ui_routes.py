@@ -49,8 +49,10 @@ async def test_with_a_key_the_shell_is_open_and_every_data_route_needs_it(
     make_client: Any,
 ) -> None:
     async with make_client(Settings(api_key=SecretStr(KEY))) as client:
-        for path in SHELL_PATHS:
+        for path in SHELL_PATHS - {"/ui/"}:
             assert (await client.get(path)).status_code == 200, path
+        redirect = await client.get("/ui/")
+        assert (redirect.status_code, redirect.headers["location"]) == (307, "http://hint/ui")
         guarded = [
             ("GET", "/ui/domains", None),
             ("POST", "/ui/state.svg", example()),

@@ -31,8 +31,9 @@ _MEDIA_TYPES = {
 # Read once: the files are a few kilobytes, and serving from memory needs no path handling.
 _ASSETS = {name: (_STATIC / name).read_bytes() for name in _MEDIA_TYPES}
 
-SHELL_PATHS = frozenset({"/ui", *(f"/ui/static/{n}" for n in _MEDIA_TYPES if n != _PAGE)})
-"""The page's own files: static, no data, open without the key (see the module's doc)."""
+SHELL_PATHS = frozenset({"/ui", "/ui/", *(f"/ui/static/{n}" for n in _MEDIA_TYPES if n != _PAGE)})
+"""The page's own files: static, no data, open without the key (see the module's doc).
+``/ui/`` only redirects to ``/ui``."""
 
 _request: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
 
