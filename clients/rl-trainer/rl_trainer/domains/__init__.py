@@ -13,6 +13,7 @@ from rl_trainer.domains.base import TrainerDomain, is_success
 _MODULES: dict[str, str] = {
     "minigrid": "rl_trainer.domains.minigrid",
     "dond": "rl_trainer.domains.dond",
+    "tictactoe": "rl_trainer.domains.tictactoe",
 }
 
 DEFAULT_DOMAIN = "minigrid"

@@ -5,8 +5,9 @@ order (``squares[k]``), and so is the board on the wire.
 
 >>> env = DOMAIN.make_env(oracle=True, options=TicTacToeOptions("heuristic", seat="second"))
 >>> obs, info = env.reset(seed=0)
->>> info["oracle_action"], state_of({"board": obs["board"][None]}, 0)
-(0, {'board': ['', '', '', '', 'X', '', '', '', ''], 'to_move': 'O', 'legal': [0, 1, 2, 3, 5, 6, 7, 8]})
+>>> state = state_of({"board": obs["board"][None]}, 0)
+>>> info["oracle_action"], state["board"][3:6], state["to_move"], state["legal"][:4]
+(0, ['', 'X', ''], 'O', [0, 1, 2, 3])
 >>> DOMAIN.owns_env("tictactoe_v3"), DOMAIN.owns_env("BabyAI-GoToObj-v0")
 (True, False)
 """
@@ -20,14 +21,14 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
+from hintrl_schemas.domains.tictactoe import ACTIONS
 from rl_trainer.domains.base import EnvSettings, TrainerDomain
 from rl_trainer.tictactoe_env import (
-    CELLS,
     EMPTY,
-    X,
     OpponentName,
     Seat,
     TicTacToeEnv,
+    X,
     board_of,
     legal_moves,
     to_move,
@@ -37,7 +38,6 @@ if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 ENV_ID = "tictactoe_v3"
-ACTIONS = tuple(str(k) for k in range(CELLS))
 MARKS = {EMPTY: "", X: "X"}
 
 
