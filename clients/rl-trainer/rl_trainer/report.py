@@ -3,7 +3,8 @@
 Every ``summary.json`` under the folder is one run; runs are grouped by env, algorithm and
 method, and seeds are summarised as mean ± standard deviation. Learning curves show the
 rolling success (mean over seeds, with a band of one standard deviation) against frames;
-the bars show the frames each method needed to reach each success threshold.
+the bars show the frames each method needed to reach each success threshold. Runs against an
+opponent (two-player games) group by it too, and get win, draw and loss rates.
 """
 
 from __future__ import annotations
@@ -35,7 +36,10 @@ def load_groups(runs_dir: Path) -> list[Group]:
         # older version still compare.
         summary = json.loads(path.read_text())
         summary |= summarize(read_episodes(path.parent / "episodes.csv"))
-        key = (summary["env"], summary["algo"], summary["method"])
+        env = summary["env"]
+        if "opponent" in summary:  # a two-player game: each opponent is its own setting
+            env = f"{env}-vs-{summary['opponent']}"
+        key = (env, summary["algo"], summary["method"])
         found.setdefault(key, []).append((path.parent, summary))
     return [
         Group(*key, tuple(p for p, _ in runs), tuple(s for _, s in runs))
@@ -78,6 +82,36 @@ def frames_table(groups: Sequence[Group]) -> str:
             cells.append(_mean_std([x["frames_to_success"][key] for x in g.summaries], 1, 0))
         lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+OUTCOME_GAMES = 1_000
+"""Win/draw/loss rates are over each run's last games (returns +1/0/−1)."""
+
+
+def outcome_table(groups: Sequence[Group]) -> str:
+    """Win, draw and loss rates over seeds, for the runs against an opponent."""
+    lines = [
+        "| env | algo | method | seeds | win % | draw % | loss % | mean return |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for g in groups:
+        if "opponent" not in g.summaries[0]:
+            continue
+        rates = []
+        for run in g.runs:
+            returns = np.array(
+                [e.episode_return for e in read_episodes(run / "episodes.csv")[-OUTCOME_GAMES:]]
+            )
+            if len(returns):
+                rates.append([np.mean(returns > 0), np.mean(returns == 0), np.mean(returns < 0)])
+        wins, draws, losses = (list(r) for r in zip(*rates, strict=True)) if rates else ([], [], [])
+        mean_return = [w - lo for w, lo in zip(wins, losses, strict=True)]
+        lines.append(
+            f"| {g.env} | {g.algo} | {g.method} | {len(g.runs)} | {_mean_std(wins, 100)} "
+            f"| {_mean_std(draws, 100)} | {_mean_std(losses, 100)} "
+            f"| {_mean_std(mean_return, 1, 2)} |"
+        )
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def _curves(runs: Sequence[Path], grid: np.ndarray) -> np.ndarray | None:
@@ -168,6 +202,10 @@ def report(runs_dir: Path) -> str:
         "",
         frames_table(groups),
     ]
+    outcomes = outcome_table(groups)
+    if outcomes:
+        parts += ["", f"## Win, draw and loss (last {OUTCOME_GAMES:,} games of each run)", ""]
+        parts.append(outcomes)
     for env in sorted({g.env for g in groups}):
         env_groups = [g for g in groups if g.env == env]
         curve = plot_learning_curves(env_groups, runs_dir / f"{env}_curves.png", env)

@@ -1,0 +1,27 @@
+# TicTacToe (thesis section 5.3.1): the masked DQN against the random opponent, the baseline
+# against oracle hints (f=1, f=5), LLM hints (f=5, f=10), random hints and the hint as an
+# index (Figure 5.7), three seeds; the baseline and oracle hints against the heuristic too,
+# and the baseline in self-play. About 35 runs of 20,000 frames (some 5,700 games each):
+# minutes on 2 cores.
+#   rl-trainer sweep configs/tictactoe.yaml      (then: rl-trainer report runs/tictactoe)
+out: runs/tictactoe
+domain: tictactoe
+algo: dqn
+opponent: random
+frames: 20000
+n_envs: 8
+processes: 2
+seeds: [0, 1, 2]
+backend: mock          # the local hint server's backend; drop it for the embedded model
+deadline_ms: 1000
+methods:
+  - {name: baseline, hints: none}
+  - {name: oracle f=1, hints: oracle, hint_every: 1}
+  - {name: oracle f=5, hints: oracle, hint_every: 5}
+  - {name: llm f=5 (mock), hints: llm, hint_every: 5}
+  - {name: llm f=10 (mock), hints: llm, hint_every: 10}
+  - {name: random f=1, hints: random, hint_every: 1}
+  - {name: oracle f=1 index, hints: oracle, hint_every: 1, hint_encoding: index}
+  - {name: baseline, hints: none, opponent: heuristic}
+  - {name: oracle f=1, hints: oracle, hint_every: 1, opponent: heuristic}
+  - {name: baseline, hints: none, opponent: self}
