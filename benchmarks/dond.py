@@ -1,12 +1,19 @@
-"""Deal-or-No-Deal: how the expert does against each partner on seeded scenarios.
+"""Deal-or-No-Deal: how the expert does against each partner, and what its hints do for
+MaskablePPO.
 
-Plays the expert (it knows the partner's values and acceptance rule) and, for reference, a
-uniformly random legal policy, against each partner, on the same seeded scenarios (seed i
-for episode i, who opens drawn by the seed). The target: against the thesis's heuristic
-partner the expert reaches a deal in at least 95% of 1,000 scenarios. Prints a table and
-writes it into BENCHMARKS.md.
+1. Plays the expert (it knows the partner's values and acceptance rule) and, for
+   reference, a uniformly random legal policy, against each partner, on the same seeded
+   scenarios (seed i for episode i, who opens drawn by the seed). The target: against the
+   thesis's heuristic partner the expert reaches a deal in at least 95% of 1,000 scenarios.
+2. Trains sb3-contrib's MaskablePPO against the heuristic partner with the thesis's network
+   and step size (one hidden layer of 64, lr 3e-4, 128 steps × 8 envs per update, minibatch
+   64, 4 epochs): the baseline, expert hints (structured, the thesis's 10 features; and
+   one-hot over the 129 actions), the noisy expert (q = 0.2) and random hints, every step,
+   over seeds. The target: expert hints learn a higher return than the baseline.
 
-    python benchmarks/dond.py [--episodes 1000]
+Prints the tables and writes them into BENCHMARKS.md.
+
+    python benchmarks/dond.py [--episodes 1000] [--frames 40000] [--seeds 0 1]
 """
 
 from __future__ import annotations
@@ -70,9 +77,146 @@ def play(partner: PartnerName, policy: str, episodes: int) -> Row:
     )
 
 
+@dataclass(frozen=True)
+class Method:
+    label: str
+    hints: str
+    encoding: str = "structured"
+
+
+METHODS = (
+    Method("baseline", "none"),
+    Method("expert (structured)", "expert"),
+    Method("expert (one-hot)", "expert", "onehot"),
+    Method("noisy expert q=0.2", "noisy"),
+    Method("random", "random"),
+)
+
+
+@dataclass(frozen=True)
+class Run:
+    method: str
+    seed: int
+    curve: list[float]
+    """The 100-episode rolling return at each tenth of the frames."""
+    deal_rate: float
+    normalised: float
+    followed: float | None
+    seconds: float
+
+
+def train(method: Method, seed: int, frames: int) -> Run:
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
+
+    from rl_trainer.domains import get_domain
+    from rl_trainer.hint_sources import HintProvider, NoisyOracleHints, OracleHints, RandomHints
+    from rl_trainer.wrappers import HintObservation
+
+    torch.set_num_threads(1)
+    domain = get_domain("dond")
+    oracle = method.hints in ("expert", "noisy")
+    venv: VecEnv = DummyVecEnv([lambda: domain.make_env("DoND-heuristic-v0", oracle=oracle)] * 8)
+    venv.seed(seed)
+    provider: HintProvider | None = {
+        "none": None,
+        "expert": OracleHints(domain.actions),
+        "noisy": NoisyOracleHints(domain.actions, 0.2, seed),
+        "random": RandomHints(domain.actions, seed),
+    }[method.hints]
+    if provider is not None:
+        venv = HintObservation(venv, provider, encoding=method.encoding, domain=domain)
+    venv = VecMonitor(venv)
+    episodes: list[tuple[int, float, bool, float, float | None]] = []
+
+    class Record(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    followed = (info.get("hint_episode") or {}).get("followed")
+                    episodes.append(
+                        (
+                            self.num_timesteps,
+                            float(info["episode"]["r"]),
+                            bool(info["is_success"]),
+                            float(info["return_normalised"]),
+                            followed,
+                        )
+                    )
+            return True
+
+    model = MaskablePPO(
+        "MultiInputPolicy",
+        venv,
+        learning_rate=3e-4,
+        n_steps=128,
+        batch_size=64,
+        n_epochs=4,
+        gamma=0.99,
+        gae_lambda=0.95,
+        clip_range=0.2,
+        ent_coef=0.0,
+        max_grad_norm=0.5,
+        policy_kwargs={"features_extractor_class": domain.features_extractor(), "net_arch": [64]},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    started = time.perf_counter()
+    model.learn(frames, callback=Record())
+    seconds = time.perf_counter() - started
+    venv.close()
+    curve = []
+    for tenth in range(1, 11):
+        seen = [e for e in episodes if e[0] <= frames * tenth / 10][-100:]
+        curve.append(statistics.fmean(e[1] for e in seen) if seen else 0.0)
+    last = episodes[-100:]
+    followed = [e[4] for e in last if e[4] is not None]
+    return Run(
+        method.label,
+        seed,
+        curve,
+        statistics.fmean(e[2] for e in last),
+        statistics.fmean(e[3] for e in last),
+        statistics.fmean(followed) if followed else None,
+        seconds,
+    )
+
+
+def _mean_sd(values: list[float]) -> str:
+    sd = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{statistics.fmean(values):.2f} ± {sd:.2f}"
+
+
+def training_table(runs: list[Run], frames: int) -> list[str]:
+    lines = [
+        f"| hints | return at {frames // 5:,} | at {frames // 2:,} | final (last 100 episodes) "
+        "| deal rate | normalised | hint followed | time per run |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for method in METHODS:
+        mine = [r for r in runs if r.method == method.label]
+        if not mine:
+            continue
+        followed = [r.followed for r in mine if r.followed is not None]
+        lines.append(
+            f"| {method.label} | {_mean_sd([r.curve[1] for r in mine])} "
+            f"| {_mean_sd([r.curve[4] for r in mine])} | {_mean_sd([r.curve[9] for r in mine])} "
+            f"| {statistics.fmean(r.deal_rate for r in mine):.1%} "
+            f"| {statistics.fmean(r.normalised for r in mine):.3f} "
+            f"| {f'{statistics.fmean(followed):.1%}' if followed else '—'} "
+            f"| {statistics.fmean(r.seconds for r in mine):.0f} s |"
+        )
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--frames", type=int, default=40_000, help="per training run; 0: none")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
     rows = [
@@ -105,9 +249,33 @@ def main() -> None:
             "",
             *lines,
             "",
-            machine(),
-            f"Command: `python benchmarks/dond.py --episodes {args.episodes}`.",
         ]
+    )
+    if args.frames:
+        runs = [train(m, seed, args.frames) for m in METHODS for seed in args.seeds]
+        base = statistics.fmean(r.curve[9] for r in runs if r.method == "baseline")
+        hinted = statistics.fmean(r.curve[9] for r in runs if r.method == "expert (structured)")
+        verdict = "met" if hinted > base else "NOT met"
+        body += "\n\n" + "\n".join(
+            [
+                "### MaskablePPO against the heuristic partner",
+                "",
+                f"Target: MaskablePPO with expert hints learns a higher return than the baseline "
+                f"— {verdict} ({hinted:.2f} against {base:.2f} after {args.frames:,} frames).",
+                "",
+                f"{args.frames:,} frames per run, seeds {', '.join(map(str, args.seeds))} "
+                "(mean ± sd over seeds); a hint at every step; the return is the 100-episode "
+                "rolling mean of the raw return (0–10) while training, the deal rate and the "
+                "normalised return over the last 100 episodes, and the share of an episode's "
+                "hinted steps that followed the hint.",
+                "",
+                *training_table(runs, args.frames),
+            ]
+        )
+    body += "\n\n" + machine() + "\n"
+    body += (
+        f"Command: `python benchmarks/dond.py --episodes {args.episodes} --frames {args.frames}"
+        f" --seeds {' '.join(map(str, args.seeds))}`."
     )
     print(body)
     if not args.no_write:
