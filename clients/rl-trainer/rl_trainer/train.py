@@ -27,6 +27,13 @@ from rl_trainer.hint_sources import (
 )
 from rl_trainer.local_server import local_hint_server, local_server_args
 from rl_trainer.runlog import EpisodeLog, summarize
+from rl_trainer.schedule import (
+    Cadence,
+    HintSchedule,
+    ScheduleConfig,
+    ScheduleKind,
+    sb3_policy_entropy,
+)
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +64,22 @@ class TrainArgs:
     random, noisy (the oracle, wrong with probability --noise) or llm (the hint server)."""
     hint_every: int = 1
     """k: a hint is asked for at every k-th step of an episode; neutral in between."""
+    schedule: ScheduleKind = "fixed"
+    """When hints are asked for (docs/scheduling.md): fixed (every --hint-every steps),
+    progress (the cadence lengthens from --hint-every to --hint-every-max as the rolling
+    success rate rises) or uncertainty (only where the policy's action entropy on the
+    neutral-hint observation is above --uncertainty-threshold; ppo and a2c)."""
+    cadence: Cadence = "episode"
+    """episode (the thesis's): every k-th step of each env's own episode; aligned: every
+    env at the same vector steps, so k=5 makes one call every 5 vector steps."""
+    hint_every_max: int = 20
+    """progress: the cadence at a rolling success rate of 1."""
+    success_window: int = 100
+    """progress: episodes in the rolling success rate."""
+    uncertainty_threshold: float = 0.5
+    """uncertainty: ask when the entropy is above this share of its largest, log |A|."""
+    hint_probability: float = 1.0
+    """A due hint is given only with this probability (the thesis: 0.5 for LLM runs)."""
     history: int = 4
     """p: the last p actions go into each hint request."""
     hint_encoding: Literal["onehot", "index"] = "onehot"
@@ -146,6 +169,10 @@ def method_label(args: TrainArgs) -> str:
     if args.name:
         return args.name
     label = "baseline" if args.hints == "none" else f"{args.hints} f={args.hint_every}"
+    if args.hints != "none":
+        label += "" if args.schedule == "fixed" else f" {args.schedule}"
+        label += " aligned" if args.cadence == "aligned" else ""
+        label += "" if args.hint_probability == 1 else f" p={args.hint_probability}"
     if args.hints == "noisy":
         label += f" q={args.noise}"
     if args.hints != "none" and args.hint_encoding != "onehot":
@@ -203,6 +230,19 @@ def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProv
         client_id=args.client_id,
     )
     return ServerHints(client, options=prompt_options(args), deadline_ms=args.deadline_ms)
+
+
+def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
+    config = ScheduleConfig(
+        kind=args.schedule,
+        cadence=args.cadence,
+        every=args.hint_every,
+        every_max=max(args.hint_every_max, args.hint_every),
+        window=args.success_window,
+        threshold=args.uncertainty_threshold,
+        probability=args.hint_probability,
+    )
+    return HintSchedule(config, len(domain_of(args).actions), seed)
 
 
 def prompt_options(args: TrainArgs) -> dict[str, str]:
@@ -348,6 +388,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
     venv = make_vec_env(args, seed, oracle=oracle)
     hinted: HintObservation | None = None
+    schedule = schedule_for(args, seed)
     if provider is not None:
         venv = hinted = HintObservation(
             venv,
@@ -357,11 +398,14 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
             encoding=args.hint_encoding,
             mode=args.hint_mode,
             domain=domain_of(args),
+            schedule=schedule,
         )
     venv = VecMonitor(venv)
     episodes = EpisodeLog(run_dir / "episodes.csv")
     try:
         model = build_model(args, venv, seed, run_dir / "tb")
+        if hinted is not None and schedule.needs_policy:
+            schedule.set_policy(sb3_policy_entropy(model))
         _learn(model, args, episodes, run_dir)
         from rl_trainer.masked_dqn import MaskedDQN
 
@@ -379,6 +423,7 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
     summary |= summarize(episodes.episodes)
     if hinted is not None:
         summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
+        summary["schedule"] = schedule.summary()
         if args.hint_quality:
             summary["hint_quality"] = hinted.quality.summary(domain_of(args).actions)
     if isinstance(provider, ServerHints):
