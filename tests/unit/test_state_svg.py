@@ -6,8 +6,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from hint_server.state_svg import SVG_RENDERERS, minigrid_svg, tictactoe_svg
+from hint_server.state_svg import SVG_RENDERERS, dond_svg, minigrid_svg, tictactoe_svg
 from hintrl_schemas import DOMAINS
+from hintrl_schemas.domains.dond import DondState
 from hintrl_schemas.domains.minigrid import MinigridState
 from hintrl_schemas.domains.tictactoe import TicTacToeState
 
@@ -41,7 +42,7 @@ def minigrid_state(**cells_at: list[int]) -> MinigridState:
 
 def test_every_registered_renderer_names_a_registered_domain() -> None:
     assert set(SVG_RENDERERS) <= set(DOMAINS)
-    assert "minigrid" in SVG_RENDERERS
+    assert {"minigrid", "tictactoe", "dond"} <= set(SVG_RENDERERS)
 
 
 @pytest.mark.parametrize("size", [3, 7, 9])
@@ -150,4 +151,43 @@ def test_tictactoe_marks_and_legal_moves_are_drawn_where_the_board_has_them() ->
     root = parse(tictactoe_svg(tictactoe("X........", "O")))
     assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
         "O to move · legal: 1, 2, 3, 4, 5, 6, 7, 8"
+    )
+
+
+def dond(**changes: object) -> DondState:
+    state = {
+        "counts": [1, 2, 3],
+        "my_values": [4, 0, 2],
+        "partner_last_act": "PROPOSE",
+        "partner_offer": [1, 1, 1],
+        "turns_remaining": 9,
+    }
+    return DondState.model_validate({**state, **changes})
+
+
+def test_dond_draws_one_row_per_item_with_its_count_value_and_offer() -> None:
+    root = parse(dond_svg(dond(my_last_offer=[1, 0, 3])))
+    rows = root.findall(".//svg:g[@class='cell']", NS)
+    assert [r.attrib["data-item"] for r in rows] == ["book", "hat", "ball"]
+    for row, count, value, offered, asked in zip(
+        rows, [1, 2, 3], [4, 0, 2], [1, 1, 1], [1, 0, 3], strict=True
+    ):
+        assert (row.attrib["data-count"], row.attrib["data-value"]) == (str(count), str(value))
+        assert row.attrib["data-asked"] == str(asked)
+        assert len(row.findall("svg:rect[@class='token']", NS)) == count - offered
+        assert len(row.findall("svg:rect[@class='token offered']", NS)) == offered
+    assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
+        "partner: PROPOSE · its offer is worth 6 of 10 to me · 9 turns left"
+    )
+
+
+def test_dond_before_any_offer_fills_no_token() -> None:
+    root = parse(dond_svg(dond(partner_last_act=None, partner_offer=None)))
+    rows = root.findall(".//svg:g[@class='cell']", NS)
+    assert len(rows) == 3
+    assert not root.findall(".//svg:rect[@class='token offered']", NS)
+    assert len(root.findall(".//svg:rect[@class='token']", NS)) == 1 + 2 + 3
+    assert all("data-offered" not in r.attrib for r in rows)
+    assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
+        "partner: not moved yet · 9 turns left"
     )
