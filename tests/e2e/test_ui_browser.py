@@ -31,6 +31,7 @@ from selenium.webdriver.support.ui import Select, WebDriverWait
 from hint_server.app import create_app
 from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
 from hint_server.domains import server_domain
+from hint_server.parsing import parse_answer
 from hint_server.settings import Settings
 from hintrl_schemas import DOMAINS, HintSource
 from tests.helpers import free_port
@@ -317,11 +318,14 @@ class ScoringBackend(MockBackend):
         for item in batch:
             domain = server_domain(item.domain.name)
             best = domain.mock_rule(item.request)
+            parsed = parse_answer(item.domain, item.request, BackendAnswer(best))
+            best_action = parsed.action_name if parsed is not None else None
             weights: dict[str, float] = {}
             for candidate in domain.candidates(item.request):
                 action = domain.to_action(item.request, candidate)
                 if action is not None:
-                    weights[action] = weights.get(action, 0.0) + (3.0 if candidate == best else 1)
+                    weight = 3.0 if action == best_action else 1.0
+                    weights[action] = weights.get(action, 0.0) + weight
             total = sum(weights.values())
             answers.append(BackendAnswer(best, {a: w / total for a, w in weights.items()}))
         return answers
@@ -376,6 +380,30 @@ def test_a_distribution_is_drawn_as_bars_over_the_allowed_answers(
     ).json()
     tokens = text_of(browser, "#prompt-meta dd[data-meta='tokens']")
     assert tokens == str(prompt["prompt_tokens"]) == str(len(prompt["prompt"].split()))
+
+
+def test_many_answers_show_the_largest_bars_and_the_rest_in_one_line(
+    scoring_server: str, browser: WebDriver
+) -> None:
+    open_lab(browser, scoring_server, key=None)
+    Select(browser.find_element(By.ID, "domain")).select_by_value("dond")
+    idle(browser)
+    ask(browser)
+    expected = httpx.post(
+        f"{scoring_server}/v1/hint", json=page_request(DOMAINS["dond"].example)
+    ).json()
+    distribution: dict[str, float] = expected["distribution"]
+    assert len(distribution) > 12  # the example's proposals within the counts, and the acts
+    labels = browser.find_elements(By.CSS_SELECTOR, "#answer .bars .label")
+    actions = DOMAINS["dond"].actions
+    # Ties in the domain's action order, as the page breaks them.
+    largest = sorted(distribution, key=lambda a: (-distribution[a], actions.index(a)))[:12]
+    assert [e.get_attribute("textContent") for e in labels] == largest
+    assert labels[0].get_attribute("textContent") == expected["action_name"]
+    rest = 1 - sum(distribution[a] for a in largest)
+    assert text_of(browser, "#answer .more-bars") == (
+        f"… and {len(distribution) - 12} more, {rest * 100:.1f}% in all"
+    )
 
 
 def save_docs_screenshot(url: str, out: Path, key: str | None = None) -> None:

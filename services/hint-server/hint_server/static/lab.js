@@ -6,6 +6,7 @@
 const $ = (id) => document.getElementById(id);
 const KEY_STORE = "hintrl-lab-key";
 const OPTION_CORE = ["encoding", "prompting", "abstraction"];
+const MAX_BARS = 12;
 let domains = new Map();
 
 class LabError extends Error {
@@ -201,7 +202,11 @@ function promptMeta(prompt) {
     ["model", prompt.model_id],
     ["allowed", prompt.allowed_answers.join(", ")],
   ];
-  return rows.flatMap(([name, value]) => [el("dt", {}, name), el("dd", { "data-meta": name }, value)]);
+  const counted = { allowed: `allowed (${prompt.allowed_answers.length})` };
+  return rows.flatMap(([name, value]) => [
+    el("dt", {}, counted[name] || name),
+    el("dd", { "data-meta": name }, value),
+  ]);
 }
 
 function promptText(prompt) {
@@ -214,8 +219,15 @@ function promptText(prompt) {
 function bars(hint, actions) {
   const chart = el("div", { class: "bars", role: "list" });
   const dist = hint.distribution;
-  // Ordered as the domain numbers its actions; a backend scores only the allowed ones.
-  const names = dist ? actions.filter((a) => a in dist) : [];
+  // Ordered as the domain numbers its actions; a backend scores only the allowed ones. With
+  // many (a negotiation's proposals), the largest only, largest first.
+  let names = dist ? actions.filter((a) => a in dist) : [];
+  let rest = [];
+  if (names.length > MAX_BARS) {
+    const ranked = [...names].sort((a, b) => dist[b] - dist[a]);
+    names = ranked.slice(0, MAX_BARS);
+    rest = ranked.slice(MAX_BARS);
+  }
   for (const name of names) {
     const p = dist[name];
     const chosen = name === hint.action_name ? " chosen" : "";
@@ -227,8 +239,14 @@ function bars(hint, actions) {
       el("span", { class: "value" }, `${(p * 100).toFixed(1)}%`),
     );
   }
-  return names.length ? chart : el("p", { class: "muted no-distribution" },
-    "No distribution: this backend answers with one action only.");
+  if (!names.length) {
+    return el("p", { class: "muted no-distribution" },
+      "No distribution: this backend answers with one action only.");
+  }
+  if (!rest.length) return chart;
+  const share = rest.reduce((total, name) => total + dist[name], 0);
+  return el("div", {}, chart, el("p", { class: "muted more-bars" },
+    `… and ${rest.length} more, ${(share * 100).toFixed(1)}% in all`));
 }
 
 function answerView(hint, actions, roundTripMs) {
