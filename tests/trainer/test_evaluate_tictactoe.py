@@ -29,7 +29,7 @@ from rl_trainer.evaluate_tictactoe import (
     summary,
     transform,
 )
-from rl_trainer.tictactoe_env import EMPTY, O, X, is_terminal, legal_moves, solve
+from rl_trainer.tictactoe_env import EMPTY, O, X, is_terminal, legal_moves, oracle_move, solve
 
 EMPTY_BOARD = (EMPTY,) * 9
 
@@ -64,7 +64,7 @@ def test_an_occupied_cell_is_invalid_and_matches_nothing() -> None:
     scores = Scores("v")
     score_hint(scores, position(board, 1), 0, [Minimax()])
     score_hint(scores, position(board, 2), None, [Minimax()])
-    score_hint(scores, position(board, 2), solve(board).moves[0], [Minimax()])
+    score_hint(scores, position(board, 2), oracle_move(board), [Minimax()])
     row = summary(scores, [Minimax()])
     assert row["invalid_moves_pct"] == pytest.approx(66.7)
     assert row["invalid_games_pct"] == 100.0
@@ -81,9 +81,9 @@ def test_uniform_baseline_is_the_exact_expectation() -> None:
     assert scores.hits["minimax_optimal"] == pytest.approx(1 / 5)
     empty = Scores("uniform")
     score_uniform(empty, position(EMPTY_BOARD), [Minimax()])
-    # Every first move draws; the oracle's corner 0 has 4 symmetric cells.
+    # Every first move draws; the oracle's centre (its tie-break) is its own only image.
     assert empty.hits["minimax_optimal"] == pytest.approx(1.0)
-    assert empty.hits["minimax_symmetric"] == pytest.approx(4 / 9)
+    assert empty.hits["minimax_symmetric"] == pytest.approx(1 / 9)
 
 
 def test_games_with_fixed_seeds_give_the_same_states_where_the_agent_moves() -> None:

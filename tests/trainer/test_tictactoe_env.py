@@ -89,7 +89,8 @@ def test_negamax_agrees_with_an_independent_minimax_on_every_position() -> None:
             if side * x_value[(*board[:k], to_move(board), *board[k + 1 :])] == solution.value
         }
         assert set(solution.moves) == optimal, board
-        assert oracle_move(board) == min(optimal)  # the fixed tie-break
+        preferred = [m for m in (4, 0, 2, 6, 8, 1, 3, 5, 7) if m in optimal]
+        assert oracle_move(board) == preferred[0]  # the fixed tie-break
 
 
 def test_perfect_play_draws_and_every_first_move_keeps_the_draw() -> None:
@@ -227,6 +228,7 @@ def test_workers_compute_the_oracle_and_take_pushed_policies() -> None:
     try:
         venv.env_method("set_opponent_policy", _first_free)
         venv.reset()
+        # The copy opened in cell 0; O's only moves that keep the draw are the centre's.
         assert [info["oracle_action"] for info in venv.reset_infos] == [4, 4]
         masks = np.stack(venv.env_method("action_masks"))
         assert masks[:, 0].tolist() == [False, False]  # the copy opened in cell 0

@@ -7,7 +7,7 @@ player, ``player_1``), 2 O. PettingZoo's own observation is ``squares.reshape(3,
 >>> env = TicTacToeEnv(opponent="heuristic", seat="first", oracle=True)
 >>> obs, info = env.reset(seed=0)
 >>> obs["board"].shape, info["oracle_action"], int(info["action_mask"].sum())
-((36,), 0, 9)
+((36,), 4, 9)
 >>> solve((1, 1, 0, 2, 2, 0, 0, 0, 0))  # X to move wins at once in cell 2
 Solution(value=1, moves=(2,))
 """
@@ -31,6 +31,8 @@ OBS_DIM = 4 * CELLS
 LINES = ((0, 1, 2), (3, 4, 5), (6, 7, 8), (0, 3, 6), (1, 4, 7), (2, 5, 8), (0, 4, 8), (2, 4, 6))
 CENTRE = 4
 CORNERS = (0, 2, 6, 8)
+TIE_BREAK = (CENTRE, *CORNERS, 1, 3, 5, 7)
+"""The oracle's order among equally good moves: the centre, the corners, the edges."""
 EMPTY_BOARD: Board = (EMPTY,) * CELLS
 
 OpponentName = Literal["random", "heuristic", "minimax", "self"]
@@ -129,11 +131,12 @@ def solve(board: Board) -> Solution:
 
 
 def oracle_move(board: Board) -> int:
-    """The oracle's hint: the first optimal move in action order (a fixed tie-break)."""
+    """The oracle's hint: the optimal move that comes first in ``TIE_BREAK``. (Lowest index
+    first would make cell 0 the hint wherever every move draws, the empty board included.)"""
     moves = solve(board).moves
     if not moves:
         raise IllegalMoveError(f"no move left on the final board {board}")
-    return moves[0]
+    return next(m for m in TIE_BREAK if m in moves)
 
 
 def heuristic_move(board: Board) -> int:
