@@ -158,7 +158,9 @@ def test_minigrid_example_is_drawn_prompted_and_answered(
     assert "API key" in error.text  # the key is needed for any data
     open_lab(browser, server.url)
     assert not browser.find_element(By.ID, "error").is_displayed()
-    Select(browser.find_element(By.ID, "domain")).select_by_value("minigrid")
+    # With the key, the first domain's example is asked at once.
+    assert Select(browser.find_element(By.ID, "domain")).first_selected_option.text == "minigrid"
+    assert text_of(browser, "#answer .action") == "forward"
     browser.find_element(By.ID, "load-example").click()
     ask(browser)
 

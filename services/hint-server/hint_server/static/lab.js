@@ -332,11 +332,18 @@ async function compare() {
   $("compare-results").hidden = false;
 }
 
+// The first domain's example, asked at once: opening the page shows a state drawn,
+// prompted and answered.
+async function loadAndAsk() {
+  await loadDomains();
+  await ask();
+}
+
 function start() {
   $("api-key").value = sessionStorage.getItem(KEY_STORE) || "";
   $("api-key").addEventListener("change", () => {
     sessionStorage.setItem(KEY_STORE, $("api-key").value.trim());
-    busy(loadDomains);
+    busy(loadAndAsk);
   });
   $("domain").addEventListener("change", selectDomain);
   $("load-example").addEventListener("click", loadExample);
@@ -345,7 +352,7 @@ function start() {
     busy(ask);
   });
   $("compare").addEventListener("click", () => busy(compare));
-  busy(loadDomains);
+  busy(loadAndAsk);
 }
 
 document.addEventListener("DOMContentLoaded", start);
