@@ -145,7 +145,13 @@ async def test_readiness_is_503_until_the_backend_has_loaded(make_client: Any) -
     assert_envelope(loading, 503, "not_ready")
     assert alive.status_code == 200
     assert ready.status_code == 200
-    assert ready.json() == {"status": "ready", "backend": "ready", "cache": "ok"}
+    body = ready.json()
+    assert {k: body[k] for k in ("status", "backend", "cache")} == {
+        "status": "ready",
+        "backend": "ready",
+        "cache": "ok",
+    }
+    assert body["key"]["model"] == backend.model_id  # the near cache's key parameters
 
 
 async def test_metrics_count_requests_hints_and_the_cache(make_client: Any) -> None:

@@ -114,6 +114,18 @@ class Metrics:
             ["client", "source"],
             registry=r,
         )
+        self.client_tokens = Counter(
+            "hintrl_client_tokens",
+            "Model tokens spent, by client and kind (prompt, completion).",
+            ["client", "kind"],
+            registry=r,
+        )
+        self.client_model_seconds = Counter(
+            "hintrl_client_model_seconds",
+            "Model time spent, by client (each prompt's share of its batch).",
+            ["client"],
+            registry=r,
+        )
         self.client_shed = Counter(
             "hintrl_client_shed_requests",
             "Requests refused with 503, by client: the queue or the client's share was full.",

@@ -34,6 +34,9 @@ from hintrl_schemas.domains import WireRequest
 from hintrl_schemas.protocol import WireBatchRequest, request_examples
 from hintrl_schemas.wire import WireRequestBase
 
+KEY_HEADER = "X-Hint-Key-Id"
+"""On every batch response: ``/readyz``'s ``key.id``, the cache key's parameters."""
+
 _batch_request = TypeAdapter(HintBatchRequest)
 _wire_batch = msgspec.json.Decoder(WireBatchRequest)
 _wire_single = msgspec.json.Decoder(WireRequest)
@@ -146,10 +149,14 @@ router = APIRouter()
 async def create_hints(request: Request, service: ServiceDep, client: ClientDep) -> Response:
     requests = decode_batch(await request.body())
     try:
-        hints = await service.hints(requests, client)
+        hints, usage = await service.hints_with_usage(requests, client)
     except InvalidRequest as exc:
         raise validation_error(exc.error.errors(), prefix=("requests", exc.index)) from None
-    return _json(_batch_response.dump_json(HintBatchResponse.model_construct(hints=hints)))
+    body = HintBatchResponse.model_construct(hints=hints, usage=usage)
+    response = _json(_batch_response.dump_json(body))
+    # Names the cache key's parameters, so a client's near cache sees a new model at once.
+    response.headers[KEY_HEADER] = service.key_params()["id"]
+    return response
 
 
 @router.post(
@@ -214,7 +221,14 @@ async def readyz(service: ServiceDep) -> Response:
         ).response()
     status = "ready" if readiness.cache == "ok" else "degraded"
     return _json(
-        orjson.dumps({"status": status, "backend": readiness.backend, "cache": readiness.cache})
+        orjson.dumps(
+            {
+                "status": status,
+                "backend": readiness.backend,
+                "cache": readiness.cache,
+                "key": service.key_params(),
+            }
+        )
     )
 
 

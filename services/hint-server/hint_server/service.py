@@ -10,12 +10,14 @@ Only valid proposals are cached; fallbacks and errors never are.
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import logging
 import random
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
 import msgspec
 import orjson
@@ -30,7 +32,8 @@ from hint_server.parsing import Proposal, parse_answer
 from hint_server.prompts import RenderedPrompt, render, template_version
 from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import HintRequestBase
-from hintrl_schemas.cache_key import to_wire
+from hintrl_schemas.cache_key import canonical_json, to_wire
+from hintrl_schemas.protocol import Usage
 from hintrl_schemas.wire import WireRequestBase
 
 log = logging.getLogger(__name__)
@@ -95,12 +98,23 @@ class _Lookup:
     deadline_ms: int
 
 
+@dataclass
+class _Cost:
+    """One computation's model work, filled when the backend has answered."""
+
+    done: bool = False
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    model_ms: float = 0.0
+
+
 @dataclass(frozen=True)
 class _Computation:
     key: str
     spec: DomainSpec
     model: HintRequestBase
     client: str
+    cost: _Cost = field(default_factory=_Cost, compare=False)
 
 
 def _encode(proposal: Proposal) -> bytes:
@@ -195,6 +209,17 @@ class HintService:
         cache = await self.cache.health()
         return Readiness(ready=backend == "ready", backend=backend, cache=cache)
 
+    def key_params(self) -> dict[str, Any]:
+        """What the cache key is made of besides the request, and its short ``id``: a client
+        keeping its own near cache keys it the same way and empties it when ``id`` changes."""
+        params: dict[str, Any] = {
+            "model": self.backend.model_id,
+            "decoding": dict(self.backend.decoding),
+            "templates": _TEMPLATE_VERSIONS,
+        }
+        params["id"] = hashlib.blake2b(canonical_json(params), digest_size=8).hexdigest()
+        return params
+
     # Requests ----------------------------------------------------------------------------
 
     def key_for(self, request: WireRequestBase | HintRequestBase) -> str:
@@ -232,6 +257,16 @@ class HintService:
         queue (or the client's share of it) cannot take the misses; neither leaves work
         behind.
         """
+        hints, _ = await self.hints_with_usage(requests, client)
+        return hints
+
+    async def hints_with_usage(
+        self,
+        requests: Sequence[WireRequestBase | HintRequestBase],
+        client: str = ANONYMOUS,
+    ) -> tuple[list[Hint], Usage | None]:
+        """``hints``, and the model work that this call started and saw finish in time
+        (None when it started none)."""
         started = time.perf_counter()
         lookups = [self._lookup(i, request) for i, request in enumerate(requests)]
         unique = list(dict.fromkeys(lookup.key for lookup in lookups))
@@ -258,7 +293,22 @@ class HintService:
             else:
                 hints.append(self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms))
         self._count(hints, client)
-        return hints
+        return hints, self._usage(new.values())
+
+    def _usage(self, computations: Iterable[_Computation]) -> Usage | None:
+        costs = [c.cost for c in computations if c.cost.done]
+        if not costs:
+            return None
+        prompt = sum(c.prompt_tokens for c in costs)
+        completion = sum(c.completion_tokens for c in costs)
+        return Usage(
+            model=self.backend.model_id,
+            prompts=len(costs),
+            prompt_tokens=prompt,
+            completion_tokens=completion,
+            total_tokens=prompt + completion,
+            model_ms=round(sum(c.model_ms for c in costs), 3),
+        )
 
     def _count(self, hints: list[Hint], client: str) -> None:
         # One increment per label, not per hint: labels() is the costly part.
@@ -413,6 +463,7 @@ class HintService:
             return [UnavailableReason.backend_error] * len(batch)
         finally:
             self.metrics.backend_latency.observe(time.perf_counter() - started)
+        self._cost(computations, batch, answers, time.perf_counter() - started)
 
         outcomes: list[Outcome] = []
         to_cache: dict[str, tuple[bytes, float]] = {}
@@ -461,6 +512,28 @@ class HintService:
         except OSError:
             # A full disk must not cost a hint: the log is a record, not the service.
             log.exception("hint log write failed", extra={"path": str(self.hint_log.path)})
+
+    def _cost(
+        self,
+        computations: list[_Computation],
+        batch: list[BackendRequest],
+        answers: Sequence[Any],
+        seconds: float,
+    ) -> None:
+        """Each computation's share of the batch's model time and its tokens, counted per
+        client."""
+        share_ms = seconds * 1000 / len(batch)
+        count = self.backend.count_tokens
+        for computation, item, answer in zip(computations, batch, answers, strict=True):
+            cost = computation.cost
+            cost.prompt_tokens = (count(item.prompt.text) or 0) if item.prompt else 0
+            cost.completion_tokens = (count(answer.text) or 0) if answer.text else 0
+            cost.model_ms = share_ms
+            cost.done = True
+            label = self.metrics.client_label(computation.client)
+            self.metrics.client_tokens.labels(label, "prompt").inc(cost.prompt_tokens)
+            self.metrics.client_tokens.labels(label, "completion").inc(cost.completion_tokens)
+            self.metrics.client_model_seconds.labels(label).inc(share_ms / 1000)
 
     def _ttl(self) -> float:
         # Jitter spreads the expiry of entries written together (no thundering herd).

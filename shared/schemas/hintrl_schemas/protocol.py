@@ -35,8 +35,24 @@ class WireBatchRequest(Struct, frozen=True, forbid_unknown_fields=True):
     requests: Annotated[list[WireRequest], Meta(min_length=1, max_length=MAX_BATCH)]
 
 
+class Usage(BaseModel):
+    """The model work a batch caused, like OpenAI's ``usage``: the prompts this call sent to
+    the model and answered in time (cache hits and prompts already in flight cost nothing).
+    Tokens are 0 where the backend has no tokenizer (the mock)."""
+
+    model: str = Field(description="The model that computed them.")
+    prompts: int = 0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    total_tokens: int = 0
+    model_ms: float = Field(0.0, description="Their share of the model's batch time.")
+
+
 class HintBatchResponse(BaseModel):
     hints: list[Hint]
+    usage: Usage | None = Field(
+        default=None, description="What the call cost in model work; optional (additive)."
+    )
 
 
 class PromptResponse(BaseModel):
