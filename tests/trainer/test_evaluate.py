@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import json
+from collections import Counter
 from pathlib import Path
 from typing import Any, cast
 
@@ -18,6 +20,7 @@ from rl_trainer.evaluate import (
     EvalArgs,
     VariantResult,
     Visit,
+    ask,
     baselines,
     bootstrap_interval,
     bot_visits,
@@ -144,3 +147,25 @@ def test_variants_are_checked_against_what_the_domain_supports() -> None:
     assert len(args.variants("minigrid")) == 4
     with pytest.raises(SystemExit, match="no encoding"):
         tyro.cli(EvalArgs, args=["--encodings", "asci"]).variants("minigrid")
+
+
+def test_hints_that_timed_out_are_asked_for_again() -> None:
+    # The server answers the first ask of each state late, the next one with the model's hint.
+    asked: Counter[str] = Counter()
+
+    def server(request: httpx.Request) -> httpx.Response:
+        hints = []
+        for r in json.loads(request.content)["requests"]:
+            asked[r["goal"]] += 1
+            if asked[r["goal"]] == 1:
+                hints.append({"available": False, "reason": "timeout", "latency_ms": 100.0})
+            else:
+                hints.append({"available": True, "action_name": "left", "latency_ms": 5.0})
+        return httpx.Response(200, json={"hints": hints})
+
+    with httpx.Client(transport=httpx.MockTransport(server), base_url="http://x") as client:
+        hints = ask(client, [{"goal": "a"}, {"goal": "b"}], retries=2)
+        assert [h["available"] for h in hints] == [True, True]
+        assert [h["latency_ms"] for h in hints] == [105.0, 105.0]
+        assert ask(client, [{"goal": "c"}], retries=0)[0]["reason"] == "timeout"
+    assert asked == {"a": 2, "b": 2, "c": 1}

@@ -62,6 +62,8 @@ class EvalArgs:
     """Requests per POST /v1/hints."""
     deadline_ms: int = 60_000
     """Per hint; generous, since quality is measured here, not speed."""
+    timeout_retries: int = 5
+    """Times a hint that timed out is asked for again (its computation fills the cache)."""
     server: str | None = None
     """Base URL of a hint server; unset starts a local one."""
     backend: str | None = None
@@ -258,6 +260,26 @@ def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Vis
     return out
 
 
+def ask(
+    client: httpx.Client, requests: Sequence[dict[str, Any]], *, retries: int
+) -> list[dict[str, Any]]:
+    """The hints for ``requests`` (``POST /v1/hints``), asking again for those that timed out.
+
+    A timed-out computation still finishes and fills the server's cache, so asking again
+    gets the model's own answer: a slow machine must not count as a wrong hint. A hint's
+    ``latency_ms`` is then the sum over its attempts.
+    """
+    response = client.post("/v1/hints", json={"requests": list(requests)})
+    response.raise_for_status()
+    hints: list[dict[str, Any]] = response.json()["hints"]
+    late = [i for i, h in enumerate(hints) if h.get("reason") == "timeout"]
+    if late and retries > 0:
+        again = ask(client, [requests[i] for i in late], retries=retries - 1)
+        for i, hint in zip(late, again, strict=True):
+            hints[i] = {**hint, "latency_ms": hints[i]["latency_ms"] + hint["latency_ms"]}
+    return hints
+
+
 def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> list[VariantResult]:
     results = []
     domain = visits[0].request["domain"]
@@ -270,9 +292,8 @@ def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> l
             requests = [
                 {**v.request, "options": options, "deadline_ms": args.deadline_ms} for v in chunk
             ]
-            response = client.post("/v1/hints", json={"requests": requests})
-            response.raise_for_status()
-            for visit, request, hint in zip(chunk, requests, response.json()["hints"], strict=True):
+            hints = ask(client, requests, retries=args.timeout_retries)
+            for visit, request, hint in zip(chunk, requests, hints, strict=True):
                 prompt = client.post("/v1/prompt", json=request).json()
                 result.answers.append(
                     Answer(

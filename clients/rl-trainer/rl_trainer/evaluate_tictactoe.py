@@ -30,7 +30,7 @@ from typing import Any, Protocol
 import httpx
 import numpy as np
 
-from rl_trainer.evaluate import wilson_interval, write_csv
+from rl_trainer.evaluate import ask, wilson_interval, write_csv
 from rl_trainer.tictactoe_env import (
     CELLS,
     Board,
@@ -312,6 +312,7 @@ def evaluate_tictactoe(
     request_of: RequestOf,
     *,
     batch_size: int,
+    retries: int,
     out: Path,
 ) -> str:
     """Every variant (a dict of options) on ``positions``, beside the trivial hints."""
@@ -328,9 +329,8 @@ def evaluate_tictactoe(
         for start in range(0, len(positions), batch_size):
             chunk = positions[start : start + batch_size]
             requests = [request_of(p, options) for p in chunk]
-            response = client.post("/v1/hints", json={"requests": requests})
-            response.raise_for_status()
-            for p, hint in zip(chunk, response.json()["hints"], strict=True):
+            hints = ask(client, requests, retries=retries)
+            for p, hint in zip(chunk, hints, strict=True):
                 scores.latency_ms.append(hint["latency_ms"])
                 action = hint["action"] if hint["available"] else None
                 row = score_hint(scores, p, action, references)
@@ -384,6 +384,7 @@ def run_tictactoe(client: httpx.Client, args: Any) -> str:
         references,
         lambda p, options: tictactoe_request(p, options, args.deadline_ms),
         batch_size=args.batch_size,
+        retries=args.timeout_retries,
         out=args.out,
     )
     model_id = client.post("/v1/prompt", json=tictactoe_request(positions[0], {}, 1000)).json()
