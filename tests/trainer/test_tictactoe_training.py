@@ -60,6 +60,7 @@ def test_the_masked_dqn_trains_with_oracle_hints_and_saves_its_policy(tmp_path: 
         ("dqn", "noisy", "self", "index"),
         ("ppo", "none", "heuristic", "onehot"),
         ("dqn", "none", "minimax", "onehot"),
+        ("reinforce", "oracle", "self", "onehot"),
     ],
 )
 def test_each_masked_algorithm_plays_each_opponent(

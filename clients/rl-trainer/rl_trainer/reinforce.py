@@ -37,6 +37,9 @@ class ReinforceConfig:
     max_grad_norm: float = 0.5
 
 
+MASKED_LOGIT = -1e8
+
+
 class PolicyWithBaseline(nn.Module):
     def __init__(
         self,
@@ -51,10 +54,14 @@ class PolicyWithBaseline(nn.Module):
         self.baseline = nn.Sequential(nn.Linear(dim, 64), nn.Tanh(), nn.Linear(64, 1))
 
     def forward(
-        self, obs: dict[str, torch.Tensor]
+        self, obs: dict[str, torch.Tensor], masks: torch.Tensor | None = None
     ) -> tuple[torch.distributions.Categorical, torch.Tensor]:
+        """``masks``: the legal actions; an illegal one gets no probability at all."""
         features = self.features(obs)
         logits = self.policy(features)
+        if masks is not None:
+            # Finite, unlike -inf, so that the entropy stays a number (0·logit = 0).
+            logits = logits.masked_fill(~masks, MASKED_LOGIT)
         return torch.distributions.Categorical(logits=logits), self.baseline(features).squeeze(-1)
 
 
@@ -66,8 +73,10 @@ class Reinforce:
         seed: int,
         features_extractor: type[BaseFeaturesExtractor],
         config: ReinforceConfig = ReinforceConfig(),
+        masked: bool = False,
     ) -> None:
-        """``features_extractor``: the domain's (``TrainerDomain.features_extractor()``)."""
+        """``features_extractor``: the domain's (``TrainerDomain.features_extractor()``);
+        ``masked``: sample only legal actions, from the envs' ``action_masks()``."""
         set_random_seed(seed)
         assert isinstance(env.observation_space, spaces.Dict)
         assert isinstance(env.action_space, spaces.Discrete)
@@ -80,6 +89,12 @@ class Reinforce:
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate)
         self.num_timesteps = 0
         self.updates = 0
+        self.masked = masked
+
+    def _masks(self) -> torch.Tensor | None:
+        if not self.masked:
+            return None
+        return torch.as_tensor(np.stack(self.env.env_method("action_masks")).astype(bool))
 
     def _tensor(self, obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
         as_tensors = {k: torch.as_tensor(v) for k, v in obs.items()}
@@ -107,7 +122,7 @@ class Reinforce:
         while self.num_timesteps < total_timesteps:
             log_probs, values, entropies, rewards, dones = [], [], [], [], []
             for _ in range(cfg.n_steps):
-                dist, value = self.model(self._tensor(obs))
+                dist, value = self.model(self._tensor(obs), self._masks())
                 action = dist.sample()
                 next_obs, reward, done, infos = self.env.step(action.numpy())
                 assert isinstance(next_obs, dict)

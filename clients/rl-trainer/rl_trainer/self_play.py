@@ -53,12 +53,37 @@ class FrozenSB3Policy:
         return int(np.asarray(action).reshape(-1)[0])
 
 
+class FrozenReinforce:
+    """A copy of our REINFORCE policy playing its most probable legal action."""
+
+    def __init__(self, model: Any) -> None:
+        self.net = copy.deepcopy(model.model).eval()
+        self.space = model.observation_space
+        self.neutral = neutral_observation(model.observation_space)
+
+    def __call__(self, obs: Mapping[str, np.ndarray], mask: np.ndarray) -> int:
+        import torch
+        from stable_baselines3.common.preprocessing import preprocess_obs
+
+        batch = {
+            k: torch.as_tensor(np.asarray(v)[None]) for k, v in (self.neutral | dict(obs)).items()
+        }
+        with torch.no_grad():
+            tensors = preprocess_obs(batch, self.space, normalize_images=False)
+            dist, _ = self.net(tensors, torch.as_tensor(np.asarray(mask, dtype=bool)[None]))
+        return int(dist.probs.argmax(-1).item())
+
+
 def frozen_copy(model: Any) -> FrozenPolicy:
-    """The agent's frozen copy: our masked DQN's greedy policy, or an SB3 model's."""
+    """The agent's frozen copy: our masked DQN's greedy policy, our REINFORCE policy, or an
+    SB3 model's."""
     from rl_trainer.masked_dqn import MaskedDQN
+    from rl_trainer.reinforce import Reinforce
 
     if isinstance(model, MaskedDQN):
         return model.frozen_policy().act
+    if isinstance(model, Reinforce):
+        return FrozenReinforce(model)
     return FrozenSB3Policy(model)
 
 

@@ -57,8 +57,8 @@ class TrainArgs:
     algo: Algo = "ppo"
     """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline).
     For a domain with action masks (tictactoe), dqn is our masked DQN
-    (rl_trainer.masked_dqn) and ppo is sb3-contrib's MaskablePPO; a2c and reinforce do
-    not mask, so they are refused there."""
+    (rl_trainer.masked_dqn), ppo is sb3-contrib's MaskablePPO and reinforce samples legal
+    actions only; a2c does not mask, so it is refused there."""
     hints: Hints = "none"
     """none (the baseline), oracle (the domain's expert: the BabyAI bot for minigrid),
     random, noisy (the oracle, wrong with probability --noise) or llm (the hint server)."""
@@ -308,7 +308,7 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
 def build_masked_model(
     args: TrainArgs, venv: Any, seed: int, tb_dir: Path, features: type[Any]
 ) -> Any:
-    """The algorithms that never choose a masked action: our DQN and MaskablePPO."""
+    """The algorithms that never choose a masked action: our DQN, MaskablePPO, REINFORCE."""
     if args.algo == "dqn":
         from rl_trainer.masked_dqn import DQNConfig, MaskedDQN
 
@@ -335,8 +335,13 @@ def build_masked_model(
             tensorboard_log=str(tb_dir),
             device="cpu",
         )
+    if args.algo == "reinforce":
+        from rl_trainer.reinforce import Reinforce
+
+        return Reinforce(venv, seed=seed, features_extractor=features, masked=True)
     raise ValueError(
-        f"--algo {args.algo} does not mask actions; domain {args.domain} needs dqn or ppo"
+        f"--algo {args.algo} does not mask actions; domain {args.domain} needs dqn, ppo "
+        "or reinforce"
     )
 
 
