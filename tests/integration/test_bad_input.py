@@ -8,13 +8,19 @@ from typing import Any
 import pytest
 
 from hint_server.settings import Settings
+from hintrl_schemas import DOMAINS
 from tests.helpers import distinct_requests, minigrid_request
 
 GOOD = minigrid_request()
+TTT = json.loads(json.dumps(DOMAINS["tictactoe"].example))
 
 
 def body(**changes: Any) -> bytes:
     return json.dumps({"requests": [{**GOOD, **changes}]}).encode()
+
+
+def ttt(**changes: Any) -> bytes:
+    return json.dumps({"requests": [{**TTT, **changes}]}).encode()
 
 
 NESTED = b'{"requests": [' + b"[" * 5000 + b"]" * 5000 + b"]}"
@@ -52,6 +58,44 @@ CASES: dict[str, tuple[bytes, int, str | None]] = {
     "goal not a string": (body(goal={"$gt": ""}), 422, "requests[0].goal"),
     "unknown option": (body(options={"encoding": "svg"}), 422, "requests[0].options.encoding"),
     "too many requests": (json.dumps({"requests": [GOOD] * 1_025}).encode(), 422, "requests"),
+    "tictactoe: board of numbers": (
+        ttt(state={**TTT["state"], "board": [0] * 9}),
+        422,
+        "requests[0].state.board[0]",
+    ),
+    "tictactoe: ten cells": (
+        ttt(state={**TTT["state"], "board": [*TTT["state"]["board"], ""]}),
+        422,
+        "requests[0].state.board",
+    ),
+    "tictactoe: a finished game": (
+        ttt(
+            state={
+                "board": ["X", "X", "X", "O", "O", "", "", "", ""],
+                "to_move": "O",
+                "legal": [5, 6, 7, 8],
+            }
+        ),
+        422,
+        "requests[0].state.board",
+    ),
+    "tictactoe: the wrong player": (
+        ttt(state={**TTT["state"], "to_move": "O"}),
+        422,
+        "requests[0].state.to_move",
+    ),
+    "tictactoe: an occupied cell listed legal": (
+        ttt(state={**TTT["state"], "legal": [0, 2, 3, 6, 7, 8]}),
+        422,
+        "requests[0].state.legal",
+    ),
+    "tictactoe: Minigrid's encoding": (
+        ttt(options={"encoding": "ascii"}),
+        422,
+        "requests[0].options.encoding",
+    ),
+    "tictactoe: Minigrid's state": (ttt(state=GOOD["state"]), 422, None),
+    "tictactoe: a cell past 8 in history": (ttt(history=["9"]), 422, "requests[0].history[0]"),
 }
 
 

@@ -106,10 +106,19 @@ json_values = st.recursive(
     ),
     max_leaves=20,
 )
+marks = st.sampled_from(["", "X", "O", "x", " ", 0])
+# TicTacToe states near a valid one: boards of every count, players and legal lists.
+near_tictactoe_states = st.fixed_dictionaries(
+    {
+        "board": st.lists(marks, min_size=8, max_size=10),
+        "to_move": st.sampled_from(["X", "O", "", 1]),
+        "legal": st.lists(st.integers(-1, 9), max_size=9),
+    }
+)
 near_requests = st.fixed_dictionaries(
-    {"domain": st.just("minigrid")},
+    {"domain": st.sampled_from(sorted(DOMAINS))},
     optional={
-        "state": json_values,
+        "state": json_values | near_tictactoe_states,
         "goal": json_values,
         "history": json_values,
         "options": json_values,

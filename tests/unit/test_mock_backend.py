@@ -35,13 +35,13 @@ def test_acts_on_the_target_right_ahead(goal: str, cell: list[int], answer: str)
 def test_turns_towards_a_target_beside_and_walks_to_one_ahead() -> None:
     assert mock_rule(with_cell(5, 6, [5, 2, 0], "go to the blue key")) == "right"
     assert mock_rule(with_cell(0, 6, [5, 2, 0], "go to the blue key")) == "left"
-    assert mock_rule(single.validate_python(minigrid_request())) == "forward"
+    assert mock_rule(MinigridHintRequest.model_validate(minigrid_request())) == "forward"
 
 
 def test_explores_when_the_target_is_not_in_view() -> None:
-    assert mock_rule(single.validate_python(minigrid_request(goal="go to the green box"))) == (
-        "forward"
-    )
+    assert mock_rule(
+        MinigridHintRequest.model_validate(minigrid_request(goal="go to the green box"))
+    ) == ("forward")
     blocked = with_cell(3, 5, [2, 5, 0], "go to the green box")
     assert mock_rule(blocked) == "right"
 
@@ -54,7 +54,7 @@ def test_following_its_hints_solves_go_to_obj() -> None:
     for seed in range(20):
         obs, _ = env.reset(seed=seed)
         for _ in range(64):
-            request = single.validate_python(
+            request = MinigridHintRequest.model_validate(
                 {
                     "domain": "minigrid",
                     "goal": obs["mission"],
@@ -84,7 +84,7 @@ def test_put_next_to_starts_by_picking_the_object_up() -> None:
     goal = "put the red ball next to the blue key"
     assert mock_rule(with_cell(3, 5, [6, 0, 0], goal)) == "pickup"
     far = minigrid_request(goal=goal)  # the red ball two ahead, one to the left
-    assert mock_rule(single.validate_python(far)) == "forward"
+    assert mock_rule(MinigridHintRequest.model_validate(far)) == "forward"
     subgoal = with_cell(3, 5, [6, 0, 0], goal).model_copy(
         update={"options": MinigridOptions(abstraction="subgoal")}
     )
@@ -98,7 +98,7 @@ def test_put_next_to_then_carries_it_beside_the_other_object() -> None:
     image[3][6] = [6, 0, 0]  # the agent's own cell shows what it carries
     image[3][4] = [5, 2, 0]  # the blue key two ahead, a free cell between
     carrying["state"] = {"image": image, "direction": 0}
-    assert mock_rule(single.validate_python(carrying)) == "drop"
+    assert mock_rule(MinigridHintRequest.model_validate(carrying)) == "drop"
     image[3][4] = [1, 0, 0]
     image[5][2] = [5, 2, 0]  # the key farther off, to the right
-    assert mock_rule(single.validate_python(carrying)) == "forward"
+    assert mock_rule(MinigridHintRequest.model_validate(carrying)) == "forward"

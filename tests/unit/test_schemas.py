@@ -39,6 +39,7 @@ def test_an_image_is_taken_exactly_as_minigrid_gives_it() -> None:
             "goal": obs["mission"],
         }
     )
+    assert isinstance(request, minigrid.MinigridHintRequest)
     assert [list(map(list, column)) for column in request.state.image] == obs["image"].tolist()
 
 

@@ -12,6 +12,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from hintrl_schemas import HintRequest, cache_key
 from hintrl_schemas.domains import WireRequest
+from hintrl_schemas.domains.tictactoe import winner
 from hintrl_schemas.wire import canonical_raw
 
 single = TypeAdapter(HintRequest)
@@ -41,15 +42,67 @@ requests = st.fixed_dictionaries(
         "extra": values,
     },
 )
+boards = st.lists(st.sampled_from(["", "X", "O", "x"]), min_size=8, max_size=10)
+
+
+def _played(order: list[int], n: int) -> dict[str, Any]:
+    """The position after the first moves of ``order`` (stopping before a game ends)."""
+    board = [""] * 9
+    for i, cell in enumerate(order[:n]):
+        board[cell] = "XO"[i % 2]
+        if winner(board) or "" not in board:
+            board[cell] = ""
+            break
+    x, o = board.count("X"), board.count("O")
+    legal = [k for k in range(9) if not board[k]]
+    return {"board": board, "to_move": "X" if x == o else "O", "legal": legal}
+
+
+games = st.builds(_played, st.permutations(list(range(9))), st.integers(0, 8))
+tictactoe_requests = st.fixed_dictionaries(
+    {
+        "domain": st.sampled_from(["tictactoe", "tictactoe", "minigrid"]),
+        "state": games
+        | st.fixed_dictionaries(
+            {
+                "board": boards,
+                "to_move": st.sampled_from(["X", "O", "-"]),
+                "legal": st.lists(st.integers(-1, 9), max_size=9, unique=True).map(sorted),
+            }
+        ),
+    },
+    optional={
+        "history": st.lists(st.sampled_from(["0", "4", "8", "9", "left"]), max_size=4),
+        "options": st.fixed_dictionaries(
+            {},
+            optional={
+                "encoding": st.sampled_from(["matrix_numeric", "vector_symbolic", "ascii"]),
+                "available_actions": st.sampled_from([True, False, "no"]),
+                "task_description": st.booleans(),
+            },
+        ),
+        "deadline_ms": values,
+    },
+)
 layouts = st.sampled_from([{}, {"indent": 2}, {"separators": (",", ":")}, {"indent": "\t"}])
 
+# What the wire structs leave to full validation: Minigrid's raw image, TicTacToe's
+# consistency of board, player and legal moves.
+_DEEP_CHECKS = {("minigrid", "state", "image"): None, ("tictactoe", "state"): "value_error"}
 
-def _image_error(error: ValidationError) -> bool:
-    return all(e["loc"][:3] == ("minigrid", "state", "image") for e in error.errors())
+
+def _deep_error(error: ValidationError) -> bool:
+    def deep(e: Any) -> bool:
+        return any(
+            tuple(e["loc"][: len(loc)]) == loc and kind in (None, e["type"])
+            for loc, kind in _DEEP_CHECKS.items()
+        )
+
+    return all(deep(e) for e in error.errors())
 
 
-@settings(max_examples=400, deadline=None)
-@given(requests, layouts)
+@settings(max_examples=600, deadline=None)
+@given(requests | tictactoe_requests, layouts)
 def test_the_wire_accepts_a_subset_and_keys_agree(request: dict[str, Any], layout: Any) -> None:
     text = json.dumps(request, **layout)
     try:
@@ -67,8 +120,8 @@ def test_the_wire_accepts_a_subset_and_keys_agree(request: dict[str, Any], layou
         assert wire is not None, "the fast path refused a valid request"
         assert cache_key(wire, **CONTEXT) == cache_key(model, **CONTEXT)
     elif wire is not None:
-        # Only the raw image may be wrong in what the wire accepted; full validation catches it.
-        assert _image_error(model_error)
+        # Only what the wire leaves to full validation may be wrong in what it accepted.
+        assert _deep_error(model_error), model_error
 
 
 json_values = st.recursive(

@@ -79,12 +79,15 @@ class TicTacToeOptions(OptionsBase):
     encoding: TicTacToeEncoding = TicTacToeEncoding(DEFAULT_OPTIONS["encoding"])
     prompting: Prompting = Prompting(DEFAULT_OPTIONS["prompting"])
     abstraction: TicTacToeAbstraction = TicTacToeAbstraction(DEFAULT_OPTIONS["abstraction"])
+    # strict: pydantic would read "no" as false; a typo is a 422, as on the wire.
     task_description: bool = Field(
         default=bool(DEFAULT_OPTIONS["task_description"]),
+        strict=True,
         description="Open the prompt with the game's rules and the agent's role.",
     )
     available_actions: bool = Field(
         default=bool(DEFAULT_OPTIONS["available_actions"]),
+        strict=True,
         description=(
             "List the legal moves as the allowed answers. Without them every cell is an "
             "allowed answer, and an occupied one is an invalid move (thesis Table 5.8)."
