@@ -9,10 +9,14 @@ import pytest
 
 import hint_server.backends.openai
 import hint_server.domains.minigrid
+import hint_server.domains.tictactoe
 import hintrl_schemas.domains.minigrid
+import hintrl_schemas.domains.tictactoe
 import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
+import rl_trainer.domains.tictactoe
 import rl_trainer.hint_quality
+import rl_trainer.tictactoe_env
 
 
 @pytest.mark.parametrize(
@@ -20,10 +24,14 @@ import rl_trainer.hint_quality
     [
         hintrl_schemas.domains.minigrid,
         hint_server.domains.minigrid,
+        hint_server.domains.tictactoe,
+        hintrl_schemas.domains.tictactoe,
         hint_server.backends.openai,
         rl_trainer.domains.base,
         rl_trainer.domains.minigrid,
+        rl_trainer.domains.tictactoe,
         rl_trainer.hint_quality,
+        rl_trainer.tictactoe_env,
     ],
     ids=lambda m: m.__name__,
 )
