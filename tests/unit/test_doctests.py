@@ -14,7 +14,9 @@ import hintrl_schemas.domains.minigrid
 import hintrl_schemas.domains.tictactoe
 import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
+import rl_trainer.domains.tictactoe
 import rl_trainer.hint_quality
+import rl_trainer.tictactoe_env
 
 
 @pytest.mark.parametrize(
@@ -27,7 +29,9 @@ import rl_trainer.hint_quality
         hint_server.backends.openai,
         rl_trainer.domains.base,
         rl_trainer.domains.minigrid,
+        rl_trainer.domains.tictactoe,
         rl_trainer.hint_quality,
+        rl_trainer.tictactoe_env,
     ],
     ids=lambda m: m.__name__,
 )
