@@ -10,11 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from rl_trainer.local_server import local_hint_server
 from rl_trainer.masked_dqn import GreedyPolicy
 from rl_trainer.report import report
 from rl_trainer.sweep import load_runs
 from rl_trainer.tictactoe_env import TicTacToeEnv
-from rl_trainer.train import POLICY_FILE, TrainArgs, train
+from rl_trainer.train import POLICY_FILE, TrainArgs, run_one, train
 
 CONFIG = Path(__file__).parents[2] / "configs" / "tictactoe.yaml"
 
@@ -80,6 +81,17 @@ def test_each_masked_algorithm_plays_each_opponent(
     assert f"vs-{opponent}" in str(result.run_dir)
     if opponent == "minimax":
         assert max(returns(result.run_dir)) <= 0  # nobody beats perfect play
+
+
+@pytest.mark.slow  # a local hint server starts
+def test_llm_hints_come_from_the_servers_tictactoe_domain(tmp_path: Path) -> None:
+    with local_hint_server(["--backend", "mock"]) as url:
+        result = run_one(short(tmp_path, algo="dqn", hints="llm", hint_every=2), 0, url)
+    client = result.summary["client"]
+    assert client["hints"] > 0
+    assert client["fallbacks"] == {}
+    assert set(client["sources"]) <= {"mock", "cache"}
+    assert result.summary["hint_unavailable"] == {}
 
 
 def test_algorithms_that_do_not_mask_are_refused(tmp_path: Path) -> None:
