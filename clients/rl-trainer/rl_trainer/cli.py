@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
@@ -25,6 +26,9 @@ class SweepArgs:
     """Where the runs go; overrides the config's ``out`` (one per trainer replica)."""
     client_id: str | None = None
     """Sent as X-Client-Id by every run; overrides the config's ``client_id``."""
+    ray: str | None = None
+    """Run each run as a Ray task: ``--ray`` alone starts a local Ray, ``--ray ADDRESS``
+    joins a cluster (``auto``, ``ray://host:10001``). Unset: the local process pool."""
 
     def overrides(self) -> dict[str, object]:
         given = {"server": self.server, "out": self.out, "client_id": self.client_id}
@@ -38,12 +42,26 @@ class ReportArgs:
     runs_dir: tyro.conf.Positional[Path]
 
 
+LOCAL_RAY = "local"
+
+
+def _bare_ray_flag(argv: list[str]) -> list[str]:
+    """``--ray`` without an address means a local Ray (tyro wants a value after it)."""
+    out = list(argv)
+    for i, arg in enumerate(out):
+        if arg == "--ray" and (i + 1 == len(out) or out[i + 1].startswith("-")):
+            out.insert(i + 1, LOCAL_RAY)
+            break
+    return out
+
+
 def main() -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     command = tyro.cli(
         Annotated[TrainArgs, tyro.conf.subcommand("train")]
         | Annotated[SweepArgs, tyro.conf.subcommand("sweep")]
-        | Annotated[ReportArgs, tyro.conf.subcommand("report")]
+        | Annotated[ReportArgs, tyro.conf.subcommand("report")],
+        args=_bare_ray_flag(sys.argv[1:]),
     )
     if isinstance(command, TrainArgs):
         for result in train(command):
@@ -58,7 +76,13 @@ def main() -> None:
         from rl_trainer.report import report
         from rl_trainer.sweep import sweep
 
-        runs = sweep(command.config, **command.overrides())
+        address = None if command.ray in (None, LOCAL_RAY) else command.ray
+        runs = sweep(
+            command.config,
+            ray=command.ray is not None,
+            ray_address=address,
+            **command.overrides(),
+        )
         print(report(runs[0].parents[2]) if runs else "no runs")
     else:
         from rl_trainer.report import report

@@ -1,16 +1,20 @@
 """``rl-trainer sweep CONFIG.yaml``: a grid of env × method × seed, resumable and parallel.
 
 The config names the shared settings (any ``TrainArgs`` field), the envs, the seeds and the
-methods (each a label and the ``TrainArgs`` fields it changes). A run whose ``summary.json``
-exists is skipped, so a stopped sweep goes on where it stopped. Runs go to several processes
-at once; the LLM runs share one hint server (the config's ``server``, or a local one started
-for the sweep).
+methods (each a label and the ``TrainArgs`` fields it changes; a method may name its own
+``envs``, a subset of the grid's, where it belongs to some envs only). A run whose
+``summary.json`` exists is skipped, so a stopped sweep goes on where it stopped. Runs go to
+several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.ray_sweep``); the
+LLM runs share one hint server (the config's ``server``, or a local one started for the
+sweep). A run that fails is reported and does not stop the others: the sweep raises
+``SweepFailed`` once the rest are done, and a rerun retries only what is missing.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import traceback
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
@@ -28,19 +32,32 @@ from rl_trainer.train import (
 
 _FIELDS = {f.name for f in fields(TrainArgs)}
 _SWEEP_KEYS = {"envs", "seeds", "methods", "processes"}
+_METHOD_KEYS = frozenset({"envs"})
+"""Keys a method may have beyond ``TrainArgs`` fields."""
+
+Run = tuple[TrainArgs, int]
 
 
 class SweepConfigError(ValueError):
     pass
 
 
-def _check(keys: set[str], where: str) -> None:
-    unknown = keys - _FIELDS
+class SweepFailed(RuntimeError):
+    """Some runs raised; the others finished and were kept."""
+
+    def __init__(self, failures: dict[Path, str]) -> None:
+        self.failures = failures
+        lines = "\n".join(f"{run}: {error}" for run, error in failures.items())
+        super().__init__(f"{len(failures)} run(s) failed:\n{lines}")
+
+
+def _check(keys: set[str], where: str, extra: frozenset[str] = frozenset()) -> None:
+    unknown = keys - _FIELDS - extra
     if unknown:
         raise SweepConfigError(f"{where}: unknown settings {sorted(unknown)}")
 
 
-def load_runs(path: Path, **overrides: Any) -> tuple[list[tuple[TrainArgs, int]], int]:
+def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     """Every (args, seed) of the grid, and how many processes to use.
 
     ``overrides`` (``TrainArgs`` fields) replace the config's shared settings.
@@ -52,37 +69,83 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[tuple[TrainArgs, int]]
         shared["out"] = Path(shared["out"])
     base = replace(TrainArgs(), **shared, progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
+    envs = config.get("envs") or [base.env]
     runs = []
-    for env in config.get("envs") or [base.env]:
+    for env in envs:
         for method in methods:
-            _check(set(method), f"{path}: method {method.get('name')}")
-            args = replace(base, env=env, **method)
+            where = f"{path}: method {method.get('name')}"
+            _check(set(method), where, _METHOD_KEYS)
+            only = method.get("envs")
+            if only is not None and not set(only) <= set(envs):
+                raise SweepConfigError(
+                    f"{where}: envs {sorted(set(only) - set(envs))} not in the grid"
+                )
+            if only is not None and env not in only:
+                continue
+            settings = {k: v for k, v in method.items() if k not in _METHOD_KEYS}
+            args = replace(base, env=env, **settings)
             for seed in config.get("seeds") or list(base.seeds):
                 runs.append((replace(args, seeds=(int(seed),)), int(seed)))
     return runs, int(config.get("processes", 1))
+
+
+def pending(runs: list[Run]) -> list[Run]:
+    """The runs without a ``summary.json``: the resumable skip."""
+    return [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
+
+
+def server_args_for(todo: list[Run]) -> TrainArgs:
+    """The settings a shared hint server is started or named with: the first LLM run's."""
+    needs_server = [a for a, _ in todo if a.hints == "llm"]
+    return needs_server[0] if needs_server else TrainArgs()
 
 
 def _run(args: TrainArgs, seed: int, server_url: str | None) -> str:
     return str(run_one(args, seed, server_url).run_dir)
 
 
-def sweep(path: Path, **overrides: Any) -> list[Path]:
+def sweep(
+    path: Path, *, ray: bool = False, ray_address: str | None = None, **overrides: Any
+) -> list[Path]:
+    """Runs what is missing of the grid; returns every run's folder, in grid order.
+
+    ``ray``: each run is a Ray task (on the cluster at ``ray_address``, or a local Ray).
+    """
     runs, processes = load_runs(path, **overrides)
-    todo = [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
+    todo = pending(runs)
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
-    needs_server = [a for a, _ in todo if a.hints == "llm"]
-    server_args = needs_server[0] if needs_server else TrainArgs()
+    if ray:
+        from rl_trainer.ray_sweep import run_on_ray
+
+        failures = run_on_ray(todo, address=ray_address)
+    else:
+        failures = _run_locally(todo, processes)
+    if failures:
+        raise SweepFailed(failures)
+    return [run_dir_for(a, s) for a, s in runs]
+
+
+def _run_locally(todo: list[Run], processes: int) -> dict[Path, str]:
+    server_args = server_args_for(todo)
     # Every run process and a local hint server share the cores: each takes its share.
     share = threads.share(min(processes, max(len(todo), 1)) + starts_local_server(server_args))
     todo = [
         (a if a.torch_threads is not None else replace(a, torch_threads=share), s) for a, s in todo
     ]
+    failures: dict[Path, str] = {}
     with hint_server_for(server_args, torch_threads=share) as url:
         context = multiprocessing.get_context("spawn")  # torch and forked threads do not mix
         with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
-            futures = [pool.submit(_run, a, s, url if a.hints == "llm" else None) for a, s in todo]
-            done = []
-            for future in concurrent.futures.as_completed(futures):
-                done.append(Path(future.result()))
-                print(f"[{len(done)}/{len(todo)}] {done[-1]}")
-    return [run_dir_for(a, s) for a, s in runs]
+            futures = {
+                pool.submit(_run, a, s, url if a.hints == "llm" else None): run_dir_for(a, s)
+                for a, s in todo
+            }
+            finished = concurrent.futures.as_completed(futures)
+            for done, future in enumerate(finished, start=1):
+                try:
+                    print(f"[{done}/{len(todo)}] {future.result()}", flush=True)
+                except Exception as error:  # one run's failure must not cost the others
+                    failures[futures[future]] = repr(error)
+                    print(f"[{done}/{len(todo)}] FAILED {futures[future]}: {error!r}", flush=True)
+                    traceback.print_exception(error)
+    return failures
