@@ -2,24 +2,52 @@
 
 from __future__ import annotations
 
-import httpx
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import orjson
 
 from hintrl_schemas import Hint, UnavailableReason
-from rl_trainer.client import HintClient
+from rl_trainer.client import KEY_HEADER, HintClient, Response
 from tests.helpers import free_port, minigrid_request
+
+Handler = Callable[[str, str, bytes | None, Mapping[str, str]], Response]
+
+
+class Fake:
+    """A server's connection that hands each request to ``handler``."""
+
+    def __init__(self, handler: Handler) -> None:
+        self.handler = handler
+        self.requests: list[tuple[str, str, bytes | None, dict[str, str]]] = []
+
+    def request(
+        self, method: str, path: str, body: bytes | None, headers: Mapping[str, str]
+    ) -> Response:
+        self.requests.append((method, path, body, dict(headers)))
+        return self.handler(method, path, body, headers)
+
+    def close(self) -> None:
+        pass
+
+
+def json_response(value: Any, status: int = 200, headers: Mapping[str, str] = {}) -> Response:
+    return Response(status, dict(headers), orjson.dumps(value))
+
+
+def fake(handler: Handler) -> Callable[[str], Fake]:
+    return lambda url: Fake(handler)
 
 
 def test_a_dead_server_gives_neutral_hints_counted_and_then_the_breaker_stops_asking() -> None:
     attempts = 0
 
-    def refuse(request: httpx.Request) -> httpx.Response:
+    def refuse(*_: Any) -> Response:
         nonlocal attempts
         attempts += 1
-        raise httpx.ConnectError("refused", request=request)
+        raise ConnectionRefusedError("refused")
 
-    with HintClient(
-        "http://dead", transport=httpx.MockTransport(refuse), breaker_failures=2
-    ) as client:
+    with HintClient("http://dead", transport=fake(refuse), breaker_failures=2) as client:
         for _ in range(5):
             hints = client.hints([minigrid_request(), minigrid_request()])
             assert [h.available for h in hints] == [False, False]
@@ -33,40 +61,42 @@ def test_nothing_listening_on_the_port_is_survived() -> None:
     with HintClient(f"http://127.0.0.1:{free_port()}", timeout_s=0.5) as client:
         hints = client.hints([minigrid_request()])
     assert not hints[0].available
-    assert sum(client.stats.failures.values()) == 1
+    assert client.stats.failures == {"ConnectionRefusedError": 1}
 
 
 def test_a_server_error_or_a_body_that_is_not_hints_is_a_fallback() -> None:
     bodies = iter(
         [
-            httpx.Response(503, json={"error": {"type": "overloaded"}}),
-            httpx.Response(200, json={"hints": [{"action": "left"}]}),
-            httpx.Response(200, json={"hints": []}),
+            json_response({"error": {"type": "overloaded"}}, 503),
+            json_response({"hints": [{"action": "left"}]}),
+            json_response({"hints": []}),
         ]
     )
     with HintClient(
-        "http://h", transport=httpx.MockTransport(lambda r: next(bodies)), breaker_failures=10
+        "http://h", transport=fake(lambda *_: next(bodies)), breaker_failures=10
     ) as client:
         for _ in range(3):
             assert not client.hints([minigrid_request()])[0].available
     assert client.stats.failures == {"http_503": 1, "bad_body": 2}
 
 
+def hint(action: int = 2, source: str = "mock") -> dict[str, Any]:
+    return {"action": action, "action_name": "forward", "available": True, "source": source}
+
+
 def test_hints_are_parsed_and_the_client_id_header_is_sent() -> None:
-    seen: list[httpx.Request] = []
-
-    def answer(request: httpx.Request) -> httpx.Response:
-        seen.append(request)
-        hint = {"action": 2, "action_name": "forward", "available": True, "source": "mock"}
-        return httpx.Response(200, json={"hints": [hint]})
-
+    connection = Fake(lambda *_: json_response({"hints": [hint()]}))
     with HintClient(
-        "http://h", transport=httpx.MockTransport(answer), client_id="trainer-7", api_key="k"
+        "http://h", transport=lambda url: connection, client_id="trainer-7", api_key="k"
     ) as client:
         hints = client.hints([minigrid_request()])
     assert hints[0].action == 2
-    assert seen[0].headers["x-client-id"] == "trainer-7"
-    assert seen[0].headers["authorization"] == "Bearer k"
+    method, path, body, headers = connection.requests[0]
+    assert (method, path) == ("POST", "/v1/hints")
+    assert body is not None
+    assert orjson.loads(body) == {"requests": [minigrid_request()]}
+    assert headers["x-client-id"] == "trainer-7"
+    assert headers["authorization"] == "Bearer k"
     assert len(client.stats.latency_ms) == 1
 
 
@@ -74,17 +104,13 @@ def test_a_server_that_misses_every_deadline_is_rested_longer_than_a_dead_one() 
     calls = 0
     late = Hint.neutral(UnavailableReason.timeout).model_dump(mode="json")
 
-    def answer(request: httpx.Request) -> httpx.Response:
+    def answer(*_: Any) -> Response:
         nonlocal calls
         calls += 1
-        return httpx.Response(200, json={"hints": [late, late]})
+        return json_response({"hints": [late, late]})
 
     with HintClient(
-        "http://slow",
-        transport=httpx.MockTransport(answer),
-        timeout_s=0.6,
-        breaker_failures=3,
-        breaker_reset_s=1.0,
+        "http://slow", transport=fake(answer), timeout_s=0.6, breaker_failures=3
     ) as client:
         for _ in range(10):
             hints = client.hints([minigrid_request(), minigrid_request()])
@@ -95,3 +121,176 @@ def test_a_server_that_misses_every_deadline_is_rested_longer_than_a_dead_one() 
     assert client.breaker.reset_timeout == 6.0  # ten HTTP timeouts, not the 1 s after a refusal
     assert client.stats.fallbacks["timeout"] == 6
     assert client.stats.failures["breaker_open"] == 7
+
+
+def test_a_timeout_is_a_neutral_hint_and_a_long_rest() -> None:
+    def hang(*_: Any) -> Response:
+        raise TimeoutError("timed out")
+
+    with HintClient("http://h", transport=fake(hang), timeout_s=0.5, breaker_failures=1) as c:
+        assert c.hints([minigrid_request()])[0].reason is UnavailableReason.timeout
+        assert c.resting()
+    assert c.breaker.reset_timeout == 5.0
+    assert c.stats.failures == {"timeout": 1}
+
+
+def test_the_servers_usage_is_added_up() -> None:
+    usage = {"model": "m1", "prompts": 2, "prompt_tokens": 600, "completion_tokens": 4}
+    answer = json_response({"hints": [hint(), hint()], "usage": usage | {"model_ms": 12.5}})
+    with HintClient("http://h", transport=fake(lambda *_: answer)) as client:
+        client.hints([minigrid_request(), minigrid_request()])
+        client.hints([minigrid_request(), minigrid_request()])
+    assert client.stats.usage == {"prompt_tokens": 1200, "completion_tokens": 8, "model_ms": 25.0}
+    assert client.stats.models == {"m1": 4}
+
+
+# Several servers ---------------------------------------------------------------------------
+
+
+def test_calls_go_round_robin_and_a_refused_call_goes_at_once_to_the_next_server() -> None:
+    seen: list[str] = []
+    dead = {"http://b"}
+
+    def server(url: str) -> Fake:
+        def answer(*_: Any) -> Response:
+            seen.append(url)
+            if url in dead:
+                raise ConnectionRefusedError(url)
+            return json_response({"hints": [hint()]})
+
+        return Fake(answer)
+
+    with HintClient(["http://a", "http://b", "http://c"], transport=server) as client:
+        hints = [client.hints([minigrid_request()])[0] for _ in range(6)]
+    assert all(h.available for h in hints)  # no hint lost to the dead one
+    # a, b (refused, so c at once), c, a, b (its breaker not open yet: refused, c), c, ...
+    assert seen[:5] == ["http://a", "http://b", "http://c", "http://c", "http://a"]
+    assert client.stats.failovers >= 2
+    assert not client.resting()
+
+
+# The near cache ----------------------------------------------------------------------------
+
+
+class KeyedServer:
+    """A server that publishes its key parameters; ``model`` may change between calls."""
+
+    def __init__(self) -> None:
+        self.model = "model-a"
+        self.posts = 0
+        self.answer: dict[str, Any] = hint()
+
+    def key(self) -> dict[str, Any]:
+        return {
+            "id": f"id-{self.model}",
+            "model": self.model,
+            "decoding": {},
+            "templates": {"minigrid": "t1"},
+        }
+
+    def __call__(self, method: str, path: str, body: bytes | None, _: Any) -> Response:
+        if path == "/readyz":
+            return json_response({"status": "ready", "key": self.key()})
+        self.posts += 1
+        assert body is not None
+        n = len(orjson.loads(body)["requests"])
+        return json_response({"hints": [self.answer] * n}, headers={KEY_HEADER: self.key()["id"]})
+
+
+def test_near_hits_skip_the_round_trip_and_are_counted() -> None:
+    server = KeyedServer()
+    other = minigrid_request(goal="go to the blue key")
+    with HintClient("http://h", transport=fake(server), near_cache=100) as client:
+        client.hints([minigrid_request(), other])
+        again = client.hints([minigrid_request(deadline_ms=50), other])  # deadline: not in key
+        mixed = client.hints([minigrid_request(), minigrid_request(goal="new")])
+    assert server.posts == 2  # the second call sent nothing
+    assert [h.action for h in again] == [2, 2]
+    assert len(mixed) == 2
+    assert client.stats.near_hits == 3
+    assert client.stats.sources == {"mock": 3}
+    assert client.stats.hints == 6
+
+
+def test_the_near_key_is_the_servers_key() -> None:
+    from hint_server.backends import MockBackend
+    from hint_server.prompts import template_version
+    from hintrl_schemas import DOMAINS, cache_key
+    from hintrl_schemas.cache_key import to_wire
+
+    backend = MockBackend()
+    spec = DOMAINS["minigrid"]
+    params = {
+        "id": "x",
+        "model": backend.model_id,
+        "decoding": dict(backend.decoding),
+        "templates": {"minigrid": template_version(spec)},
+    }
+
+    def answer(method: str, path: str, *_: Any) -> Response:
+        return json_response({"status": "ready", "key": params})
+
+    request = minigrid_request(history=["left"], options={"encoding": "natural"})
+    server_key = cache_key(
+        to_wire(spec.request_model.model_validate(request)),
+        model_id=backend.model_id,
+        template_version=template_version(spec),
+        decoding=backend.decoding,
+    )
+    with HintClient("http://h", transport=fake(answer), near_cache=10) as client:
+        keys = client._near_keys([orjson.dumps(request)], client._servers[0])
+    assert keys == [server_key]
+
+
+def test_a_model_change_empties_the_near_cache() -> None:
+    server = KeyedServer()
+    with HintClient(
+        "http://h", transport=fake(server), near_cache=100, key_refresh_s=1e9
+    ) as client:
+        client.hints([minigrid_request()])
+        client.hints([minigrid_request()])
+        assert server.posts == 1
+        server.model = "model-b"
+        server.answer = hint(action=1)
+        # A miss tells of the new model in its header: the near cache is emptied, and the
+        # old model's answer is not given again.
+        client.hints([minigrid_request(goal="another")])
+        again = client.hints([minigrid_request()])
+    assert client.stats.near_invalidations == 1
+    assert server.posts == 3
+    assert again[0].action == 1
+
+
+def test_the_key_parameters_are_read_again_after_key_refresh_s() -> None:
+    server = KeyedServer()
+    with HintClient("http://h", transport=fake(server), near_cache=100, key_refresh_s=0) as c:
+        c.hints([minigrid_request()])
+        server.model = "model-b"
+        c.hints([minigrid_request()])  # every call rereads /readyz here
+    assert c.stats.near_invalidations == 1
+    assert server.posts == 2
+
+
+def test_neutral_hints_never_enter_the_near_cache() -> None:
+    server = KeyedServer()
+    server.answer = Hint.neutral(UnavailableReason.invalid_output).model_dump(mode="json")
+    with HintClient("http://h", transport=fake(server), near_cache=100) as client:
+        for _ in range(3):
+            assert not client.hints([minigrid_request()])[0].available
+    assert server.posts == 3
+    assert client.near is not None
+    assert len(client.near) == 0
+    assert client.stats.near_hits == 0
+
+
+def test_without_key_parameters_there_is_no_near_cache() -> None:
+    def old_server(method: str, path: str, *_: Any) -> Response:
+        if path == "/readyz":
+            return json_response({"status": "ready"})  # an older server
+        return json_response({"hints": [hint()]})
+
+    with HintClient("http://h", transport=fake(old_server), near_cache=100) as client:
+        client.hints([minigrid_request()])
+        client.hints([minigrid_request()])
+    assert client.stats.near_hits == 0
+    assert client.stats.sources == {"mock": 2}

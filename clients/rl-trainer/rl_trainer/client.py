@@ -1,41 +1,135 @@
-"""The trainer's HTTP client for the hint server: it never raises into the training loop.
+"""The trainer's HTTP client for the hint server(s): it never raises into the training loop.
 
-One pooled synchronous ``httpx.Client`` (on this hot path an async client with many
-requests in flight was over ten times slower). Each call has a deadline; any failure (refused,
-timed out, a 4xx/5xx, a body that is not hints) answers every request with the neutral hint
-and is counted. After ``breaker_failures`` failed calls in a row the circuit breaker opens:
-for a while no request is sent at all, then one probe decides whether it closes. A call whose
-every hint missed its deadline counts as failed too: a server too slow to answer in time
-costs the trainer its wait and gives nothing. The rest is short (``breaker_reset_s``) after a
-refused connection, which costs nothing to retry, and ``slow_rest`` times the HTTP timeout
-after timeouts, so that probing a slow server costs a few percent of the training time.
+- Transport: one kept-alive ``http.client`` connection per server. On this hot path (a batch
+  of 8 Minigrid states over loopback) it took about half of httpx's time per call
+  (BENCHMARKS.md, trainer section); a connection the server closed while idle is reopened
+  once, transparently.
+- Near cache (``near_cache`` > 0): a bounded LRU in the trainer, keyed on exactly the
+  server's cache key (``hintrl_schemas.cache_key``: the request's canonical wire form, the
+  model id, the prompt template and rule versions, the decoding parameters). The server
+  publishes those parameters in ``/readyz`` and names them (``key_id``) in a header of every
+  hint response; the client reads them again every ``key_refresh_s`` and whenever the header
+  changes, and empties its near cache when they change. Only available hints enter it, as on
+  the server. A call whose states all hit it sends nothing.
+- Several servers: calls go round robin over the URLs given; each server has its own circuit
+  breaker, and a call refused by one (connection refused or reset, a 5xx) is sent at once to
+  the next, so a dead replica costs no hint while another serves.
+- Failures: each call has a deadline; any failure (refused, timed out, a 4xx/5xx, a body that
+  is not hints) answers every request of the call with the neutral hint and is counted.
+  After ``breaker_failures`` failed calls in a row a server's breaker opens: for a while no
+  request is sent to it, then one probe decides whether it closes. A call whose every hint
+  missed its deadline counts as failed too: a server too slow to answer in time costs the
+  trainer its wait and gives nothing. The rest is short (``breaker_reset_s``) after a refused
+  connection, which costs nothing to retry, and ``slow_rest`` times the HTTP timeout after
+  timeouts, so that probing a slow server costs a few percent of the training time.
 """
 
 from __future__ import annotations
 
+import http.client
 import logging
 import time
+import urllib.parse
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple, Protocol
 
-import httpx
+import msgspec
 import orjson
 import pybreaker
+from cachetools import LRUCache
 from pydantic import TypeAdapter, ValidationError
 
-from hintrl_schemas import Hint, UnavailableReason
+from hintrl_schemas import DOMAINS, Hint, UnavailableReason, cache_key
+from hintrl_schemas.domains import WireRequest
 
 log = logging.getLogger(__name__)
 
 _hints = TypeAdapter(list[Hint])
 _JSON = {"content-type": "application/json"}
+_wire = msgspec.json.Decoder(WireRequest)
+_DOMAIN_OF = {spec.wire_model: name for name, spec in DOMAINS.items()}
+KEY_HEADER = "x-hint-key-id"
+"""The response header that names the server's cache-key parameters (``/readyz``'s
+``key.id``)."""
+
+
+class Response(NamedTuple):
+    status: int
+    headers: Mapping[str, str]
+    """Lower-case names."""
+    body: bytes
+
+
+class Transport(Protocol):
+    """One server's connection. Raises ``TimeoutError`` past the timeout and ``OSError`` or
+    ``http.client.HTTPException`` when the server cannot be reached."""
+
+    def request(
+        self, method: str, path: str, body: bytes | None, headers: Mapping[str, str]
+    ) -> Response: ...
+
+    def close(self) -> None: ...
+
+
+# A kept-alive connection the server closed while idle fails at its next use like this.
+_STALE = (BrokenPipeError, ConnectionResetError, http.client.BadStatusLine)
+
+
+class HTTPTransport:
+    """A kept-alive ``http.client`` connection to one server, reopened when it went stale."""
+
+    def __init__(self, base_url: str, timeout_s: float) -> None:
+        url = urllib.parse.urlsplit(base_url)
+        if url.scheme not in ("http", "https") or not url.hostname:
+            raise ValueError(f"not an http(s) URL: {base_url!r}")
+        self._cls = (
+            http.client.HTTPSConnection if url.scheme == "https" else http.client.HTTPConnection
+        )
+        self._host, self._port = url.hostname, url.port
+        self._prefix = url.path.rstrip("/")
+        self._timeout_s = timeout_s
+        self._conn: http.client.HTTPConnection | None = None
+
+    def request(
+        self, method: str, path: str, body: bytes | None, headers: Mapping[str, str]
+    ) -> Response:
+        reused = self._conn is not None
+        try:
+            return self._once(method, path, body, headers)
+        except _STALE:
+            self.close()
+            if not reused:
+                raise
+            return self._once(method, path, body, headers)  # hints are safe to ask twice
+        except BaseException:
+            self.close()
+            raise
+
+    def _once(
+        self, method: str, path: str, body: bytes | None, headers: Mapping[str, str]
+    ) -> Response:
+        if self._conn is None:
+            self._conn = self._cls(self._host, self._port, timeout=self._timeout_s)
+        self._conn.request(method, self._prefix + path, body, dict(headers))
+        response = self._conn.getresponse()
+        content = response.read()
+        names = {k.lower(): v for k, v in response.getheaders()}
+        if response.will_close:
+            self.close()
+        return Response(response.status, names, content)
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
 
 
 @dataclass
 class ClientStats:
     calls: int = 0
+    """Calls asked of the client (one per vector step with hints due)."""
     hints: int = 0
     failures: Counter[str] = field(default_factory=Counter)
     """Failed calls, by what went wrong."""
@@ -43,16 +137,34 @@ class ClientStats:
     """Neutral hints handed out, by reason (server-side ones included)."""
     sources: Counter[str] = field(default_factory=Counter)
     """Hints the server answered, by source (cache, model, mock, fallback)."""
+    near_hits: int = 0
+    """Hints answered by the near cache, without a round trip."""
+    near_invalidations: int = 0
+    """Times the near cache was emptied because a server's key parameters changed."""
+    sent: int = 0
+    """Requests (HTTP calls) sent to a server."""
+    failovers: int = 0
+    """Calls sent on to another server after one refused them."""
     late_calls: int = 0
     """Calls answered in full with hints that missed their deadline on the server."""
     latency_ms: list[float] = field(default_factory=list)
-    """Wall time of each call that reached the server."""
+    """Wall time of each call that reached a server."""
+    usage: dict[str, float] = field(default_factory=dict)
+    """The servers' reported model usage: prompt_tokens, completion_tokens, model_ms."""
+    models: Counter[str] = field(default_factory=Counter)
+    """Prompts computed, by the model that computed them."""
 
     @property
     def cache_hit_rate(self) -> float:
         """The share of the server's answers that came from its cache."""
         answered = sum(self.sources.values())
         return self.sources["cache"] / answered if answered else 0.0
+
+    @property
+    def near_hit_rate(self) -> float:
+        """The share of available or asked hints the near cache answered."""
+        asked = self.near_hits + sum(self.sources.values())
+        return self.near_hits / asked if asked else 0.0
 
 
 class _AllLate(Exception):
@@ -63,10 +175,63 @@ class _AllLate(Exception):
         self.hints = hints
 
 
+class _Refused(Exception):
+    """A server did not take the call (unreachable, or a 5xx): another may."""
+
+    def __init__(self, failure: str, reason: UnavailableReason) -> None:
+        super().__init__(failure)
+        self.failure = failure
+        self.reason = reason
+
+
+class _Failed(Exception):
+    """The call failed in a way another server would not mend (a timeout, a bad body)."""
+
+    def __init__(self, failure: str, reason: UnavailableReason) -> None:
+        super().__init__(failure)
+        self.failure = failure
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class KeyParams:
+    """What the server's cache key is made of besides the request (``/readyz``'s ``key``)."""
+
+    id: str
+    model: str
+    decoding: Mapping[str, Any]
+    templates: Mapping[str, str]
+    """Template version per domain (the template's and the domain rule's versions)."""
+
+
+class _Server:
+    """One server: its connection, its breaker and rest, and its cache-key parameters."""
+
+    def __init__(self, url: str, transport: Transport, breaker_failures: int, reset_s: float):
+        self.url = url
+        self.transport = transport
+        # The call that trips the breaker keeps its own error, so it is counted as what it was.
+        self.breaker = pybreaker.CircuitBreaker(
+            fail_max=breaker_failures, reset_timeout=reset_s, throw_new_error_on_trip=False
+        )
+        self.rest_until = 0.0
+        self.key: KeyParams | None = None
+        self.key_checked = -float("inf")
+
+    def resting(self, now: float) -> bool:
+        return now < self.rest_until
+
+    def rest(self, seconds: float) -> None:
+        """After a failed call: how long the breaker rests if this failure opened it."""
+        self.breaker.reset_timeout = seconds
+        if self.breaker.current_state == pybreaker.STATE_OPEN:
+            self.rest_until = time.monotonic() + seconds
+
+
 class HintClient:
     def __init__(
         self,
-        base_url: str,
+        base_url: str | Sequence[str],
         *,
         timeout_s: float = 1.0,
         breaker_failures: int = 3,
@@ -74,33 +239,40 @@ class HintClient:
         slow_rest: float = 10.0,
         api_key: str | None = None,
         client_id: str | None = None,
-        transport: httpx.BaseTransport | None = None,
+        near_cache: int = 0,
+        key_refresh_s: float = 5.0,
+        transport: Callable[[str], Transport] | None = None,
     ) -> None:
-        headers = {}
+        """``base_url``: one server's URL or several (round robin). ``near_cache``: how many
+        hints the near cache keeps (0: none). ``transport`` makes a server's connection from
+        its URL (tests); by default ``HTTPTransport``."""
+        urls = [base_url] if isinstance(base_url, str) else list(base_url)
+        if not urls:
+            raise ValueError("the client needs at least one server URL")
+        self._headers = dict(_JSON)
         if api_key:
-            headers["authorization"] = f"Bearer {api_key}"
+            self._headers["authorization"] = f"Bearer {api_key}"
         if client_id:
-            headers["x-client-id"] = client_id
+            self._headers["x-client-id"] = client_id
         self.timeout_s = timeout_s
         self.breaker_reset_s = breaker_reset_s
         self.slow_reset_s = max(breaker_reset_s, slow_rest * timeout_s)
-        self._http = httpx.Client(
-            base_url=base_url,
-            headers=headers,
-            timeout=timeout_s,
-            limits=httpx.Limits(max_connections=4, max_keepalive_connections=4),
-            transport=transport,
-        )
-        # The call that trips the breaker keeps its own error, so it is counted as what it was.
-        self.breaker = pybreaker.CircuitBreaker(
-            fail_max=breaker_failures, reset_timeout=breaker_reset_s, throw_new_error_on_trip=False
-        )
+        self.key_refresh_s = key_refresh_s
+        make = transport or (lambda url: HTTPTransport(url, timeout_s))
+        self._servers = [_Server(u, make(u), breaker_failures, breaker_reset_s) for u in urls]
+        self._next = 0
+        self.near: LRUCache[str, Hint] | None = LRUCache(near_cache) if near_cache else None
         self.stats = ClientStats()
-        self._rest_until = 0.0
+
+    @property
+    def breaker(self) -> pybreaker.CircuitBreaker:
+        """The first server's breaker (the only one, with one URL)."""
+        return self._servers[0].breaker
 
     def resting(self) -> bool:
-        """Whether the breaker is open and its rest not over: a call would send nothing."""
-        return time.monotonic() < self._rest_until
+        """Whether every server's breaker is open and resting: a call would send nothing."""
+        now = time.monotonic()
+        return all(s.resting(now) for s in self._servers)
 
     def skip(self, n: int) -> list[Hint]:
         """``n`` neutral hints for a call not made while resting (the requests need not be
@@ -113,54 +285,194 @@ class HintClient:
         if not requests:
             return []
         self.stats.calls += 1
-        if self.resting():
+        order = self._order()
+        if not order:
             return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
+        # orjson: a tenth of the stdlib's time for Minigrid's image lists.
+        encoded = [orjson.dumps(r) for r in requests]
+        out: list[Hint | None] = [None] * len(requests)
+        keys = self._near_keys(encoded, order[0])
+        if keys is not None:
+            assert self.near is not None
+            for i, key in enumerate(keys):
+                out[i] = self.near.get(key)
+        pending = [i for i, hint in enumerate(out) if hint is None]
+        self.stats.near_hits += len(requests) - len(pending)
+        self.stats.hints += len(requests) - len(pending)
+        if pending:
+            body = b'{"requests":[' + b",".join(encoded[i] for i in pending) + b"]}"
+            answered, server = self._send(order, body, len(pending))
+            # The keys were made with the first server's parameters: another server's
+            # answers enter the near cache only when its parameters are the same.
+            keep = (
+                keys is not None
+                and server is not None
+                and server.key is not None
+                and order[0].key is not None
+                and server.key.id == order[0].key.id
+            )
+            for i, hint in zip(pending, answered, strict=True):
+                out[i] = hint
+                if keep and self.near is not None and keys is not None and hint.available:
+                    self.near[keys[i]] = hint
+        return [h for h in out if h is not None]
+
+    # Servers -------------------------------------------------------------------------------
+
+    def _order(self) -> list[_Server]:
+        """The servers not resting, starting with the next in the round."""
+        now = time.monotonic()
+        n = len(self._servers)
+        start = self._next
+        self._next = (self._next + 1) % n
+        rotated = self._servers[start:] + self._servers[:start]
+        return [s for s in rotated if not s.resting(now)]
+
+    def _send(self, order: list[_Server], body: bytes, n: int) -> tuple[list[Hint], _Server | None]:
+        """The hints of one call, from the first server in ``order`` that takes it (and
+        that server; None when every hint is neutral)."""
+        refused: _Refused | None = None
+        for k, server in enumerate(order):
+            if k:
+                self.stats.failovers += 1
+            try:
+                hints = self._call(server, body, n)
+            except _Refused as exc:
+                refused = exc
+                continue
+            except _Failed as exc:
+                return self._neutral(n, exc.failure, exc.reason), None
+            except pybreaker.CircuitBreakerError:
+                refused = _Refused("breaker_open", UnavailableReason.unreachable)
+                continue
+            return hints, server
+        assert refused is not None
+        return self._neutral(n, refused.failure, refused.reason), None
+
+    def _call(self, server: _Server, body: bytes, n: int) -> list[Hint]:
         started = time.perf_counter()
+        self.stats.sent += 1
         try:
-            with self.breaker.calling():
-                # orjson: a tenth of the stdlib's time for Minigrid's image lists.
-                body = orjson.dumps({"requests": list(requests)})
-                response = self._http.post("/v1/hints", content=body, headers=_JSON)
-                response.raise_for_status()
-                hints = _hints.validate_python(orjson.loads(response.content)["hints"])
-                if len(hints) != len(requests):
-                    raise ValueError(f"{len(hints)} hints for {len(requests)} requests")
+            with server.breaker.calling():
+                try:
+                    response = server.transport.request("POST", "/v1/hints", body, self._headers)
+                except TimeoutError:
+                    raise _Failed("timeout", UnavailableReason.timeout) from None
+                except (OSError, http.client.HTTPException) as exc:
+                    raise _Refused(type(exc).__name__, UnavailableReason.unreachable) from None
+                if response.status >= 500:
+                    reason = UnavailableReason.backend_error
+                    raise _Refused(f"http_{response.status}", reason)
+                if response.status >= 400:
+                    reason = UnavailableReason.backend_error
+                    raise _Failed(f"http_{response.status}", reason)
+                hints, usage = self._parse(response.body, n)
                 if all(h.reason is UnavailableReason.timeout for h in hints):
                     raise _AllLate(hints)
-        except pybreaker.CircuitBreakerError:
-            return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
         except _AllLate as late:
-            self._rest(self.slow_reset_s)
-            hints = late.hints
+            server.rest(self.slow_reset_s)
+            hints, usage = late.hints, None
             self.stats.late_calls += 1
-        except httpx.TimeoutException:
-            self._rest(self.slow_reset_s)
-            return self._neutral(len(requests), "timeout", UnavailableReason.timeout)
-        except httpx.TransportError as exc:
-            self._rest(self.breaker_reset_s)
-            failure = type(exc).__name__
-            return self._neutral(len(requests), failure, UnavailableReason.unreachable)
-        except httpx.HTTPStatusError as exc:
-            self._rest(self.breaker_reset_s)
-            status = exc.response.status_code
-            return self._neutral(len(requests), f"http_{status}", UnavailableReason.backend_error)
-        except (ValueError, KeyError, TypeError, ValidationError, orjson.JSONDecodeError) as exc:
-            self._rest(self.breaker_reset_s)
-            log.warning("the hint server's answer is not hints: %s", exc)
-            return self._neutral(len(requests), "bad_body", UnavailableReason.backend_error)
+        except _Failed as exc:
+            server.rest(self.slow_reset_s if exc.failure == "timeout" else self.breaker_reset_s)
+            raise
+        except _Refused:
+            server.rest(self.breaker_reset_s)
+            raise
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
+        self._check_key(server, response.headers.get(KEY_HEADER))
         self.stats.hints += len(hints)
         for hint in hints:
             self.stats.sources[hint.source.value] += 1
             if hint.reason is not None:
                 self.stats.fallbacks[hint.reason.value] += 1
+        if usage:
+            self._add_usage(usage)
         return hints
 
-    def _rest(self, seconds: float) -> None:
-        """After a failed call: how long the breaker rests if this failure opened it."""
-        self.breaker.reset_timeout = seconds
-        if self.breaker.current_state == pybreaker.STATE_OPEN:
-            self._rest_until = time.monotonic() + seconds
+    def _parse(self, content: bytes, n: int) -> tuple[list[Hint], dict[str, Any] | None]:
+        try:
+            body = orjson.loads(content)
+            hints = _hints.validate_python(body["hints"])
+            if len(hints) != n:
+                raise ValueError(f"{len(hints)} hints for {n} requests")
+            usage = body.get("usage")
+        except (ValueError, KeyError, TypeError, ValidationError, orjson.JSONDecodeError) as exc:
+            log.warning("the hint server's answer is not hints: %s", exc)
+            raise _Failed("bad_body", UnavailableReason.backend_error) from None
+        return hints, usage if isinstance(usage, dict) else None
+
+    def _add_usage(self, usage: dict[str, Any]) -> None:
+        for name in ("prompt_tokens", "completion_tokens", "model_ms"):
+            value = usage.get(name)
+            if isinstance(value, int | float):
+                self.stats.usage[name] = self.stats.usage.get(name, 0) + value
+        prompts, model = usage.get("prompts"), usage.get("model")
+        if isinstance(model, str) and isinstance(prompts, int):
+            self.stats.models[model] += prompts
+
+    # Near cache ------------------------------------------------------------------------------
+
+    def _near_keys(self, encoded: list[bytes], server: _Server) -> list[str] | None:
+        """The server's cache key of each request, or None when there is no near cache or
+        the server's key parameters are unknown."""
+        if self.near is None:
+            return None
+        if time.monotonic() - server.key_checked > self.key_refresh_s:
+            self._fetch_key(server)
+        params = server.key
+        if params is None:
+            return None
+        keys = []
+        for raw in encoded:
+            try:
+                wire = _wire.decode(raw)
+                template = params.templates[_DOMAIN_OF[type(wire)]]
+            except (msgspec.MsgspecError, KeyError):
+                return None  # the server will say what is wrong with it
+            keys.append(
+                cache_key(
+                    wire,
+                    model_id=params.model,
+                    template_version=template,
+                    decoding=params.decoding,
+                )
+            )
+        return keys
+
+    def _check_key(self, server: _Server, key_id: str | None) -> None:
+        known = server.key.id if server.key is not None else None
+        if self.near is not None and key_id is not None and key_id != known:
+            self._fetch_key(server)
+
+    def _fetch_key(self, server: _Server) -> None:
+        server.key_checked = time.monotonic()
+        try:
+            response = server.transport.request("GET", "/readyz", None, self._headers)
+            key = orjson.loads(response.body)["key"] if response.status == 200 else None
+            params = (
+                None
+                if key is None
+                else KeyParams(
+                    id=str(key["id"]),
+                    model=str(key["model"]),
+                    decoding=dict(key["decoding"]),
+                    templates={str(k): str(v) for k, v in key["templates"].items()},
+                )
+            )
+        except (OSError, http.client.HTTPException, ValueError, KeyError, TypeError) as exc:
+            # Unreachable for now: the parameters last read still hold.
+            log.debug("no cache-key parameters from %s: %s", server.url, exc)
+            return
+        previous = server.key
+        server.key = params
+        if previous is not None and (params is None or params.id != previous.id):
+            # A new model, template or rule: every answer kept may be stale.
+            assert self.near is not None
+            self.near.clear()
+            self.stats.near_invalidations += 1
+
+    # Fallbacks -------------------------------------------------------------------------------
 
     def _neutral(self, n: int, failure: str, reason: UnavailableReason) -> list[Hint]:
         self.stats.failures[failure] += 1
@@ -169,7 +481,8 @@ class HintClient:
         return [Hint.neutral(reason)] * n
 
     def close(self) -> None:
-        self._http.close()
+        for server in self._servers:
+            server.transport.close()
 
     def __enter__(self) -> HintClient:
         return self
