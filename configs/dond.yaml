@@ -1,0 +1,28 @@
+# Deal-or-No-Deal (thesis section 5.3.2): MaskablePPO (algo ppo on a masked domain) against
+# the thesis's heuristic partner; the baseline against expert hints (every step and every
+# 5th), the noisy expert, random hints and LLM hints (the mock backend: the expert without the
+# partner's values), three seeds. Hints enter as the thesis's structured features (act
+# one-hot, proposal ÷ counts, confidence, availability). About 18 runs of 50,000 frames
+# (some 25,000 negotiations each): tens of minutes on 2 cores.
+#   rl-trainer sweep configs/dond.yaml      (then: rl-trainer report runs/dond)
+# The thesis's network is one hidden layer of 64 at lr 3e-4 (benchmarks/dond.py trains that
+# one); the sweep uses the trainer's MaskablePPO settings.
+out: runs/dond
+domain: dond
+env: DoND-heuristic-v0
+algo: ppo
+frames: 50000
+n_envs: 8
+processes: 2
+seeds: [0, 1, 2]
+hint_encoding: structured
+history: 4
+backend: mock          # the local hint server's backend; drop it for the embedded model
+deadline_ms: 1000
+methods:
+  - {name: baseline, hints: none}
+  - {name: expert f=1, hints: oracle, hint_every: 1}
+  - {name: expert f=5, hints: oracle, hint_every: 5}
+  - {name: noisy expert q=0.2, hints: noisy, hint_every: 1, noise: 0.2}
+  - {name: random f=1, hints: random, hint_every: 1}
+  - {name: llm f=1 (mock), hints: llm, hint_every: 1}
