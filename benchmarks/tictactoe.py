@@ -123,7 +123,7 @@ def table(rows: list[Row]) -> str:
         means = [r.last_mean for r in rows if r.method == method]
         spread = f" ± {statistics.stdev(means):.3f}" if len(means) > 1 else ""
         lines.append(
-            f"| **{method}: mean over seeds** | | | {statistics.mean(means):.3f}{spread} |"
+            f"| **{method}: mean over seeds** | | | {statistics.mean(means):.3f}{spread} | | | | |"
         )
     return "\n".join(lines)
 
