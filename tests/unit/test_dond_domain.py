@@ -11,6 +11,8 @@ from typing import Any
 import msgspec
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 
 import hint_server.domains.dond
@@ -19,6 +21,7 @@ from hint_server.backends import BackendAnswer
 from hint_server.domains.dond import DOMAIN, mock_rule, read_answer
 from hint_server.errors import validation_error
 from hint_server.parsing import parse_answer
+from hint_server.prompts import render
 from hintrl_schemas import DOMAINS, HintBatchRequest
 from hintrl_schemas.domains import WireRequest
 from hintrl_schemas.domains.dond import (
@@ -31,6 +34,7 @@ from hintrl_schemas.domains.dond import (
 )
 from rl_trainer.domains.dond import StructuredHints, features_extractor, make_env, state_of
 from rl_trainer.dond_dataset import state_json
+from rl_trainer.dond_scenarios import value_vectors
 
 SPEC = DOMAINS["dond"]
 
@@ -200,3 +204,39 @@ def test_structured_hint_features_and_an_illegal_one_as_none() -> None:
     assert np.allclose(hints[1], [0, 0, 1, 0, 0, 0, 0, 0, 1, 1])
     assert not hints[2].any()
     assert not hints[3].any()
+
+
+@st.composite
+def dond_states(draw: st.DrawFn) -> dict[str, Any]:
+    counts = draw(st.tuples(*[st.integers(1, 4)] * 3).filter(lambda c: 5 <= sum(c) <= 7))
+    values = draw(st.sampled_from(value_vectors(counts)))
+
+    def allocation() -> st.SearchStrategy[list[int]]:
+        return st.tuples(*[st.integers(0, c) for c in counts]).map(list)
+
+    act = draw(st.sampled_from([None, *(a.value for a in Act)]))
+    offer = draw(allocation() if act in ("PROPOSE", "INSIST") else st.none() | allocation())
+    return {
+        "counts": list(counts),
+        "my_values": list(values),
+        "partner_last_act": act,
+        "partner_offer": offer,
+        "my_last_offer": draw(st.none() | allocation()),
+        "turns_remaining": draw(st.integers(1, 10)),
+    }
+
+
+@given(state=dond_states(), encoding=st.sampled_from(["fields", "natural"]))
+@settings(max_examples=100, deadline=None)
+def test_any_valid_state_renders_and_the_mock_answers_a_legal_action(
+    state: dict[str, Any], encoding: str
+) -> None:
+    r = DondHintRequest.model_validate(
+        {"domain": "dond", "state": state, "options": {"encoding": encoding}}
+    )
+    prompt = render(SPEC, r)
+    assert "COUNTS" in prompt.suffix or "On the table" in prompt.suffix
+    proposal = parse_answer(SPEC, r, BackendAnswer(mock_rule(r)))
+    assert proposal is not None
+    assert proposal.action in legal_actions(r.state.negotiation())
+    assert len(prompt.allowed_answers) == len(legal_actions(r.state.negotiation()))
