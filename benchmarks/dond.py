@@ -19,6 +19,7 @@ Prints the tables and writes them into BENCHMARKS.md.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import statistics
 import sys
 import time
@@ -185,6 +186,10 @@ def train(method: Method, seed: int, frames: int) -> Run:
     )
 
 
+def _train(job: tuple[Method, int, int]) -> Run:
+    return train(*job)
+
+
 def _mean_sd(values: list[float]) -> str:
     sd = statistics.stdev(values) if len(values) > 1 else 0.0
     return f"{statistics.fmean(values):.2f} ± {sd:.2f}"
@@ -217,6 +222,14 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--frames", type=int, default=40_000, help="per training run; 0: none")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=[m.label for m in METHODS],
+        choices=[m.label for m in METHODS],
+        help="which hint sources to train with",
+    )
+    parser.add_argument("--processes", type=int, default=2, help="training runs at once")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
     rows = [
@@ -252,16 +265,26 @@ def main() -> None:
         ]
     )
     if args.frames:
-        runs = [train(m, seed, args.frames) for m in METHODS for seed in args.seeds]
-        base = statistics.fmean(r.curve[9] for r in runs if r.method == "baseline")
-        hinted = statistics.fmean(r.curve[9] for r in runs if r.method == "expert (structured)")
-        verdict = "met" if hinted > base else "NOT met"
+        jobs = [(m, s, args.frames) for m in METHODS if m.label in args.methods for s in args.seeds]
+        with concurrent.futures.ProcessPoolExecutor(args.processes) as pool:
+            runs = list(pool.map(_train, jobs))
+        finals = {
+            m: statistics.fmean(r.curve[9] for r in runs if r.method == m)
+            for m in {r.method for r in runs}
+        }
+        base, hinted = finals.get("baseline"), finals.get("expert (structured)")
+        target = (
+            "Target: MaskablePPO with expert hints learns a higher return than the baseline "
+            f"— {'met' if hinted > base else 'NOT met'} ({hinted:.2f} against {base:.2f} "
+            f"after {args.frames:,} frames)."
+            if base is not None and hinted is not None
+            else "Target: not measured here (run the baseline and the structured expert)."
+        )
         body += "\n\n" + "\n".join(
             [
                 "### MaskablePPO against the heuristic partner",
                 "",
-                f"Target: MaskablePPO with expert hints learns a higher return than the baseline "
-                f"— {verdict} ({hinted:.2f} against {base:.2f} after {args.frames:,} frames).",
+                target,
                 "",
                 f"{args.frames:,} frames per run, seeds {', '.join(map(str, args.seeds))} "
                 "(mean ± sd over seeds); a hint at every step; the return is the 100-episode "
@@ -275,7 +298,9 @@ def main() -> None:
     body += "\n\n" + machine() + "\n"
     body += (
         f"Command: `python benchmarks/dond.py --episodes {args.episodes} --frames {args.frames}"
-        f" --seeds {' '.join(map(str, args.seeds))}`."
+        f" --seeds {' '.join(map(str, args.seeds))} --methods "
+        + " ".join(f"'{m}'" for m in args.methods)
+        + "`."
     )
     print(body)
     if not args.no_write:
