@@ -467,3 +467,16 @@ def test_dataset_quotas_must_add_up() -> None:
         dond_dataset.build(dond_dataset.DatasetArgs(size=5, quotas=(("PROPOSE", 3),)))
     with pytest.raises(ValueError, match="unknown acts"):
         dond_dataset.build(dond_dataset.DatasetArgs(size=3, quotas=(("OFFER", 3),)))
+
+
+def test_agreement_with_the_expert_counts_act_and_exact_matches() -> None:
+    context = {"expert": {"act_type": "PROPOSE", "action": propose(1, 0, 3)}}
+    assert dond_dataset.agreement(context, propose(1, 0, 3)) == {
+        "valid": True,
+        "act": True,
+        "exact": True,
+    }
+    assert dond_dataset.agreement(context, propose(1, 0, 2))["act"]
+    assert not dond_dataset.agreement(context, propose(1, 0, 2))["exact"]
+    assert dond_dataset.agreement(context, AGREE) == {"valid": True, "act": False, "exact": False}
+    assert not any(dond_dataset.agreement(context, None).values())

@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import sys
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -151,6 +152,21 @@ def build(args: DatasetArgs) -> list[dict[str, Any]]:
     if len(contexts) == args.size:
         return contexts
     raise RuntimeError(f"only {dict(taken)} of the quotas {quotas} in {MAX_DRAWS} episodes")
+
+
+def agreement(context: Mapping[str, Any], action: int | None) -> dict[str, bool]:
+    """How a hint's action (None: no valid hint) compares with a context's expert act: the
+    thesis's Table 5.9 counts ``act`` (the same act type) and ``exact`` (act and allocation:
+    the same flat action)."""
+    expert = context["expert"]
+    if action is None:
+        return {"valid": False, "act": False, "exact": False}
+    act, _ = decode_action(action)
+    return {
+        "valid": True,
+        "act": act.value == expert["act_type"],
+        "exact": action == expert["action"],
+    }
 
 
 def load(path: str | Path) -> list[dict[str, Any]]:
