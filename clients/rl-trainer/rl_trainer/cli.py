@@ -40,6 +40,13 @@ class ReportArgs:
     """Tables (final success, frames to thresholds) and plots for a folder of runs."""
 
     runs_dir: tyro.conf.Positional[Path]
+    markdown: Path | None = None
+    """Also write the results page there (thesis Tables 5.4-5.6 beside ours, bootstrap
+    intervals, banded curves and the robustness plot in a folder named after it)."""
+    configs: tuple[Path, ...] = ()
+    """With --markdown: the sweep configs whose unfinished runs the page lists as pending."""
+    intro: Path | None = None
+    """With --markdown: hand-written markdown put first (how our settings differ)."""
 
 
 LOCAL_RAY = "local"
@@ -88,6 +95,11 @@ def main() -> None:
         from rl_trainer.report import report
 
         print(report(command.runs_dir))
+        if command.markdown is not None:
+            from rl_trainer.results_page import results_page
+
+            results_page(command.runs_dir, command.markdown, command.configs, command.intro)
+            print(f"results page: {command.markdown}")
 
 
 if __name__ == "__main__":

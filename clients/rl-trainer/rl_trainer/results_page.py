@@ -1,0 +1,404 @@
+"""The results page (``rl-trainer report RUNS --markdown docs/results.md``): the thesis's
+Tables 5.4-5.6 quantities from a folder of finished runs, with the thesis's own figures
+beside ours, banded learning curves, the robustness plot and the runs still pending.
+
+Every figure is over seeds: the mean and a 95% percentile-bootstrap interval (resampling the
+seeds, ``BOOTSTRAP`` times). With three seeds such an interval is coarse: it shows the spread
+of the seeds, no more. Final success is given over our window (100 episodes) and over the
+thesis's (1,000; from the same ``episodes.csv``), so that both compare.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rl_trainer.report import Group, load_groups
+from rl_trainer.runlog import THRESHOLDS, WINDOW, read_episodes, rolling_success, summarize
+
+BOOTSTRAP = 10_000
+THESIS_WINDOW = 1_000
+ROBUSTNESS_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-PickupLoc-v0")
+ROBUSTNESS_TARGET = 10.0
+"""Points of final success that even q = 1.0 may cost against the baseline (issue 15)."""
+
+
+@dataclass(frozen=True)
+class ThesisEnv:
+    budget: int
+    """Frames per run in the thesis (one seed, 42)."""
+    final: dict[str, float]
+    """Final rolling success % (Table 5.4, and 5.6 for +text), by our method label."""
+    frames: dict[str, dict[str, str]]
+    """Frames to thresholds (Table 5.5), as the thesis writes them."""
+
+
+# The thesis's LLM was Llama-3.3-70B through an API; ours is the embedded Gemma 3 270M.
+THESIS: dict[str, ThesisEnv] = {
+    "BabyAI-GoToObj-v0": ThesisEnv(
+        3_000_000,
+        {
+            "baseline": 100.0,
+            "baseline +text": 99.6,
+            "oracle f=1": 100.0,
+            "oracle f=5": 100.0,
+            "llm f=5 embedded": 100.0,
+        },
+        {
+            "baseline": {"50": "1.08M", "75": "1.58M"},
+            "llm f=5 embedded": {"50": "120K", "75": "180K"},
+        },
+    ),
+    "BabyAI-OpenDoor-v0": ThesisEnv(
+        3_000_000,
+        {
+            "baseline": 74.2,
+            "baseline +text": 75.9,
+            "oracle f=1": 100.0,
+            "oracle f=5": 96.4,
+            "llm f=5 embedded": 75.0,
+        },
+        {
+            "baseline": {"50": "475K", "75": "950K"},
+            "llm f=5 embedded": {"50": "400K", "75": "800K"},
+        },
+    ),
+    "BabyAI-PickupLoc-v0": ThesisEnv(
+        5_000_000,
+        {
+            "baseline": 17.2,
+            "baseline +text": 15.9,
+            "oracle f=1": 99.4,
+            "oracle f=5": 42.1,
+            "llm f=5 embedded": 29.5,
+        },
+        {"baseline": {"25": "never"}, "llm f=5 embedded": {"25": "reached"}},
+    ),
+}
+
+
+def bootstrap_mean(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
+    """(mean, 2.5th, 97.5th percentile of the resampled means). numpy alone: a percentile
+    bootstrap of a mean is a resample and two quantiles, not worth a dependency."""
+    data = np.asarray(values, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    means = data[rng.integers(0, len(data), (BOOTSTRAP, len(data)))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(data.mean()), float(low), float(high)
+
+
+def bootstrap_band(curves: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The 95% band of the mean curve over seeds (rows), column by column."""
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, curves.shape[0], (1_000, curves.shape[0]))
+    means = curves[picks].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5], axis=0)
+    return low, high
+
+
+def _pct(values: Sequence[float]) -> str:
+    mean, low, high = bootstrap_mean([v * 100 for v in values])
+    return f"{mean:.1f} [{low:.1f}, {high:.1f}]" if len(values) > 1 else f"{mean:.1f}"
+
+
+def _frames(value: float) -> str:
+    return f"{value / 1e6:.2f}M" if value >= 1e6 else f"{value / 1e3:.0f}K"
+
+
+def _to_threshold(values: Sequence[int | None]) -> str:
+    known = [v for v in values if v is not None]
+    if not known:
+        return "never"
+    never = len(values) - len(known)
+    if never:
+        return f"{_frames(float(np.mean(known)))} ({never}/{len(values)} never)"
+    mean, low, high = bootstrap_mean([float(v) for v in known])
+    if len(known) == 1:
+        return _frames(mean)
+    return f"{_frames(mean)} [{_frames(low)}, {_frames(high)}]"
+
+
+def _thesis_window_success(group: Group) -> list[float]:
+    finals = []
+    for run in group.runs:
+        summary = summarize(read_episodes(run / "episodes.csv"), THESIS_WINDOW)
+        if summary["final_success"] is not None:
+            finals.append(float(summary["final_success"]))
+    return finals
+
+
+def env_table(env: str, groups: Sequence[Group]) -> str:
+    thesis = THESIS.get(env)
+    budget = f"thesis, {thesis.budget / 1e6:.0f}M frames" if thesis else "thesis"
+    heads = " | ".join(f"frames to {round(t * 100)}%" for t in THRESHOLDS)
+    lines = [
+        f"| method | frames | seeds | final success % (last {WINDOW}) | (last {THESIS_WINDOW:,})"
+        f" | {budget} | {heads} | thesis frames to 50% / 75% |",
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---|",
+    ]
+    for g in sorted(groups, key=lambda g: _method_order(g.method)):
+        finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
+        wide = _thesis_window_success(g)
+        cells = [
+            _to_threshold([s["frames_to_success"][f"{round(t * 100)}"] for s in g.summaries])
+            for t in THRESHOLDS
+        ]
+        theirs = thesis.final.get(g.method) if thesis else None
+        their_frames = thesis.frames.get(g.method, {}) if thesis else {}
+        frames_text = " / ".join(their_frames.get(k, "–") for k in ("50", "75"))
+        if "25" in their_frames:
+            frames_text = f"25%: {their_frames['25']}"
+        lines.append(
+            f"| {g.method} | {_frames(float(g.summaries[0]['frames']))} | {len(g.summaries)} "
+            f"| {_pct(finals) if finals else '–'} | {_pct(wide) if wide else '–'} "
+            f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
+            + " | ".join(cells)
+            + f" | {frames_text if their_frames else '–'} |"
+        )
+    return "\n".join(lines)
+
+
+_ORDER = ("baseline", "baseline +text", "oracle f=1", "oracle f=5", "noisy", "random", "llm")
+
+
+def _method_order(method: str) -> tuple[int, str]:
+    for i, prefix in enumerate(_ORDER):
+        if method == prefix or (prefix in ("noisy", "llm") and method.startswith(prefix)):
+            return i, method
+    return len(_ORDER), method
+
+
+def _curves(runs: Sequence[Path], grid: np.ndarray) -> np.ndarray | None:
+    curves = []
+    for run in runs:
+        frames, rolling = rolling_success(read_episodes(run / "episodes.csv"))
+        if len(frames):
+            curves.append(np.interp(grid, frames, rolling, left=np.nan, right=rolling[-1]))
+    return np.array(curves) if curves else None
+
+
+def plot_banded_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frames = max(int(s["frames"]) for g in groups for s in g.summaries)
+    grid = np.linspace(0, frames, 200)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for g in sorted(groups, key=lambda g: _method_order(g.method)):
+        curves = _curves(g.runs, grid)
+        if curves is None:
+            continue
+        seen = ~np.any(np.isnan(curves), axis=0)  # where every seed has a window
+        if not seen.any():
+            continue
+        mean = curves[:, seen].mean(axis=0)
+        line = ax.plot(grid[seen], mean, label=f"{g.method} (n={len(g.runs)})")[0]
+        if len(g.runs) > 1:
+            low, high = bootstrap_band(curves[:, seen])
+            ax.fill_between(grid[seen], low, high, alpha=0.15, color=line.get_color())
+    ax.set_xlabel("frames")
+    ax.set_ylabel(f"rolling success (last {WINDOW} episodes)")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{env}: mean over seeds, 95% bootstrap band")
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def noise_of(group: Group) -> float | None:
+    """The hint noise q of a group in the robustness sweep; the oracle f=1 is q = 0."""
+    if group.method == "oracle f=1":
+        return 0.0
+    if group.method.startswith("noisy q="):
+        return float(group.method.removeprefix("noisy q="))
+    return None
+
+
+def robustness(groups: Sequence[Group]) -> dict[str, dict[str, Any]]:
+    """By env: q → final successes, and the baseline's."""
+    out: dict[str, dict[str, Any]] = {}
+    for env in ROBUSTNESS_ENVS:
+        by_q: dict[float, list[float]] = {}
+        baseline: list[float] = []
+        for g in groups:
+            if g.env != env:
+                continue
+            finals = [
+                float(s["final_success"]) for s in g.summaries if s["final_success"] is not None
+            ]
+            q = noise_of(g)
+            if q is not None:
+                by_q[q] = finals
+            elif g.method == "baseline":
+                baseline = finals
+        out[env] = {"q": dict(sorted(by_q.items())), "baseline": baseline}
+    return out
+
+
+def plot_robustness(data: dict[str, dict[str, Any]], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for env, d in data.items():
+        qs = [q for q, v in d["q"].items() if v]
+        if not qs:
+            continue
+        stats = [bootstrap_mean([x * 100 for x in d["q"][q]]) for q in qs]
+        means = np.array([s[0] for s in stats])
+        errors = np.array([[s[0] - s[1] for s in stats], [s[2] - s[0] for s in stats]])
+        line = ax.errorbar(qs, means, yerr=errors, marker="o", capsize=3, label=env)
+        if d["baseline"]:
+            ax.axhline(
+                100 * float(np.mean(d["baseline"])),
+                ls="--",
+                color=line[0].get_color(),
+                alpha=0.6,
+                label=f"{env} baseline",
+            )
+    ax.set_xlabel("hint noise q (share of hints that are not the bot's action)")
+    ax.set_ylabel(f"final success % (last {WINDOW})")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.set_title("Robustness to misleading hints (f=1)")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def robustness_text(data: dict[str, dict[str, Any]]) -> str:
+    lines = []
+    for env, d in data.items():
+        worst = d["q"].get(1.0)
+        if not worst or not d["baseline"]:
+            lines.append(f"- {env}: q = 1.0 or the baseline not finished yet: pending.")
+            continue
+        cost = 100 * (float(np.mean(d["baseline"])) - float(np.mean(worst)))
+        verdict = "met" if cost < ROBUSTNESS_TARGET else "NOT met"
+        lines.append(
+            f"- {env}: q = 1.0 costs {cost:.1f} points of final success against the baseline "
+            f"({len(worst)} and {len(d['baseline'])} seeds); target < {ROBUSTNESS_TARGET:.0f}: "
+            f"{verdict}."
+        )
+    return "\n".join(lines)
+
+
+def pending_text(configs: Sequence[Path]) -> str:
+    from rl_trainer.sweep import load_runs, pending
+    from rl_trainer.train import env_label, method_label
+
+    lines = []
+    for config in configs:
+        runs, _ = load_runs(config)
+        todo = pending(runs)
+        lines.append(f"- `{config}`: {len(runs) - len(todo)} of {len(runs)} runs finished.")
+        missing: dict[tuple[str, str], list[int]] = {}
+        for args, seed in todo:
+            missing.setdefault((env_label(args), method_label(args)), []).append(seed)
+        for (env, method), seeds in missing.items():
+            lines.append(f"  - pending: {env} {method}, seeds {seeds}")
+    return "\n".join(lines)
+
+
+def _provenance(runs_dir: Path) -> str:
+    path = runs_dir / "provenance.json"
+    if not path.exists():
+        return "No provenance.json beside the runs."
+    p = json.loads(path.read_text())
+    commands = ", ".join(f"`{c}`" for c in p.get("commands", []))
+    return (
+        f"Machine: {p.get('machine')}. Commit: `{p.get('commit')}` ({p.get('note', '')}). "
+        f"Commands: {commands}. Started {p.get('started')}."
+    )
+
+
+def _head() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def results_page(
+    runs_dir: Path, markdown: Path, configs: Sequence[Path] = (), intro: Path | None = None
+) -> str:
+    """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
+
+    ``intro``: a hand-written markdown file put first (what differs from the thesis and why).
+    """
+    groups = [g for g in load_groups(runs_dir) if g.env.startswith(("BabyAI-", "MiniGrid-"))]
+    figures = markdown.parent / markdown.stem
+    figures.mkdir(parents=True, exist_ok=True)
+    rel = figures.name
+    command = f"rl-trainer report {runs_dir} --markdown {markdown}" + "".join(
+        f" --configs {c}" for c in configs
+    )
+    parts = [
+        "# Results",
+        "",
+        f"Generated by `{command}` at commit `{_head()}` on {platform.node() or 'this machine'}"
+        f" from the committed `{runs_dir}/`; do not edit by hand.",
+        "",
+        _provenance(runs_dir),
+        "",
+    ]
+    if intro is not None and intro.exists():
+        parts += [intro.read_text().strip(), ""]
+    parts += [
+        "## Final success and frames to thresholds (thesis Tables 5.4-5.6)",
+        "",
+        "Mean over seeds [95% bootstrap interval]. Frames to a threshold count from the first "
+        f'full window ({WINDOW} episodes); "k/n never" means k seeds never reached it within '
+        "the run's frames (the mean is then over the others). The thesis column is its single "
+        "seed at its own budget.",
+    ]
+    for env in sorted({g.env for g in groups}):
+        env_groups = [g for g in groups if g.env == env]
+        curves = plot_banded_curves(env, env_groups, figures / f"{env}_curves.png")
+        parts += [
+            "",
+            f"### {env}",
+            "",
+            env_table(env, env_groups),
+            "",
+            f"![{env} learning curves]({rel}/{curves.name})",
+        ]
+    data = robustness(groups)
+    plot = plot_robustness(data, figures / "robustness.png")
+    parts += [
+        "",
+        "## Robustness to misleading hints",
+        "",
+        "Final success against the noise q of the oracle's hints at f=1 (q = 0 is the oracle "
+        "f=1 run; q = 1.0: the hint is never the bot's action), the baseline dashed.",
+        "",
+        f"![robustness]({rel}/{plot.name})",
+        "",
+        robustness_text(data),
+    ]
+    if configs:
+        parts += ["", "## Pending", "", pending_text(configs)]
+    text = "\n".join(parts) + "\n"
+    markdown.write_text(text)
+    return text

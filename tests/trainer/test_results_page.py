@@ -1,0 +1,75 @@
+"""The results page: thesis figures beside ours, bootstrap intervals, robustness, pending."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import pytest
+
+from rl_trainer.results_page import bootstrap_mean, results_page
+from rl_trainer.runlog import FIELDS, Episode
+
+ENV = "BabyAI-GoToObj-v0"
+
+
+def fake_run(root: Path, method: str, seed: int, successes: list[bool], env: str = ENV) -> None:
+    """A finished run's two files, as run_one writes them."""
+    run = root / env / f"ppo-{method.replace(' ', '_').replace('=', '')}" / f"seed{seed}"
+    run.mkdir(parents=True)
+    rows = [Episode((i + 1) * 100, float(s), 10, s, None, None) for i, s in enumerate(successes)]
+    lines = [",".join(FIELDS)] + [",".join(str(v) for v in asdict(r).values()) for r in rows]
+    (run / "episodes.csv").write_text("\n".join(lines) + "\n")
+    summary = {"env": env, "algo": "ppo", "method": method, "seed": seed, "frames": 200_000}
+    (run / "summary.json").write_text(json.dumps(summary))
+
+
+def test_the_bootstrap_interval_holds_the_mean_and_spans_the_seeds() -> None:
+    mean, low, high = bootstrap_mean([0.2, 0.5, 0.8])
+    assert mean == pytest.approx(0.5)
+    assert 0.2 - 1e-9 <= low < mean < high <= 0.8 + 1e-9
+    assert bootstrap_mean([0.4, 0.4, 0.4]) == pytest.approx((0.4, 0.4, 0.4))
+
+
+def test_the_page_sets_ours_beside_the_thesis_and_judges_robustness(tmp_path: Path) -> None:
+    runs = tmp_path / "results"
+    for seed in range(3):
+        fake_run(runs, "baseline", seed, [False] * 100 + [True] * 100)  # ends at 100%
+        fake_run(runs, "oracle f=1", seed, [True] * 200)
+        # q=1.0 ends at 70% over the last 100: 30 points below the baseline
+        fake_run(runs, "noisy q=1.0", seed, [False] * 130 + [True] * 70)
+    page = tmp_path / "docs" / "results.md"
+    page.parent.mkdir()
+    text = results_page(runs, page)
+
+    assert page.read_text() == text
+    baseline = next(line for line in text.splitlines() if line.startswith("| baseline |"))
+    cells = [c.strip() for c in baseline.split("|")]
+    assert cells[2:5] == ["200K", "3", "100.0 [100.0, 100.0]"]
+    assert cells[6] == "100.0"  # the thesis's Table 5.4 GoToObj baseline
+    assert "1.08M / 1.58M" in baseline  # and its Table 5.5 frames
+    assert "q = 1.0 costs 30.0 points" in text
+    assert "NOT met" in text
+    assert (tmp_path / "docs" / "results" / f"{ENV}_curves.png").stat().st_size > 0
+    assert (tmp_path / "docs" / "results" / "robustness.png").stat().st_size > 0
+
+
+def test_thresholds_never_reached_by_some_seeds_are_counted(tmp_path: Path) -> None:
+    runs = tmp_path / "results"
+    fake_run(runs, "baseline", 0, [False] * 100 + [True] * 100)
+    fake_run(runs, "baseline", 1, [False] * 200)
+    text = results_page(runs, tmp_path / "results.md")
+    assert "(1/2 never)" in text
+
+
+def test_unfinished_runs_of_the_configs_are_listed_as_pending(tmp_path: Path) -> None:
+    runs = tmp_path / "results"
+    fake_run(runs, "baseline", 0, [True] * 120)
+    config = tmp_path / "grid.yaml"
+    config.write_text(
+        f"out: {runs}\nseeds: [0, 1]\nenvs: [{ENV}]\nmethods:\n  - {{name: baseline, hints: none}}\n"
+    )
+    text = results_page(runs, tmp_path / "results.md", [config])
+    assert "1 of 2 runs finished" in text
+    assert f"pending: {ENV} baseline, seeds [1]" in text
