@@ -23,6 +23,7 @@ import yaml
 
 from rl_trainer import threads
 from rl_trainer.train import (
+    ServerURLs,
     TrainArgs,
     hint_server_for,
     run_dir_for,
@@ -100,7 +101,7 @@ def server_args_for(todo: list[Run]) -> TrainArgs:
     return needs_server[0] if needs_server else TrainArgs()
 
 
-def _run(args: TrainArgs, seed: int, server_url: str | None) -> str:
+def _run(args: TrainArgs, seed: int, server_url: ServerURLs) -> str:
     return str(run_one(args, seed, server_url).run_dir)
 
 

@@ -10,9 +10,10 @@ import platform
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
+import tyro
 
 from hintrl_schemas import Abstraction, Encoding, Prompting
 from rl_trainer import threads
@@ -25,6 +26,7 @@ from rl_trainer.hint_sources import (
     RandomHints,
     ServerHints,
 )
+from rl_trainer.ledger import ledger
 from rl_trainer.local_server import local_hint_server, local_server_args
 from rl_trainer.runlog import EpisodeLog, summarize
 from rl_trainer.schedule import (
@@ -38,6 +40,8 @@ from rl_trainer.schedule import (
 log = logging.getLogger(__name__)
 
 Algo = Literal["ppo", "a2c", "dqn", "reinforce"]
+ServerURLs = str | tuple[str, ...] | None
+"""One hint server's URL, several (round robin), or none."""
 POLICY_FILE = "policy.pt"
 """The masked DQN's greedy policy, in its run's folder (``GreedyPolicy.load``)."""
 Hints = Literal["none", "oracle", "random", "noisy", "llm"]
@@ -114,8 +118,15 @@ class TrainArgs:
     """Environments stepped together (one batched hint request per step for those due)."""
     vec: Literal["dummy", "subproc"] = "dummy"
     """DummyVecEnv (one process) or SubprocVecEnv (one process per env)."""
-    server: str | None = None
-    """Hint server URL for --hints llm; unset starts a local one on its defaults."""
+    server: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """Hint server URL for --hints llm; repeat it (--server A --server B) to spread calls
+    round robin over several, each behind its own breaker; unset starts a local one on its
+    defaults."""
+    near_cache: int = 65_536
+    """Hints the client keeps in its near cache, keyed on the server's cache key (0: none):
+    a state seen before costs no round trip."""
+    price_per_mtok: float = 0.0
+    """A hosted endpoint's price per million tokens, for the ledger's estimated cost."""
     backend: str | None = None
     """The local server's backend (unset: the embedded model)."""
     api_key: str | None = None
@@ -212,7 +223,15 @@ def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
     return venv
 
 
-def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProvider | None:
+def server_urls(args: TrainArgs) -> tuple[str, ...]:
+    """The servers named, as a tuple (a sweep's YAML or override may give one string)."""
+    given: Any = args.server
+    if not given:
+        return ()
+    return (given,) if isinstance(given, str) else tuple(given)
+
+
+def provider_for(args: TrainArgs, seed: int, server_url: ServerURLs) -> HintProvider | None:
     if args.hints == "none":
         return None
     actions = domain_of(args).actions
@@ -228,6 +247,7 @@ def provider_for(args: TrainArgs, seed: int, server_url: str | None) -> HintProv
         timeout_s=args.deadline_ms / 1000 + 0.5,
         api_key=args.api_key,
         client_id=args.client_id,
+        near_cache=args.near_cache,
     )
     return ServerHints(client, options=prompt_options(args), deadline_ms=args.deadline_ms)
 
@@ -346,17 +366,18 @@ def build_masked_model(
 
 
 def starts_local_server(args: TrainArgs) -> bool:
-    return args.hints == "llm" and args.server is None
+    return args.hints == "llm" and not server_urls(args)
 
 
 @contextlib.contextmanager
-def hint_server_for(args: TrainArgs, *, torch_threads: int | None = None) -> Iterator[str | None]:
-    """The URL LLM hints come from: the given one, or a local server for this block, with
-    ``torch_threads`` (its share of the cores) when given."""
+def hint_server_for(args: TrainArgs, *, torch_threads: int | None = None) -> Iterator[ServerURLs]:
+    """The URL(s) LLM hints come from: the given ones, or a local server for this block,
+    with ``torch_threads`` (its share of the cores) when given."""
     if args.hints != "llm":
         yield None
-    elif args.server is not None:
-        yield args.server
+    elif server_urls(args):
+        urls = server_urls(args)
+        yield urls[0] if len(urls) == 1 else urls
     else:
         with local_hint_server(local_server_args(args.backend, torch_threads)) as url:
             yield url
@@ -373,7 +394,7 @@ def train(args: TrainArgs) -> list[RunResult]:
         return [run_one(args, seed, url) for seed in args.seeds]
 
 
-def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
+def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     from stable_baselines3.common.vec_env import VecMonitor
 
     from rl_trainer.wrappers import HintObservation
@@ -443,10 +464,18 @@ def run_one(args: TrainArgs, seed: int, server_url: str | None) -> RunResult:
             "late_calls": stats.late_calls,
             "sources": dict(stats.sources),
             "cache_hit_rate": round(stats.cache_hit_rate, 4),
+            "near_hits": stats.near_hits,
+            "near_hit_rate": round(stats.near_hit_rate, 4),
+            "near_invalidations": stats.near_invalidations,
+            "requests_sent": stats.sent,
+            "failovers": stats.failovers,
             "latency_ms_p50": round(float(np.percentile(latency, 50)), 2),
             "latency_ms_p99": round(float(np.percentile(latency, 99)), 2),
         }
         provider.client.close()
+    if hinted is not None:
+        client_stats = provider.client.stats if isinstance(provider, ServerHints) else None
+        summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
         from rl_trainer.report import plot_run

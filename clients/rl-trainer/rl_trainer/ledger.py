@@ -1,0 +1,74 @@
+"""A run's cost ledger: what its hints cost, from the schedule, the wrapper and the client.
+
+- ``calls``: vector steps with at least one hint asked (one batched request each, or one
+  local batch for the oracle sources); ``hints``: hints asked for (env steps);
+- ``answers``: who answered each hint asked: ``near`` (the client's near cache, no round
+  trip), ``server_cache``, ``model`` (a model or the mock computed it), ``local`` (the oracle,
+  noisy or random sources), ``neutral`` (not shown, by reason in ``neutral_by_reason``);
+- ``prompt_tokens``, ``completion_tokens``, ``model_seconds``: as the servers reported them
+  (their ``usage``; tokens are 0 for the mock, which has no tokenizer);
+- ``estimated_cost``: the tokens at ``price_per_mtok`` (per million tokens, for a hosted
+  endpoint's price; 0 when unset).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from rl_trainer.client import ClientStats
+from rl_trainer.schedule import HintSchedule
+
+_MODEL_SOURCES = ("model", "mock")
+
+
+def ledger(
+    schedule: HintSchedule,
+    unavailable: Mapping[str, int],
+    client: ClientStats | None,
+    price_per_mtok: float,
+) -> dict[str, Any]:
+    neutral = sum(unavailable.values())
+    answers = {"near": 0, "server_cache": 0, "model": 0, "local": 0, "neutral": neutral}
+    tokens = {"prompt_tokens": 0, "completion_tokens": 0}
+    model_seconds = 0.0
+    if client is None:
+        answers["local"] = schedule.asked - neutral
+    else:
+        answers["near"] = client.near_hits
+        answers["server_cache"] = client.sources["cache"]
+        answers["model"] = sum(client.sources[s] for s in _MODEL_SOURCES)
+        tokens = {k: int(client.usage.get(k, 0)) for k in tokens}
+        model_seconds = client.usage.get("model_ms", 0.0) / 1000
+    total_tokens = sum(tokens.values())
+    return {
+        "calls": schedule.calls,
+        "hints": schedule.asked,
+        "answers": answers,
+        "neutral_by_reason": dict(sorted(unavailable.items())),
+        **tokens,
+        "total_tokens": total_tokens,
+        "model_seconds": round(model_seconds, 3),
+        "price_per_mtok": price_per_mtok,
+        "estimated_cost": round(total_tokens / 1e6 * price_per_mtok, 6),
+        "requests_sent": None if client is None else client.sent,
+        "models": {} if client is None else dict(client.models),
+    }
+
+
+def ledger_rows(summaries: list[dict[str, Any]]) -> dict[str, float]:
+    """The ledger's figures averaged over the runs (seeds) of one method."""
+    ledgers = [s["ledger"] for s in summaries if "ledger" in s]
+    if not ledgers:
+        return {}
+    n = len(ledgers)
+    out = {
+        "calls": sum(x["calls"] for x in ledgers) / n,
+        "hints": sum(x["hints"] for x in ledgers) / n,
+        "total_tokens": sum(x["total_tokens"] for x in ledgers) / n,
+        "model_seconds": sum(x["model_seconds"] for x in ledgers) / n,
+        "estimated_cost": sum(x["estimated_cost"] for x in ledgers) / n,
+    }
+    for kind in ("near", "server_cache", "model", "local", "neutral"):
+        out[kind] = sum(x["answers"][kind] for x in ledgers) / n
+    return out
