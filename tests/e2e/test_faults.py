@@ -81,7 +81,13 @@ class TrainingThread(threading.Thread):
 
 def short_run(tmp_path: Path, **changes: Any) -> TrainArgs:
     base = TrainArgs(
-        hints="llm", frames=8192, n_envs=4, deadline_ms=500, out=tmp_path, progress=False
+        hints="llm",
+        frames=8192,
+        n_envs=4,
+        deadline_ms=500,
+        out=tmp_path,
+        progress=False,
+        near_cache=0,  # every hint crosses the wire: these tests are about the wire's faults
     )
     return TrainArgs(**{**base.__dict__, "plot": False, **changes})
 
