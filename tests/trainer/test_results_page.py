@@ -68,7 +68,8 @@ def test_unfinished_runs_of_the_configs_are_listed_as_pending(tmp_path: Path) ->
     fake_run(runs, "baseline", 0, [True] * 120)
     config = tmp_path / "grid.yaml"
     config.write_text(
-        f"out: {runs}\nseeds: [0, 1]\nenvs: [{ENV}]\nmethods:\n  - {{name: baseline, hints: none}}\n"
+        f"out: {runs}\nseeds: [0, 1]\nenvs: [{ENV}]\n"
+        "methods:\n  - {name: baseline, hints: none}\n"
     )
     text = results_page(runs, tmp_path / "results.md", [config])
     assert "1 of 2 runs finished" in text
