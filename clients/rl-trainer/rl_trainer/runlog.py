@@ -1,10 +1,12 @@
 """A run's record: one CSV row per finished episode, and the summary computed from them.
 
-The summary's success figures are over a rolling window of the last 100 episodes: the final
-rolling success (over fewer when the run had fewer, but at least ``MIN_EPISODES``), and the
-frames at which the full window's success first reached 25, 50, 75 and 90% (null when it
-never did). Thresholds wait for a full window: over the first few episodes luck alone
-crosses them.
+The summary's success figures are over a rolling window of the last 100 episodes (``window``:
+the thesis used 1,000): the final rolling success (over fewer when the run had fewer, but at
+least ``MIN_EPISODES``), and the frames at which the full window's success first reached 25,
+50, 75 and 90% (null when it never did). Thresholds wait for a full window: over the first
+few episodes luck alone crosses them (the thesis's rule too). Success is the env's
+``is_success``; for Minigrid that is the thesis's "return > 0", since BabyAI rewards only a
+success, and with a positive reward.
 """
 
 from __future__ import annotations
@@ -89,22 +91,25 @@ def read_episodes(path: Path) -> list[Episode]:
         ]
 
 
-def rolling_success(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray]:
-    """(frames, rolling success) at each episode from the ``MIN_EPISODES``-th on."""
+def rolling_success(
+    episodes: Sequence[Episode], window: int = WINDOW
+) -> tuple[np.ndarray, np.ndarray]:
+    """(frames, rolling success over the last ``window`` episodes) at each episode from the
+    ``MIN_EPISODES``-th on."""
     success = np.array([e.success for e in episodes], dtype=np.float64)
     frames = np.array([e.frames for e in episodes], dtype=np.int64)
     if len(success) < MIN_EPISODES:
         return frames[:0], success[:0]
     cumulative = np.concatenate([[0.0], np.cumsum(success)])
     ends = np.arange(1, len(success) + 1)
-    starts = np.maximum(0, ends - WINDOW)
+    starts = np.maximum(0, ends - window)
     rolling = (cumulative[ends] - cumulative[starts]) / (ends - starts)
     return frames[MIN_EPISODES - 1 :], rolling[MIN_EPISODES - 1 :]
 
 
-def summarize(episodes: Sequence[Episode]) -> dict[str, Any]:
-    frames, rolling = rolling_success(episodes)
-    full = slice(WINDOW - MIN_EPISODES, None)  # from the 100th episode on
+def summarize(episodes: Sequence[Episode], window: int = WINDOW) -> dict[str, Any]:
+    frames, rolling = rolling_success(episodes, window)
+    full = slice(window - MIN_EPISODES, None)  # from the window-th episode on
     to_threshold: dict[str, int | None] = {}
     for t in THRESHOLDS:
         reached = np.nonzero(rolling[full] >= t)[0]
@@ -113,6 +118,7 @@ def summarize(episodes: Sequence[Episode]) -> dict[str, Any]:
     followed = [e.hint_followed for e in episodes if e.hint_followed is not None]
     return {
         "episodes": len(episodes),
+        "window": window,
         "final_success": round(float(rolling[-1]), 4) if len(rolling) else None,
         "frames_to_success": to_threshold,
         "mean_return": round(float(np.mean([e.episode_return for e in episodes])), 4)

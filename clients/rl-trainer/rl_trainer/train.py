@@ -99,6 +99,13 @@ class TrainArgs:
     BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
+    observation: Literal["view", "full"] = "view"
+    """Minigrid: view (the 7×7 egocentric view) or full (the whole grid, FullyObsWrapper's
+    raw integers, the thesis's); the hint server reads either."""
+    hint_input: Literal["flat", "embedding"] = "flat"
+    """Minigrid's network: flat (the hint's encoding and the availability bit, concatenated)
+    or embedding (the thesis's: a learned 32-d hint and 16-d availability embedding, zeros
+    when no hint is shown, concatenated after the CNN); ppo, a2c and dqn."""
     opponent: Literal["random", "heuristic", "minimax", "self"] = "random"
     """Two-player games (tictactoe): random, heuristic (win, block, centre, corner), minimax
     (perfect) or self (a frozen copy of the agent, refreshed every --self-play-every games)."""
@@ -110,6 +117,16 @@ class TrainArgs:
     """The masked DQN's hidden layers (the thesis: 128; its code: 64 32)."""
     dqn_lr: float = 5e-5
     """The masked DQN's Adam learning rate (the thesis: 5e-5; its code: 1e-4)."""
+    ppo_steps: int = 128
+    """PPO's steps per env per update (the thesis's torch-ac: 256, with 32 envs)."""
+    learning_rate: float | None = None
+    """ppo, a2c and dqn; unset: 2.5e-4 (ppo, dqn), 7e-4 (a2c). The thesis: 1e-4 for GoToObj
+    and OpenDoor, 5e-4 for PickupLoc."""
+    ent_coef: float = 0.01
+    """ppo and a2c's entropy bonus (the thesis: 0.01, and 0.015 for PickupLoc)."""
+    metrics_window: int = 100
+    """Episodes in the rolling success of summary.json; thresholds count only once a full
+    window is done (the thesis: 1,000)."""
     frames: int = 50_000
     """Environment frames per run (all envs together)."""
     seeds: tuple[int, ...] = (0,)
@@ -285,19 +302,30 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     if domain.has_action_masks:
         return build_masked_model(args, venv, seed, tb_dir, features)
     if args.algo == "reinforce":
+        if args.hint_input != "flat":
+            raise ValueError("--hint-input embedding is for ppo, a2c and dqn")
         return Reinforce(venv, seed=seed, features_extractor=features)
-    policy_kwargs = {"features_extractor_class": features, "normalize_images": False}
+    policy_kwargs: dict[str, Any] = {
+        "features_extractor_class": features,
+        "normalize_images": False,
+    }
+    if args.hint_input != "flat":  # only Minigrid's network takes it
+        if domain.name != "minigrid":
+            raise ValueError(f"--hint-input {args.hint_input} is Minigrid's; not {domain.name}")
+        policy_kwargs["features_extractor_kwargs"] = {"hint_input": args.hint_input}
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
     common["device"] = "cpu"
     if args.algo == "ppo":
         return PPO(
             "MultiInputPolicy",
             venv,
-            n_steps=128,
+            n_steps=args.ppo_steps,
             batch_size=256,
             n_epochs=4,
-            learning_rate=2.5e-4,
-            ent_coef=0.01,
+            learning_rate=args.learning_rate or 2.5e-4,
+            ent_coef=args.ent_coef,
+            clip_range=0.2,
+            gae_lambda=0.95,
             policy_kwargs=policy_kwargs,
             **common,
         )
@@ -306,8 +334,8 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
             "MultiInputPolicy",
             venv,
             n_steps=8,
-            learning_rate=7e-4,
-            ent_coef=0.01,
+            learning_rate=args.learning_rate or 7e-4,
+            ent_coef=args.ent_coef,
             policy_kwargs=policy_kwargs,
             **common,
         )
@@ -319,7 +347,7 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         train_freq=4,
         target_update_interval=1_000,
         exploration_fraction=0.3,
-        learning_rate=2.5e-4,
+        learning_rate=args.learning_rate or 2.5e-4,
         policy_kwargs=policy_kwargs,
         **common,
     )
@@ -446,7 +474,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["opponent"] = args.opponent
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
-    summary |= summarize(episodes.episodes)
+    summary |= summarize(episodes.episodes, args.metrics_window)
     if hinted is not None:
         summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
         summary["schedule"] = schedule.summary()

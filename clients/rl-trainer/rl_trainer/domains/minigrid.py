@@ -19,7 +19,7 @@ import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -100,6 +100,9 @@ class MinigridOptions:
 
     mission_tokens: bool = False
     """The mission as word ids in the observation (the thesis's "+Text")."""
+    observation: Literal["view", "full"] = "view"
+    """view: Minigrid's 7×7 egocentric view; full: the whole grid (``FullyObsWrapper``, raw
+    integers, the agent's cell [10, colour, direction]), the thesis's observation."""
 
 
 class SuccessInfo(gym.Wrapper[Any, Any, Any, Any]):
@@ -123,9 +126,12 @@ def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
     import minigrid  # noqa: F401 - registers the Minigrid and BabyAI ids
 
     options = settings.options or MinigridOptions()
-    env: gym.Env[Any, Any] = MissionObservation(
-        SuccessInfo(QuietReset(gym.make(settings.env_id))), mission=options.mission_tokens
-    )
+    env: gym.Env[Any, Any] = SuccessInfo(QuietReset(gym.make(settings.env_id)))
+    if options.observation == "full":
+        from minigrid.wrappers import FullyObsWrapper
+
+        env = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
+    env = MissionObservation(env, mission=options.mission_tokens)
     return OracleInfo(env, BotOracle) if settings.oracle else env
 
 
@@ -145,7 +151,8 @@ def mission_of(env: gym.Env[Any, Any]) -> str:
 
 
 def state_of(obs: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
-    """Env ``i``'s wire state: Minigrid's own ``image`` (indexed [x][y]) and ``direction``."""
+    """Env ``i``'s wire state: Minigrid's own ``image`` (indexed [x][y]) and ``direction``;
+    the view or, with ``--observation full``, the full grid (the schema tells them apart)."""
     return {"image": obs["image"][i].tolist(), "direction": int(obs["direction"][i])}
 
 
@@ -212,6 +219,9 @@ class BotOracle:
 WORD_VOCAB = 256
 WORD_DIM = 32
 MISSION_DIM = 64
+HINT_DIM, AVAILABLE_DIM = 32, 16
+"""``hint_input="embedding"``: the thesis's learned hint and availability embeddings."""
+HintInput = Literal["flat", "embedding"]
 
 
 @cache
@@ -220,8 +230,10 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
     images of at least 36×36. This is the small CNN of the BabyAI/rl-starter-files agents
     for the image, a GRU over the mission's word ids when present, and every other key
     (direction, hint, hint availability) flattened, already one-hot where it is discrete
-    (SB3's ``preprocess_obs`` does that). Built on first use, so that torch is imported
-    only with a model.
+    (SB3's ``preprocess_obs`` does that). With ``hint_input="embedding"`` (the thesis's
+    network) the hint is instead a learned 32-d embedding of its action and availability a
+    learned 16-d embedding, both zeros when no hint is shown, concatenated after the CNN.
+    Built on first use, so that torch is imported only with a model.
     """
     import torch
     from stable_baselines3.common.preprocessing import get_flattened_obs_dim
@@ -229,7 +241,7 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
     from torch import nn
 
     class MinigridFeatures(BaseFeaturesExtractor):
-        def __init__(self, observation_space: spaces.Dict) -> None:
+        def __init__(self, observation_space: spaces.Dict, hint_input: HintInput = "flat") -> None:
             image = observation_space["image"]
             assert image.shape is not None
             # SB3 moves an image's channels first (VecTransposeImage); REINFORCE does not.
@@ -254,14 +266,25 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
             )
             with torch.no_grad():
                 cnn_dim = int(cnn(torch.zeros(1, channels, width, height)).shape[1])
-            others = [k for k in observation_space.spaces if k not in ("image", "mission")]
+            embedded = hint_input == "embedding" and "hint" in observation_space.spaces
+            own = (
+                ("image", "mission", "hint", "hint_available") if embedded else ("image", "mission")
+            )
+            others = [k for k in observation_space.spaces if k not in own]
             other_dim = sum(get_flattened_obs_dim(observation_space[k]) for k in others)
             has_mission = "mission" in observation_space.spaces
+            hint_dim = HINT_DIM + AVAILABLE_DIM if embedded else 0
             super().__init__(
-                observation_space, cnn_dim + other_dim + (MISSION_DIM if has_mission else 0)
+                observation_space,
+                cnn_dim + other_dim + hint_dim + (MISSION_DIM if has_mission else 0),
             )
             self.cnn = cnn
             self.others = others
+            self.embedded = embedded
+            if embedded:
+                self.hint_actions = len(ACTIONS)
+                self.hint_embedding = nn.Embedding(self.hint_actions, HINT_DIM)
+                self.available_embedding = nn.Embedding(2, AVAILABLE_DIM)
             if has_mission:
                 self.words = nn.Embedding(WORD_VOCAB, WORD_DIM, padding_idx=0)
                 self.gru = nn.GRU(WORD_DIM, MISSION_DIM, batch_first=True)
@@ -274,12 +297,26 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
                 image = image.permute(0, 3, 1, 2)
             parts = [self.cnn(image)]
             parts += [observations[k].float().flatten(1) for k in self.others]
+            if self.embedded:
+                parts += self._hint_embeddings(observations)
             if self.has_mission:
                 _, hidden = self.gru(
                     self.words(observations["mission"].long().clamp(0, WORD_VOCAB - 1))
                 )
                 parts.append(hidden[-1])
             return torch.cat(parts, dim=1)
+
+        def _hint_embeddings(self, observations: dict[str, torch.Tensor]) -> list[torch.Tensor]:
+            # Either encoding arrives one-hot here (SB3 one-hots a Discrete index, whose last
+            # value means none); the action is its argmax over the actions' columns.
+            hint = observations["hint"].float().flatten(1)[:, : self.hint_actions]
+            available = observations["hint_available"].float().flatten(1)[:, :1]
+            action = hint.argmax(dim=1)
+            shown = (available > 0.5).long().squeeze(1)
+            return [
+                self.hint_embedding(action) * available,
+                self.available_embedding(shown) * available,
+            ]
 
     return MinigridFeatures
 
