@@ -240,3 +240,23 @@ def test_any_valid_state_renders_and_the_mock_answers_a_legal_action(
     assert proposal is not None
     assert proposal.action in legal_actions(r.state.negotiation())
     assert len(prompt.allowed_answers) == len(legal_actions(r.state.negotiation()))
+
+
+async def test_the_hint_carries_the_structured_proposal_fresh_and_cached(
+    make_client: Any,
+) -> None:
+    from hint_server.settings import Settings
+    from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST as MINIGRID_EXAMPLE
+
+    async with make_client(Settings(backend="mock")) as client:
+        fresh = (await client.post("/v1/hint", json=EXAMPLE_REQUEST)).json()
+        cached = (await client.post("/v1/hint", json=EXAMPLE_REQUEST)).json()
+        other = (await client.post("/v1/hint", json=MINIGRID_EXAMPLE)).json()
+    assert (fresh["source"], cached["source"]) == ("mock", "cache")
+    for hint in (fresh, cached):
+        assert hint["action_name"] == "PROPOSE(1,0,2)"
+        assert hint["proposal"] == {"act_type": "PROPOSE", "oA": [1, 0, 2]}
+    # Additive: a domain without a structured form answers null, and the rest is unchanged.
+    assert other["proposal"] is None
+    assert other["available"]
+    assert other["action_name"]

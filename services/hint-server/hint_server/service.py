@@ -128,12 +128,13 @@ def _encode(proposal: Proposal) -> bytes:
     )
 
 
-def _cached_hint(raw: bytes, latency_ms: float) -> Hint:
+def _cached_hint(raw: bytes, latency_ms: float, spec: DomainSpec) -> Hint:
     entry = orjson.loads(raw)
     # Plain construction: pydantic's validator (Rust) beats model_construct (Python) here.
     return Hint(
         action=entry["a"],
         action_name=entry["n"],
+        proposal=spec.structure(entry["a"]) if spec.structure else None,
         distribution=entry["d"],
         confidence=entry["c"],
         available=True,
@@ -287,11 +288,13 @@ class HintService:
         for lookup in lookups:
             raw = cached[lookup.key]
             if raw is not None:
-                hints.append(_cached_hint(raw, latency_ms))
+                hints.append(_cached_hint(raw, latency_ms, lookup.spec))
             elif not ready:
                 hints.append(Hint.neutral(UnavailableReason.not_ready, latency_ms))
             else:
-                hints.append(self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms))
+                hints.append(
+                    self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms, lookup.spec)
+                )
         self._count(hints, client)
         return hints, self._usage(new.values())
 
@@ -397,7 +400,9 @@ class HintService:
                 in_time[id(lookup)] = futures[lookup.key].done()
         return in_time
 
-    def _hint_of(self, future: asyncio.Future[Outcome], in_time: bool, latency_ms: float) -> Hint:
+    def _hint_of(
+        self, future: asyncio.Future[Outcome], in_time: bool, latency_ms: float, spec: DomainSpec
+    ) -> Hint:
         if not in_time:
             return Hint.neutral(UnavailableReason.timeout, latency_ms)
         if future.exception() is not None:
@@ -408,6 +413,7 @@ class HintService:
         return Hint(
             action=outcome.action,
             action_name=outcome.action_name,
+            proposal=spec.structure(outcome.action) if spec.structure else None,
             distribution=outcome.distribution,
             confidence=outcome.confidence,
             available=True,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -87,6 +87,14 @@ class Hint(BaseModel):
 
     action: int | None = Field(description="Index into the domain's action set, or null.")
     action_name: str | None = None
+    proposal: dict[str, Any] | None = Field(
+        default=None,
+        description=(
+            "The action in its domain's structured form, where the domain has one (dond: "
+            '{"act_type": "PROPOSE", "oA": [1, 0, 2]}, oA null for the other acts); null '
+            "otherwise. Hint contract 1.1: optional, so earlier clients ignore it."
+        ),
+    )
     distribution: dict[str, float] | None = Field(
         default=None, description="Probability per allowed action, when the backend gives one."
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import enum
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +23,8 @@ class DomainSpec:
     options_model: type[OptionsBase]
     example: Mapping[str, Any]
     """A valid request body: the API docs show it, tests start from it."""
+    structure: Callable[[int], dict[str, Any]] | None = None
+    """An action index in the domain's structured form (``Hint.proposal``), if it has one."""
 
     def action_index(self, name: str) -> int | None:
         try:

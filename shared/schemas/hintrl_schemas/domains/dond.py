@@ -349,6 +349,12 @@ def table_allocation(state: NegotiationState, index: int) -> Allocation:
     return 0, 0, 0
 
 
+def structured(index: int) -> dict[str, Any]:
+    """An action as ``Hint.proposal``: its act and, for PROPOSE, the allocation for me."""
+    act, allocation = decode_action(index)
+    return {"act_type": act.value, "oA": list(allocation) if allocation else None}
+
+
 SPEC = DomainSpec(
     name="dond",
     actions=ACTIONS,
@@ -356,4 +362,5 @@ SPEC = DomainSpec(
     wire_model=DondWireRequest,
     options_model=DondOptions,
     example=EXAMPLE_REQUEST,
+    structure=structured,
 )
