@@ -7,6 +7,10 @@ deterministic step rule: turn toward the object and walk to it when it is in vie
 when it is directly ahead, and otherwise explore (forward while the way is free, else turn
 right). The mock backend applies the same rule to the mission.
 
+A full grid (the thesis's observation) is written as it is by the ASCII encoding, the agent's
+glyph pointing where it faces; every other encoding, the answers and the rule read it turned
+so that the agent faces up (``egocentric``), as in a view, with objects behind it too.
+
 >>> from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST, MinigridOptions
 >>> request = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
 >>> mock_rule(request)
@@ -40,6 +44,8 @@ from hintrl_schemas.domains.minigrid import (
     Target,
     agent_cell,
     carried,
+    egocentric,
+    is_full_grid,
     parse_mission,
     visible_objects,
 )
@@ -56,7 +62,7 @@ def _relative(o: SeenObject, state: MinigridState) -> str:
     ahead, side = ay - o.y, o.x - ax
     parts = []
     if ahead:
-        parts.append(f"{ahead} ahead")
+        parts.append(f"{ahead} ahead" if ahead > 0 else f"{-ahead} behind")
     if side:
         parts.append(f"{abs(side)} to the {'right' if side > 0 else 'left'}")
     return " and ".join(parts) or "here"
@@ -75,18 +81,28 @@ ASCII_LEGEND = (
 )
 
 
+# The agent in a full grid, by direction (east, south, west, north).
+_AGENT_GLYPH = (">>", "vv", "<<", "^^")
+FULL_GRID_LEGEND = ASCII_LEGEND.replace(
+    "'^^' is you, facing up (towards the top row).",
+    "'>>', 'vv', '<<' and '^^' are you, facing east (right), south (down), west (left) or "
+    "north (up).",
+)
+
+
 def encode_ascii(state: MinigridState, goal: str) -> str:
-    """The view as a fixed-width grid, top row farthest from the agent."""
+    """The view as a fixed-width grid, top row farthest from the agent; a full grid as it
+    is, north up, the agent's glyph pointing where it faces."""
     ax, ay = agent_cell(state)
-    size = len(state.image)
+    full = is_full_grid(state)
     rows = []
-    for y in range(size):
+    for y in range(len(state.image[0])):
         cells = []
-        for x in range(size):
+        for x in range(len(state.image)):
             obj, color, door_state = state.image[x][y]
             kind = OBJECTS[obj]
             if (x, y) == (ax, ay):
-                cells.append("^^")
+                cells.append(_AGENT_GLYPH[state.direction] if full else "^^")
             elif kind in _CELL_GLYPH:
                 cells.append(_CELL_GLYPH[kind])
             elif kind == "door":
@@ -95,8 +111,8 @@ def encode_ascii(state: MinigridState, goal: str) -> str:
                 colour = "e" if COLORS[color] == "grey" else COLORS[color][0]
                 cells.append(_KIND_GLYPH.get(kind, "?") + colour)
         rows.append(" ".join(cells))
-    holding = carried(state)
-    footer = f"You carry: {holding or 'nothing'}. You face {DIRECTIONS[state.direction]}."
+    holding = "not shown" if full else carried(state) or "nothing"
+    footer = f"You carry: {holding}. You face {DIRECTIONS[state.direction]}."
     return "\n".join([*rows, footer])
 
 
@@ -184,7 +200,7 @@ def step_toward(state: MinigridState, target: Target | None) -> str:
             return "left"  # no free cell between: step aside first
         if side == 0 and ahead == 1:
             return _ACT_ON[target.verb]
-        if ahead == 0:
+        if ahead <= 0:  # beside or (in a full grid) behind: turn toward it
             return "left" if side < 0 else "right"
         if _front_is_free(state):
             return "forward"
@@ -337,6 +353,13 @@ def _target_name(target: Target) -> str:
     return " ".join(p for p in (target.color, target.kind) if p)
 
 
+def _turned(request: MinigridHintRequest) -> MinigridHintRequest:
+    """The request with a full grid turned as a view is (the rule reads views)."""
+    if not is_full_grid(request.state):
+        return request
+    return request.model_copy(update={"state": egocentric(request.state)})
+
+
 @cache
 def _examples() -> tuple[MinigridHintRequest, ...]:
     near = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
@@ -359,6 +382,9 @@ _TASK = (
     "or closes the door in front; done ends the episode. A 'go to' task is done when the "
     "object is directly in front of the agent."
 )
+_FULL_TASK = _TASK.replace(
+    "The agent sees a square view in front of it.", "The agent sees the whole grid."
+)
 _ANSWER_KIND = {
     MinigridAbstraction.primitive: "action",
     MinigridAbstraction.subgoal: "subgoal",
@@ -369,16 +395,21 @@ _BRACKETS = "()[]<>."
 
 class MinigridDomain(ServerDomain[MinigridHintRequest]):
     name = "minigrid"
-    rule_version = "2"  # 2: "put X next to Y" picks X up first
+    # 2: "put X next to Y" picks X up first; 3: full grids (objects behind: turn)
+    rule_version = "3"
 
     def task(self, request: MinigridHintRequest) -> str:
-        return _TASK
+        return _FULL_TASK if is_full_grid(request.state) else _TASK
 
     def legend(self, request: MinigridHintRequest) -> str | None:
-        return ASCII_LEGEND if request.options.encoding is MinigridEncoding.ascii else None
+        if request.options.encoding is not MinigridEncoding.ascii:
+            return None
+        return FULL_GRID_LEGEND if is_full_grid(request.state) else ASCII_LEGEND
 
     def encode(self, request: MinigridHintRequest) -> str:
-        return _ENCODERS[request.options.encoding](request.state, request.goal)
+        encoding = request.options.encoding
+        state = request.state if encoding is MinigridEncoding.ascii else egocentric(request.state)
+        return _ENCODERS[encoding](state, request.goal)
 
     def answer_format(self, request: MinigridHintRequest, answers: Sequence[str]) -> str:
         kind = _ANSWER_KIND[request.options.abstraction]
@@ -390,7 +421,7 @@ class MinigridDomain(ServerDomain[MinigridHintRequest]):
         )
 
     def candidates(self, request: MinigridHintRequest) -> list[str]:
-        return candidates(request)
+        return candidates(_turned(request))
 
     def normalise(self, request: MinigridHintRequest, answer: str) -> str:
         text = super().normalise(request, answer)
@@ -400,10 +431,10 @@ class MinigridDomain(ServerDomain[MinigridHintRequest]):
         return text.replace(" (", "(")
 
     def to_action(self, request: MinigridHintRequest, answer: str) -> str | None:
-        return to_action(request, answer)
+        return to_action(_turned(request), answer)
 
     def mock_rule(self, request: MinigridHintRequest) -> str:
-        return mock_rule(request)
+        return mock_rule(_turned(request))
 
     def examples(self) -> Sequence[MinigridHintRequest]:
         return _examples()
