@@ -93,7 +93,9 @@ async def test_redis_stopped_and_restarted_mid_run(
 
     assert all(r.status_code == 200 for r in during)
     assert all(h["available"] for r in during for h in r.json()["hints"])
-    assert degraded == {"status": "degraded", "backend": "ready", "cache": "degraded"}
+    # /readyz also names the cache key's parameters (key); the state is these three.
+    state = {k: degraded[k] for k in ("status", "backend", "cache")}
+    assert state == {"status": "degraded", "backend": "ready", "cache": "degraded"}
     assert errors >= 1
     assert bypassed >= 4
     assert {h["source"] for h in after} == {"cache"}
