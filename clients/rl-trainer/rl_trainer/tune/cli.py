@@ -1,0 +1,37 @@
+"""``hint-tune collect | train``: a teacher's answers in, a LoRA adapter out.
+
+``hint-server --adapter FOLDER`` then serves the adapter, and ``hint-eval`` measures it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from typing import Annotated
+
+import tyro
+
+from rl_trainer.tune.collect import CollectArgs, collect
+from rl_trainer.tune.train import TuneArgs
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    command = tyro.cli(
+        Annotated[CollectArgs, tyro.conf.subcommand("collect")]
+        | Annotated[TuneArgs, tyro.conf.subcommand("train")]
+    )
+    if isinstance(command, CollectArgs):
+        path, n = collect(command)
+        print(f"{n} examples in {path}")
+    else:
+        from rl_trainer.tune.train import train
+
+        manifest = train(command)
+        shown = {k: v for k, v in manifest.items() if k != "history"}
+        print(json.dumps(shown, indent=2))
+        print(f"adapter: {command.out} (serve it: hint-server --adapter {command.out})")
+
+
+if __name__ == "__main__":
+    main()
