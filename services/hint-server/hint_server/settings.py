@@ -83,6 +83,11 @@ class Settings(BaseSettings):
         description="transformers: a LoRA adapter folder (hint-tune train's output), merged "
         "into the model at load; its hash joins the model id and so the cache key.",
     )
+    calibrate: bool = Field(
+        default=False,
+        description="transformers: contextual calibration; each answer's score less its "
+        "score when the state and goal read N/A (counters a bias toward one answer).",
+    )
     model_cache_dir: Path = Field(
         default=Path("~/.cache/hintrl/models").expanduser(),
         description="Where a GGUF is converted once, so that later starts load fast.",

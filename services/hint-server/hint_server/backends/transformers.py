@@ -45,6 +45,9 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+CONTENT_FREE = "N/A"
+"""What stands for the state and the goal in contextual calibration's content-free prompt."""
+
 
 @dataclass
 class _Item:
@@ -71,9 +74,12 @@ class TransformersBackend:
         prefix_reuse: bool = True,
         max_rows: int = 64,
         adapter: Path | None = None,
+        calibrate: bool = False,
     ) -> None:
         self._model_arg = model
         self.adapter = adapter
+        self.calibrate = calibrate
+        self._calibration: LRUCache[tuple[str, str], list[float]] = LRUCache(maxsize=4096)
         self._cache_dir = cache_dir
         self._dtype_name = dtype
         self._device_name = device
@@ -101,6 +107,7 @@ class TransformersBackend:
             cot_max_tokens=settings.cot_max_tokens,
             prefix_reuse=settings.prefix_reuse,
             adapter=settings.adapter,
+            calibrate=settings.calibrate,
         )
 
     @classmethod
@@ -118,11 +125,15 @@ class TransformersBackend:
     def forget_prefixes(self) -> None:
         """Drop the prefixes' KV caches: needed after the weights changed."""
         self._prefixes.clear()
+        self._calibration.clear()
 
     @property
     def decoding(self) -> Mapping[str, Any]:
         # How answers are chosen; prefix reuse is left out: it changes speed, not answers.
-        return {"method": "score", "cot_max_tokens": self.cot_max_tokens}
+        decoding: dict[str, Any] = {"method": "score", "cot_max_tokens": self.cot_max_tokens}
+        if self.calibrate:  # only when on, so that the keys of uncalibrated hints stay
+            decoding["calibrate"] = "contextual"
+        return decoding
 
     @property
     def ready(self) -> bool:
@@ -201,19 +212,59 @@ class TransformersBackend:
             cot = [i for i, r in enumerate(batch) if r.request.options.prompting is Prompting.cot]
             if cot:
                 self._reason([items[i] for i in cot])
-            scores: list[list[float]] = [[] for _ in items]
-            by_prefix: dict[str, list[int]] = {}
-            for i, item in enumerate(items):
-                by_prefix.setdefault(item.prefix, []).append(i)
-            for prefix, members in by_prefix.items():
-                for i, item_scores in zip(
-                    members, self._score(prefix, [items[i] for i in members]), strict=True
-                ):
-                    scores[i] = item_scores
+            scores = self._scores(items)
+            if self.calibrate:
+                priors = self._priors(batch, items)
+                scores = [
+                    [s - p for s, p in zip(row, prior, strict=True)]
+                    for row, prior in zip(scores, priors, strict=True)
+                ]
             return [
                 self._answer_of(request, item, s)
                 for request, item, s in zip(batch, items, scores, strict=True)
             ]
+
+    def _scores(self, items: Sequence[_Item]) -> list[list[float]]:
+        scores: list[list[float]] = [[] for _ in items]
+        by_prefix: dict[str, list[int]] = {}
+        for i, item in enumerate(items):
+            by_prefix.setdefault(item.prefix, []).append(i)
+        for prefix, members in by_prefix.items():
+            for i, item_scores in zip(
+                members, self._score(prefix, [items[i] for i in members]), strict=True
+            ):
+                scores[i] = item_scores
+        return scores
+
+    def _priors(self, batch: Sequence[BackendRequest], items: Sequence[_Item]) -> list[list[float]]:
+        """Each answer's log-probability under the same prompt with its content (state and
+        goal) replaced by ``N/A``: contextual calibration (Zhao et al., 2021) subtracts it,
+        which removes the model's preference for an answer whatever the state (a small
+        model's first-listed bias). A prior depends on the question alone, so each is
+        computed once and kept."""
+        keys: list[tuple[str, str]] = []
+        missing: dict[tuple[str, str], _Item] = {}
+        for request, item in zip(batch, items, strict=True):
+            prompt = request.prompt
+            assert prompt is not None
+            domain = server_domain(request.domain.name)
+            suffix = prompt.suffix.replace(domain.encode(request.request), CONTENT_FREE)
+            goal = domain.goal(request.request)
+            if goal:
+                suffix = suffix.replace(f": {goal}", f": {CONTENT_FREE}", 1)
+            key = (prompt.prefix, suffix)
+            keys.append(key)
+            if key not in self._calibration and key not in missing:
+                missing[key] = _Item(
+                    prefix=prompt.prefix,
+                    suffix_ids=self._tokens(suffix),
+                    candidates=item.candidates,
+                    candidate_ids=item.candidate_ids,
+                )
+        if missing:
+            for key, prior in zip(missing, self._scores(list(missing.values())), strict=True):
+                self._calibration[key] = prior
+        return [self._calibration[key] for key in keys]
 
     def _item(self, request: BackendRequest) -> _Item:
         prompt = request.prompt
