@@ -198,6 +198,7 @@ async def render_prompt(request: Request, service: ServiceDep) -> Response:
         prompt_tokens=service.backend.count_tokens(prompt.text),
         template_version=prompt.template_version,
         model_id=service.backend.model_id,
+        adapter=adapter_of(service),
         cache_key=key,
     )
     return _json(_prompt_response.dump_json(body))
@@ -227,9 +228,17 @@ async def readyz(service: ServiceDep) -> Response:
                 "backend": readiness.backend,
                 "cache": readiness.cache,
                 "key": service.key_params(),
+                "adapter": adapter_of(service),
             }
         )
     )
+
+
+def adapter_of(service: HintService) -> str | None:
+    """The served LoRA adapter's id (``lora-<name>@<hash>``); None without one. Only the
+    transformers backend loads adapters, so the others have no such attribute."""
+    adapter = getattr(service.backend, "adapter_name", None)
+    return adapter if isinstance(adapter, str) else None
 
 
 @router.get("/metrics", summary="Prometheus metrics", response_class=Response)
