@@ -84,6 +84,38 @@ THESIS: dict[str, ThesisEnv] = {
 }
 
 
+DIFFERENCES = """\
+## How these runs differ from the thesis's
+
+These are our figures at a CPU budget, not a reproduction; the thesis's numbers sit beside
+ours for orientation. Where they differ, these are the known reasons:
+
+- **Budget.** 200,000 frames per run (LLM runs: 4,096), sized so that the whole grid fits
+  about 4 hours of a 2-core machine; the thesis ran 3M (GoToObj, OpenDoor) and 5M (PickupLoc)
+  frames. Our final success is where a run stands after 4-7% of the thesis's frames, so a
+  lower figure here is not a contradiction; frames to a threshold compare directly where both
+  reach it.
+- **Settings.** Ours, not the thesis's (those are `configs/thesis_*.yaml`): the 7×7
+  egocentric view (the thesis: the full grid), the hint as one-hot plus an availability bit
+  (the thesis: learned 32-d and 16-d embeddings), SB3's PPO with 8 envs × 128 steps and lr
+  2.5e-4 (the thesis: torch-ac, 32 × 256, lr 1e-4 or 5e-4), hints at every due step (the
+  thesis's LLM runs: with probability 0.5).
+- **Window.** Our rolling success is over 100 episodes; the thesis's over 1,000, with
+  thresholds only after 1,000 episodes. Both final figures are in the tables (the same
+  `episodes.csv`); frames to thresholds are ours (100).
+- **Seeds.** Three seeds (0, 1, 2) and bootstrap intervals; the thesis ran one seed (42).
+- **The LLM.** The embedded Gemma 3 270M (4-bit) on the CPU, at a tiny budget; the thesis
+  called Llama-3.3-70B through an API. Our LLM rows show that the path works and how good
+  the hints are, not what a strong model does.
+- **Its two bugs are not reproduced.** An unparsable answer is the neutral hint (counted
+  `invalid_output`), not an available `done`; a failed call is the neutral hint (counted),
+  never a silent switch to the oracle.
+- **Not in the thesis.** Noisy and random hints and the robustness sweep are ours (issue 15):
+  they have no thesis figure.
+- Success is the env's `is_success`, which for BabyAI is the thesis's "return > 0".
+"""
+
+
 def bootstrap_mean(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
     """(mean, 2.5th, 97.5th percentile of the resampled means). numpy alone: a percentile
     bootstrap of a mean is a resample and two quantiles, not worth a dependency."""
@@ -205,6 +237,22 @@ def plot_banded_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
         if len(g.runs) > 1:
             low, high = bootstrap_band(curves[:, seen])
             ax.fill_between(grid[seen], low, high, alpha=0.15, color=line.get_color())
+    thesis = THESIS.get(env)
+    if thesis is not None:  # its final figures, at its own budget, beside our curves
+        methods = {g.method for g in groups}
+        lines = [f"{m}: {v:.1f}%" for m, v in thesis.final.items() if m in methods]
+        if lines:
+            head = f"thesis, {thesis.budget / 1e6:.0f}M frames, seed 42, final:"
+            ax.text(
+                0.99,
+                0.35,
+                "\n".join([head, *lines]),
+                transform=ax.transAxes,
+                ha="right",
+                va="bottom",
+                fontsize=7,
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8},
+            )
     ax.set_xlabel("frames")
     ax.set_ylabel(f"rolling success (last {WINDOW} episodes)")
     ax.set_ylim(0, 1)
@@ -345,15 +393,15 @@ def results_page(
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
-    ``intro``: a hand-written markdown file put first (what differs from the thesis and why).
+    ``intro``: a hand-written markdown file put first instead of ``DIFFERENCES``.
     """
     groups = [g for g in load_groups(runs_dir) if g.env.startswith(("BabyAI-", "MiniGrid-"))]
     figures = markdown.parent / markdown.stem
     figures.mkdir(parents=True, exist_ok=True)
     rel = figures.name
-    command = f"rl-trainer report {runs_dir} --markdown {markdown}" + "".join(
-        f" --configs {c}" for c in configs
-    )
+    command = f"rl-trainer report {runs_dir} --markdown {markdown}"
+    if configs:
+        command += " --configs " + " ".join(str(c) for c in configs)
     parts = [
         "# Results",
         "",
@@ -363,8 +411,7 @@ def results_page(
         _provenance(runs_dir),
         "",
     ]
-    if intro is not None and intro.exists():
-        parts += [intro.read_text().strip(), ""]
+    parts += [intro.read_text().strip() if intro is not None else DIFFERENCES.strip(), ""]
     parts += [
         "## Final success and frames to thresholds (thesis Tables 5.4-5.6)",
         "",
