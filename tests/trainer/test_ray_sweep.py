@@ -45,6 +45,7 @@ def test_ray_tasks_run_the_grid_into_out_once(tmp_path: Path) -> None:
         summary = json.loads((run / "summary.json").read_text())
         assert summary["episodes"] == len((run / "episodes.csv").read_text().splitlines()) - 1
         assert summary["torch_threads"] == 1  # one CPU reserved, one thread used
+        assert json.loads((run / "config.json").read_text())["out"] == str(tmp_path / "runs")
     stamps = [(r / "summary.json").stat().st_mtime_ns for r in runs]
     assert sweep(_config(tmp_path), ray=True) == runs  # resumable: nothing runs twice
     assert [(r / "summary.json").stat().st_mtime_ns for r in runs] == stamps

@@ -13,13 +13,14 @@ Ray is the optional extra ``ray`` (``pip install 'hintrl[ray]'``); it is importe
 
 from __future__ import annotations
 
+import json
 import logging
 import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from rl_trainer.train import TrainArgs, hint_server_for, run_dir_for, run_one
+from rl_trainer.train import ServerURLs, TrainArgs, hint_server_for, run_dir_for, run_one
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +35,7 @@ def cpus_for(args: TrainArgs) -> int:
     return max(1, args.torch_threads or 1)
 
 
-def run_task(args: TrainArgs, seed: int, server_url: str | None) -> dict[str, bytes]:
+def run_task(args: TrainArgs, seed: int, server_url: ServerURLs) -> dict[str, bytes]:
     """One run in a scratch folder; its files by path relative to the run folder."""
     with tempfile.TemporaryDirectory(prefix="hintrl-ray-") as scratch:
         local = replace(args, out=Path(scratch))
@@ -59,7 +60,12 @@ def gather(args: TrainArgs, seed: int, files: dict[str, bytes]) -> Path:
     for name in ordered:
         target = run_dir / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_bytes(files[name])
+        data = files[name]
+        if name == "config.json":  # it names the task's scratch folder; say where it is now
+            config = json.loads(data)
+            config["out"] = str(args.out)
+            data = (json.dumps(config, indent=2) + "\n").encode()
+        target.write_bytes(data)
     return run_dir
 
 
