@@ -7,6 +7,7 @@ states: always the most common bot action, and a uniform choice among the allowe
 Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 ``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
 ``--out`` and prints the tables. Without ``--server`` it starts a local hint server.
+``--domain tictactoe`` evaluates TicTacToe instead (``rl_trainer.evaluate_tictactoe``).
 """
 
 from __future__ import annotations
