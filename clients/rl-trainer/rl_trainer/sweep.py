@@ -6,8 +6,9 @@ methods (each a label and the ``TrainArgs`` fields it changes; a method may name
 ``summary.json`` exists is skipped, so a stopped sweep goes on where it stopped. Runs go to
 several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.ray_sweep``); the
 LLM runs share one hint server (the config's ``server``, or a local one started for the
-sweep). A run that fails is reported and does not stop the others: the sweep raises
-``SweepFailed`` once the rest are done, and a rerun retries only what is missing.
+sweep). Every env and method runs its first seed before any runs its second. A run that
+fails is reported and does not stop the others: the sweep raises ``SweepFailed`` once the
+rest are done, and a rerun retries only what is missing.
 """
 
 from __future__ import annotations
@@ -95,6 +96,15 @@ def pending(runs: list[Run]) -> list[Run]:
     return [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
 
 
+def seeds_first(runs: list[Run]) -> list[Run]:
+    """The runs with the first seed of every env and method first, then the second seed's:
+    a sweep stopped early has covered the grid once before it has repeated any of it."""
+    rank: dict[int, int] = {}
+    for _, seed in runs:
+        rank.setdefault(seed, len(rank))
+    return sorted(runs, key=lambda run: rank[run[1]])  # stable: grid order within a seed
+
+
 def server_args_for(todo: list[Run]) -> TrainArgs:
     """The settings a shared hint server is started or named with: the first LLM run's."""
     needs_server = [a for a, _ in todo if a.hints == "llm"]
@@ -113,7 +123,7 @@ def sweep(
     ``ray``: each run is a Ray task (on the cluster at ``ray_address``, or a local Ray).
     """
     runs, processes = load_runs(path, **overrides)
-    todo = pending(runs)
+    todo = seeds_first(pending(runs))
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
     if ray:
         from rl_trainer.ray_sweep import run_on_ray

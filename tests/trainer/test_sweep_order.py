@@ -1,0 +1,32 @@
+"""The order a sweep runs its grid in, and which methods belong to which envs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rl_trainer.sweep import SweepConfigError, load_runs, seeds_first
+from rl_trainer.train import TrainArgs
+
+
+def test_a_sweep_runs_every_first_seed_before_any_second() -> None:
+    runs = [(TrainArgs(name=m), s) for m in ("a", "b") for s in (0, 1)]
+    assert [(a.name, s) for a, s in seeds_first(runs)] == [("a", 0), ("b", 0), ("a", 1), ("b", 1)]
+
+
+def test_a_method_may_belong_to_some_envs_only(tmp_path: Path) -> None:
+    config = tmp_path / "grid.yaml"
+    config.write_text(
+        "seeds: [0]\nenvs: [BabyAI-GoToObj-v0, BabyAI-OpenDoor-v0]\nmethods:\n"
+        "  - {hints: none}\n  - {hints: oracle, envs: [BabyAI-OpenDoor-v0]}\n"
+    )
+    runs, _ = load_runs(config)
+    assert [(a.env, a.hints) for a, _ in runs] == [
+        ("BabyAI-GoToObj-v0", "none"),
+        ("BabyAI-OpenDoor-v0", "none"),
+        ("BabyAI-OpenDoor-v0", "oracle"),
+    ]
+    config.write_text("envs: [BabyAI-GoToObj-v0]\nmethods:\n  - {envs: [BabyAI-Other-v0]}\n")
+    with pytest.raises(SweepConfigError, match="not in the grid"):
+        load_runs(config)
