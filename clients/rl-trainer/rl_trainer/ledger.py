@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rl_trainer.client import ClientStats
@@ -56,7 +56,7 @@ def ledger(
     }
 
 
-def ledger_rows(summaries: list[dict[str, Any]]) -> dict[str, float]:
+def ledger_rows(summaries: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     """The ledger's figures averaged over the runs (seeds) of one method."""
     ledgers = [s["ledger"] for s in summaries if "ledger" in s]
     if not ledgers:
@@ -72,3 +72,25 @@ def ledger_rows(summaries: list[dict[str, Any]]) -> dict[str, float]:
     for kind in ("near", "server_cache", "model", "local", "neutral"):
         out[kind] = sum(x["answers"][kind] for x in ledgers) / n
     return out
+
+
+def ledger_table(groups: Sequence[tuple[str, str, str, Sequence[Mapping[str, Any]]]]) -> str:
+    """The report's cost table: one row per (env, algo, method), averaged over its seeds;
+    empty when no run has a ledger."""
+    lines = [
+        "| env | algo | method | calls | hints | near | server cache | model | local "
+        "| neutral | tokens | model s | est. cost |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    rows = 0
+    for env, algo, method, summaries in groups:
+        row = ledger_rows(summaries)
+        if not row:
+            continue
+        rows += 1
+        counts = ("calls", "hints", "near", "server_cache", "model", "local", "neutral")
+        cells = [f"{row[k]:,.0f}" for k in counts]
+        cells += [f"{row['total_tokens']:,.0f}", f"{row['model_seconds']:,.1f}"]
+        cells.append(f"{row['estimated_cost']:.4f}")
+        lines.append(f"| {env} | {algo} | {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) if rows else ""

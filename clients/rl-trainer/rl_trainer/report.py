@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rl_trainer.ledger import ledger_table
 from rl_trainer.runlog import THRESHOLDS, read_episodes, rolling_success, summarize
 
 
@@ -202,6 +203,9 @@ def report(runs_dir: Path) -> str:
         "",
         frames_table(groups),
     ]
+    costs = ledger_table([(g.env, g.algo, g.method, g.summaries) for g in groups])
+    if costs:  # calls, who answered, tokens, model time and cost (rl_trainer.ledger)
+        parts += ["", "## Cost ledger (mean per run)", "", costs]
     outcomes = outcome_table(groups)
     if outcomes:
         parts += ["", f"## Win, draw and loss (last {OUTCOME_GAMES:,} games of each run)", ""]
