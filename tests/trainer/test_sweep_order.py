@@ -30,3 +30,27 @@ def test_a_method_may_belong_to_some_envs_only(tmp_path: Path) -> None:
     config.write_text("envs: [BabyAI-GoToObj-v0]\nmethods:\n  - {envs: [BabyAI-Other-v0]}\n")
     with pytest.raises(SweepConfigError, match="not in the grid"):
         load_runs(config)
+
+
+@pytest.mark.parametrize(
+    ("flags", "ray", "address"),
+    [([], False, None), (["--ray"], True, None), (["--ray", "auto"], True, "auto")],
+)
+def test_the_cli_hands_the_ray_choice_to_the_sweep(
+    monkeypatch: pytest.MonkeyPatch, flags: list[str], ray: bool, address: str | None
+) -> None:
+    import sys
+
+    import rl_trainer.sweep
+    from rl_trainer import cli
+
+    seen: dict[str, object] = {}
+
+    def fake_sweep(path: Path, **kwargs: object) -> list[Path]:
+        seen.update(kwargs, path=path)
+        return []
+
+    monkeypatch.setattr(rl_trainer.sweep, "sweep", fake_sweep)
+    monkeypatch.setattr(sys, "argv", ["rl-trainer", "sweep", "grid.yaml", *flags])
+    cli.main()
+    assert seen == {"path": Path("grid.yaml"), "ray": ray, "ray_address": address}

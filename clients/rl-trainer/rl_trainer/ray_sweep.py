@@ -81,10 +81,10 @@ def run_on_ray(todo: list[Run], *, address: str | None = None, **init: Any) -> d
     except ImportError as error:
         raise RuntimeError("--ray needs Ray: pip install 'hintrl[ray]'") from error
 
+    if not todo:  # nothing to run: no cluster to join
+        return {}
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=True, **init)
-    if not todo:
-        return {}
     server_args = next((a for a, _ in todo if a.hints == "llm"), TrainArgs())
     remote = ray.remote(run_task)
     failures: dict[Path, str] = {}
