@@ -1,40 +1,63 @@
 """Trainer throughput: PPO frames/s on BabyAI-GoToObj with 8 envs, with and without hints.
 
-In one run, on one machine, after an untimed warm-up: no hints (first and last, so that
-drift shows); oracle hints (the BabyAI bot in every env, every
-step); hints from a hint server (mock backend) at f=1 and f=5 with a warm cache: each
-server case is trained twice with the same seed against the same server, and the second,
-whose states all hit the cache, is the one timed; and a server whose backend takes ten
-times the deadline (RELIABILITY.md). The server runs as its own process, as
-it would beside a trainer. Prints a table and writes it into BENCHMARKS.md.
+In one run, on one machine, after an untimed warm-up, side by side:
 
-    python benchmarks/trainer.py [--frames 16384]
+- no hints (first and last, so that drift shows; the mean of both is the reference), and no
+  hints with SubprocVecEnv (the reference of the oracle over subprocesses);
+- the oracle at f=1 (the BabyAI bot in every env, every step), in one process and with
+  ``--vec subproc`` (the bot then plans in the workers);
+- hints from a hint server (mock backend, its own process) with a warm cache: each case is
+  trained twice with the same seed against the same server, and the second is timed: at
+  f=1 and f=5 with the near cache (the default), f=5 with the aligned cadence, and f=1
+  without the near cache (every hint crosses the wire);
+- what a user would otherwise write, the thesis's pipeline: one blocking OpenAI-compatible
+  completion call per env that is due, no batching, no cache, against hintrl on the same
+  model server (``hint-server --backend openai`` in front of it): a mock OpenAI-compatible
+  server with a set latency per completion, since llama.cpp's server is not installed here;
+- a server whose backend takes ten times the deadline (RELIABILITY.md).
+
+Before them, the transports on the same server: one batch of 8 Minigrid states per call
+with httpx, urllib3 and http.client. Prints a table and writes it into BENCHMARKS.md, and
+the ratio against the thesis's pipeline at the top of it.
+
+    python benchmarks/trainer.py [--frames 16384] [--openai-latency-ms 50]
 """
 
 from __future__ import annotations
 
 import argparse
+import http.client
+import json
+import multiprocessing
+import os
 import sys
 import tempfile
 import time
+import urllib.parse
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+from typing import Any
 
 import httpx
+import orjson
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from rl_trainer.local_server import local_hint_server  # noqa: E402
+from hintrl_schemas import DOMAINS, Hint, UnavailableReason  # noqa: E402
+from rl_trainer.hint_sources import HintQuery  # noqa: E402
+from rl_trainer.local_server import free_port, local_hint_server  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
 
 TARGETS = (
-    "Targets: hinted / unhinted frames/s at least 0.95 at f=5 and at least 0.90 at f=1. "
-    "A hinted vector step waits for one loopback round trip (pooled httpx client, server "
-    "on the same two cores). The cadence counts each env's own episode steps, so the envs "
-    "fall out of step after their first episodes and at f=5 some env is due at most vector "
-    "steps (1 − (4/5)^8 ≈ 83% of them with 8 envs): f=5 costs nearly as many round trips "
-    "as f=1."
+    "Targets (mock, warm cache): hinted / unhinted frames/s at least 0.95 at f=5 and 0.90 at "
+    "f=1; the oracle at f=1 at least 0.75. With the near cache a warm state costs no round "
+    "trip, only its key (the request's canonical form, hashed). The per-episode cadence (the "
+    "thesis's, the default) desynchronises the envs, so at f=5 some env is due at about 83% "
+    "of the vector steps (1 − (4/5)^8 with 8 envs); `--cadence aligned` makes f=5 one call "
+    "every 5 vector steps."
 )
 
 
@@ -43,118 +66,346 @@ class Case:
     label: str
     frames_per_s: float
     hint_available: float | None
-    cache_hit_ratio: float | None = None
+    near_hit_rate: float | None = None
+    server_hit_rate: float | None = None
     client_p50_ms: float | None = None
+    model_calls: int | None = None
+    frames: int | None = None
 
 
-def timed(args: TrainArgs, server: str | None) -> tuple[float, dict[str, object]]:
+def timed(args: TrainArgs, server: str | None) -> tuple[float, dict[str, Any]]:
     started = time.perf_counter()
     result = run_one(args, 0, server)
     return args.frames / (time.perf_counter() - started), result.summary
 
 
-def hit_ratio(url: str) -> tuple[float, float]:
-    text = httpx.get(f"{url}/metrics").text
-    counts = {"hit": 0.0, "miss": 0.0}
-    for line in text.splitlines():
-        for kind in counts:
-            if line.startswith(f'hintrl_cache_lookups_total{{result="{kind}"}}'):
-                counts[kind] = float(line.split()[-1])
-    return counts["hit"], counts["miss"]
+def _cell(value: float | None, digits: int = 2) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
 
 
-def _cell(value: float | None) -> str:
-    return "–" if value is None else f"{value:.2f}"
+def server_case(label: str, fps: float, summary: dict[str, Any], **extra: Any) -> Case:
+    client = summary["client"]
+    answered = sum(client["sources"].values())
+    return Case(
+        label,
+        fps,
+        summary["hint_available"],
+        client["near_hit_rate"],
+        client["sources"].get("cache", 0) / answered if answered else None,
+        client["latency_ms_p50"] if answered else None,
+        **extra,
+    )
+
+
+# Transports ----------------------------------------------------------------------------------
+
+
+def transports(url: str, calls: int) -> dict[str, float]:
+    """Milliseconds per call of one batch of 8 distinct Minigrid states (all cache hits)."""
+    import urllib3
+
+    from tests.helpers import distinct_requests
+
+    body = orjson.dumps({"requests": distinct_requests(8)})
+    headers = {"content-type": "application/json"}
+    parts = urllib.parse.urlsplit(url)
+    hx = httpx.Client(base_url=url)
+    pool = urllib3.HTTPConnectionPool(parts.hostname or "", parts.port, maxsize=1, retries=False)
+    conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=2)
+
+    def with_httpx() -> bytes:
+        return hx.post("/v1/hints", content=body, headers=headers).content
+
+    def with_urllib3() -> bytes:
+        return bytes(pool.request("POST", "/v1/hints", body=body, headers=headers).data)
+
+    def with_http_client() -> bytes:
+        conn.request("POST", "/v1/hints", body, headers)
+        return conn.getresponse().read()
+
+    out: dict[str, float] = {}
+    for _ in range(2):  # twice, interleaved: the machine drifts
+        for name, call in (
+            ("httpx", with_httpx),
+            ("urllib3", with_urllib3),
+            ("http.client", with_http_client),
+        ):
+            for _ in range(50):
+                call()
+            started = time.perf_counter()
+            for _ in range(calls):
+                call()
+            ms = (time.perf_counter() - started) / calls * 1000
+            out[name] = min(out.get(name, ms), ms)
+    hx.close()
+    conn.close()
+    return out
+
+
+# The thesis's pipeline -----------------------------------------------------------------------
+
+
+def _openai_mock(port: int, latency_ms: float, calls: Any) -> None:
+    """An OpenAI-compatible completions server that answers ``forward`` after a set latency
+    per request (threads: concurrent requests wait together, as on a batching server)."""
+
+    class Handler(BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"
+
+        def log_message(self, *_: Any) -> None:
+            pass
+
+        def do_POST(self) -> None:
+            self.rfile.read(int(self.headers.get("content-length", 0)))
+            time.sleep(latency_ms / 1000)
+            with calls.get_lock():
+                calls.value += 1
+            body = json.dumps({"choices": [{"index": 0, "text": " forward"}]}).encode()
+            self.send_response(200)
+            self.send_header("content-type", "application/json")
+            self.send_header("content-length", str(len(body)))
+            self.end_headers()
+            self.wfile.write(body)
+
+    ThreadingHTTPServer(("127.0.0.1", port), Handler).serve_forever()
+
+
+class ThesisPipeline:
+    """What the thesis did: for each env due, render its prompt and make one blocking
+    completion call, parse the answer; no batching, no cache."""
+
+    needs_oracle = False
+
+    def __init__(self, base_url: str) -> None:
+        parts = urllib.parse.urlsplit(base_url)
+        self._conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=10)
+        self._path = parts.path.rstrip("/") + "/completions"
+
+    def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
+        from hint_server.prompts import render
+        from rl_trainer.domains.base import wire_request
+
+        out = []
+        for q in queries:
+            spec = DOMAINS[q.domain]
+            request = spec.request_model.model_validate(
+                wire_request(q.domain, q.state, q.goal, history=q.history)
+            )
+            prompt = render(spec, request)
+            body = orjson.dumps(
+                {"model": "m", "prompt": prompt.text, "max_tokens": 16, "temperature": 0}
+            )
+            self._conn.request("POST", self._path, body, {"content-type": "application/json"})
+            text = orjson.loads(self._conn.getresponse().read())["choices"][0]["text"].strip()
+            if text in spec.actions:
+                index = spec.actions.index(text)
+                out.append(Hint(action=index, action_name=text, available=True, source="model"))
+            else:
+                out.append(Hint.neutral(UnavailableReason.invalid_output))
+        return out
+
+
+def thesis_pipeline_run(args: TrainArgs, openai_url: str) -> tuple[float, dict[str, Any]]:
+    """``run_one`` with the thesis's pipeline as the hint source."""
+    from rl_trainer import train as train_module
+
+    original = train_module.provider_for
+    train_module.provider_for = lambda *_: ThesisPipeline(openai_url)
+    try:
+        return timed(replace(args, hints="random"), None)  # any local source; replaced
+    finally:
+        train_module.provider_for = original
+
+
+def _put_at_top(path: Path, name: str, title: str, body: str) -> None:
+    """A section right after the file's introduction (replaced in place when it exists)."""
+    text = path.read_text()
+    begin = f"<!-- {name}:begin -->"
+    if begin not in text:
+        intro, rest = text.split("\n\n<!--", 1)
+        path.write_text(f"{intro}\n\n{begin}\n<!-- {name}:end -->\n\n<!--{rest}")
+    update_section(path, name, title, body)
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.1f}, {five:.1f}, {fifteen:.1f}"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=16_384)
+    parser.add_argument("--pipeline-frames", type=int, default=4096)
+    parser.add_argument("--openai-latency-ms", type=float, default=50.0)
+    parser.add_argument("--transport-calls", type=int, default=1000)
     parser.add_argument("--no-write", action="store_true", help="print only")
-    args_cli = parser.parse_args()
+    cli = parser.parse_args()
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
-    # Without the hint-quality count, whose oracle (the BabyAI bot in every env) is the
-    # "oracle f=1" case's cost: the server cases measure the hint path alone.
     base = TrainArgs(
-        frames=args_cli.frames, out=out, progress=False, plot=False, n_envs=8, hint_quality=False
+        frames=cli.frames,
+        out=out,
+        progress=False,
+        plot=False,
+        n_envs=8,
+        hint_quality=False,
+        torch_threads=1,  # the hint server takes the other core
     )
-    cases = []
+    loads = [load()]
+    cases: list[Case] = []
+
+    def add(case: Case) -> None:
+        cases.append(case)
+        print(case, flush=True)
+
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
-    fps, summary = timed(replace(base, name="none"), None)
-    cases.append(Case("no hints", fps, None))
-    print(cases[-1])
+    fps, _ = timed(replace(base, name="none"), None)
+    add(Case("no hints", fps, None))
+    fps, _ = timed(replace(base, name="none-subproc", vec="subproc"), None)
+    add(Case("no hints, --vec subproc", fps, None))
     fps, summary = timed(replace(base, hints="oracle", name="oracle"), None)
-    cases.append(Case("oracle f=1", fps, summary["hint_available"]))  # type: ignore[arg-type]
-    print(cases[-1])
+    add(Case("oracle f=1", fps, summary["hint_available"]))
+    fps, summary = timed(replace(base, hints="oracle", name="oracle-sub", vec="subproc"), None)
+    add(Case("oracle f=1, --vec subproc", fps, summary["hint_available"]))
+
     with local_hint_server(["--backend", "mock"]) as url:
-        for k in (1, 5):
-            args = replace(base, hints="llm", hint_every=k, deadline_ms=1000)
-            timed(replace(args, name=f"server-f{k}-cold"), url)  # fills the cache
-            before = hit_ratio(url)
-            fps, summary = timed(replace(args, name=f"server-f{k}-warm"), url)
-            after = hit_ratio(url)
-            hits, misses = after[0] - before[0], after[1] - before[1]
-            client = summary["client"]
-            assert isinstance(client, dict)
-            cases.append(
-                Case(
-                    f"server f={k} (mock, warm cache)",
-                    fps,
-                    summary["hint_available"],  # type: ignore[arg-type]
-                    hits / max(hits + misses, 1),
-                    client["latency_ms_p50"],
+        speeds = transports(url, cli.transport_calls)
+        print(speeds, flush=True)
+        llm = replace(base, hints="llm", deadline_ms=1000)
+        for label, changes in (
+            ("f=1", {"hint_every": 1}),
+            ("f=5", {"hint_every": 5}),
+            ("f=5, --cadence aligned", {"hint_every": 5, "cadence": "aligned"}),
+            ("f=1, no near cache", {"hint_every": 1, "near_cache": 0}),
+        ):
+            args = replace(llm, **changes, name=f"server {label}")
+            timed(replace(args, name=f"{args.name} cold"), url)  # fills the server's cache
+            fps, summary = timed(args, url)
+            add(server_case(f"server {label} (mock, warm cache)", fps, summary))
+    loads.append(load())
+
+    # The thesis's pipeline against hintrl, on the same (mock) model server, at f=5.
+    calls = multiprocessing.get_context("spawn").Value("i", 0)
+    port = free_port()
+    mock = multiprocessing.get_context("spawn").Process(
+        target=_openai_mock, args=(port, cli.openai_latency_ms, calls), daemon=True
+    )
+    mock.start()
+    openai_url = f"http://127.0.0.1:{port}/v1"
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            http.client.HTTPConnection("127.0.0.1", port, timeout=1).connect()
+            break
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+    pipeline = replace(base, frames=cli.pipeline_frames, hint_every=5, deadline_ms=1000)
+    latency = f"{cli.openai_latency_ms:.0f} ms"
+    try:
+        before = calls.value
+        fps, summary = thesis_pipeline_run(replace(pipeline, name="thesis"), openai_url)
+        thesis = Case(
+            f"thesis pipeline f=5 (one blocking call per env, {latency} model)",
+            fps,
+            summary["hint_available"],
+            model_calls=calls.value - before,
+            frames=pipeline.frames,
+        )
+        add(thesis)
+        server_flags = ["--backend", "openai", "--openai-base-url", openai_url, "--model", "m"]
+        with local_hint_server(server_flags) as url:
+            for run in ("cold", "warm"):
+                before = calls.value
+                fps, summary = timed(replace(pipeline, hints="llm", name=f"hintrl {run}"), url)
+                label = f"hintrl f=5, same {latency} model, {run} cache"
+                add(
+                    server_case(
+                        label,
+                        fps,
+                        summary,
+                        model_calls=calls.value - before,
+                        frames=pipeline.frames,
+                    )
                 )
-            )
-            print(cases[-1])
+    finally:
+        mock.terminate()
+    hintrl_cold = cases[-2]
+    loads.append(load())
+
     # A backend ten times slower than the deadline: the client rests it after three late
     # calls, so training should keep nearly the unhinted pace.
     with local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as url:
-        args = replace(base, hints="llm", deadline_ms=100, name="server-slow")
+        args = replace(base, hints="llm", deadline_ms=100, name="server-slow", near_cache=0)
         fps, summary = timed(args, url)
-        client = summary["client"]
-        assert isinstance(client, dict)
-        cases.append(
-            Case(
-                "server f=1, backend 10× slower than the 100 ms deadline",
-                fps,
-                summary["hint_available"],  # type: ignore[arg-type]
-                None,
-                client["latency_ms_p50"],
-            )
-        )
-        print(cases[-1])
+        add(server_case("server f=1, backend 10× slower than the 100 ms deadline", fps, summary))
     fps, _ = timed(replace(base, name="none-again"), None)
-    cases.append(Case("no hints, again at the end", fps, None))
-    print(cases[-1])
-    # The machine drifts over a run: compare with the mean of the two unhinted runs.
+    add(Case("no hints, again at the end", fps, None))
+    loads.append(load())
+
     base_fps = (cases[0].frames_per_s + cases[-1].frames_per_s) / 2
+    sub_fps = cases[1].frames_per_s
     lines = [
-        "| case | frames/s | vs no hints (mean of both) | hint available | cache hits "
-        "| request p50 ms |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| case | frames | frames/s | vs no hints | hint available | near hits | server "
+        "cache hits | request p50 ms | model calls |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for c in cases:
-        cells = [_cell(c.hint_available), _cell(c.cache_hit_ratio), _cell(c.client_p50_ms)]
+        ratio = c.frames_per_s / (sub_fps if "subproc" in c.label else base_fps)
+        cells = [
+            _cell(c.hint_available),
+            _cell(c.near_hit_rate),
+            _cell(c.server_hit_rate),
+            _cell(c.client_p50_ms),
+            "–" if c.model_calls is None else f"{c.model_calls:,}",
+        ]
         lines.append(
-            f"| {c.label} | {c.frames_per_s:,.0f} | {c.frames_per_s / base_fps:.2f} | "
+            f"| {c.label} | {c.frames or cli.frames:,} | {c.frames_per_s:,.0f} | {ratio:.2f} | "
             + " | ".join(cells)
             + " |"
         )
+    transport_line = (
+        "Transports, one batch of 8 cached Minigrid states per call on the same server "
+        f"(best of two rounds of {cli.transport_calls:,} calls): "
+        + ", ".join(f"{name} {ms:.2f} ms" for name, ms in speeds.items())
+        + ". The client uses http.client (kept alive, reopened when stale)."
+    )
     body = "\n\n".join(
         [
             machine(),
-            f"Command: `python benchmarks/trainer.py --frames {args_cli.frames}`; SB3 PPO, "
-            "MultiInputPolicy with the Minigrid CNN, 8 DummyVecEnv envs, n_steps 128, "
-            "4 epochs; the hint server is `hint-server --backend mock` in its own process "
-            "(one worker, in-process cache), reached over loopback by the pooled client; "
-            "`--no-hint-quality`, so that no server case runs the bot.",
+            f"Load average (1, 5, 15 min) at the start, after the server cases, after the "
+            f"pipeline cases and at the end: {'; '.join(loads)}. Other engineers' tests and "
+            "sweeps shared the 2 cores during this run: the ratios share its conditions, the "
+            "absolute frames/s do not describe an idle machine.",
+            f"Command: `python benchmarks/trainer.py --frames {cli.frames} --pipeline-frames "
+            f"{cli.pipeline_frames} --openai-latency-ms {cli.openai_latency_ms:.0f}`; SB3 PPO, "
+            "MultiInputPolicy with the Minigrid CNN, 8 envs (DummyVecEnv unless named), "
+            "n_steps 128, 4 epochs, `--no-hint-quality`, one torch thread; the hint server "
+            "is `hint-server` in its own process (one worker, in-process cache), reached "
+            "over loopback. Subproc "
+            "rows compare with the unhinted subproc row, the others with the mean of the two "
+            "unhinted rows.",
             "\n".join(lines),
+            transport_line,
             TARGETS,
         ]
     )
     print(body)
-    if not args_cli.no_write:
+    speedup = hintrl_cold.frames_per_s / thesis.frames_per_s
+    headline = (
+        f"hintrl at f=5 trains **{speedup:.1f}× faster** than the thesis's pipeline (one "
+        f"blocking completion call per env that is due, no batching, no cache) on the same "
+        f"model server: {hintrl_cold.frames_per_s:,.0f} against {thesis.frames_per_s:,.0f} "
+        f"frames/s, with {hintrl_cold.model_calls:,} model calls against "
+        f"{thesis.model_calls:,} over the same {pipeline.frames:,} frames (hintrl's server "
+        f"cache cold at the start). The model server is a mock OpenAI-compatible server "
+        f"answering in {latency} per completion (llama.cpp's server is not installed here); "
+        "PPO, 8 envs, GoToObj; details in the Trainer section."
+    )
+    print(headline)
+    if not cli.no_write:
         update_section(ROOT / "BENCHMARKS.md", "trainer", "Trainer", body)
+        _put_at_top(ROOT / "BENCHMARKS.md", "headline", "Against the thesis's pipeline", headline)
 
 
 if __name__ == "__main__":
