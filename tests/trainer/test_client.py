@@ -294,3 +294,25 @@ def test_without_key_parameters_there_is_no_near_cache() -> None:
         client.hints([minigrid_request()])
     assert client.stats.near_hits == 0
     assert client.stats.sources == {"mock": 2}
+
+
+def test_while_every_server_rests_the_near_cache_still_answers_what_it_knows() -> None:
+    server = KeyedServer()
+    up = True
+
+    def flaky(method: str, path: str, body: bytes | None, headers: Any) -> Response:
+        if not up:
+            raise ConnectionRefusedError("down")
+        return server(method, path, body, headers)
+
+    with HintClient(
+        "http://h", transport=fake(flaky), near_cache=100, breaker_failures=1
+    ) as client:
+        client.hints([minigrid_request()])
+        up = False
+        client.hints([minigrid_request(goal="unseen")])  # refused: the breaker opens
+        assert client.resting()
+        known, unseen = client.hints([minigrid_request(), minigrid_request(goal="other")])
+    assert known.available
+    assert unseen.reason is UnavailableReason.unreachable
+    assert client.stats.failures == {"ConnectionRefusedError": 1, "breaker_open": 1}

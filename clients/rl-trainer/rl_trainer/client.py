@@ -286,12 +286,13 @@ class HintClient:
             return []
         self.stats.calls += 1
         order = self._order()
-        if not order:
+        if not order and self.near is None:
             return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
         # orjson: a tenth of the stdlib's time for Minigrid's image lists.
         encoded = [orjson.dumps(r) for r in requests]
         out: list[Hint | None] = [None] * len(requests)
-        keys = self._near_keys(encoded, order[0])
+        # While every server rests, the near cache still answers what it knows.
+        keys = self._near_keys(encoded, order[0] if order else self._servers[0], fetch=bool(order))
         if keys is not None:
             assert self.near is not None
             for i, key in enumerate(keys):
@@ -299,7 +300,11 @@ class HintClient:
         pending = [i for i, hint in enumerate(out) if hint is None]
         self.stats.near_hits += len(requests) - len(pending)
         self.stats.hints += len(requests) - len(pending)
-        if pending:
+        if pending and not order:
+            neutral = self._neutral(len(pending), "breaker_open", UnavailableReason.unreachable)
+            for i, hint in zip(pending, neutral, strict=True):
+                out[i] = hint
+        elif pending:
             body = b'{"requests":[' + b",".join(encoded[i] for i in pending) + b"]}"
             answered, server = self._send(order, body, len(pending))
             # The keys were made with the first server's parameters: another server's
@@ -413,12 +418,14 @@ class HintClient:
 
     # Near cache ------------------------------------------------------------------------------
 
-    def _near_keys(self, encoded: list[bytes], server: _Server) -> list[str] | None:
+    def _near_keys(
+        self, encoded: list[bytes], server: _Server, *, fetch: bool = True
+    ) -> list[str] | None:
         """The server's cache key of each request, or None when there is no near cache or
-        the server's key parameters are unknown."""
+        the server's key parameters are unknown (read again when stale, if ``fetch``)."""
         if self.near is None:
             return None
-        if time.monotonic() - server.key_checked > self.key_refresh_s:
+        if fetch and time.monotonic() - server.key_checked > self.key_refresh_s:
             self._fetch_key(server)
         params = server.key
         if params is None:

@@ -137,7 +137,8 @@ class ServerHints:
         self.deadline_ms = deadline_ms
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
-        if self.client.resting():
+        if self.client.resting() and self.client.near is None:
+            # Nothing would be sent and nothing is kept: the requests need not be built.
             return self.client.skip(len(queries))
         requests = [
             wire_request(
