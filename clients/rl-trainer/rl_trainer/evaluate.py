@@ -7,7 +7,8 @@ states: always the most common bot action, and a uniform choice among the allowe
 Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 ``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
 ``--out`` and prints the tables. Without ``--server`` it starts a local hint server.
-``--domain tictactoe`` evaluates TicTacToe instead (``rl_trainer.evaluate_tictactoe``).
+``--domain tictactoe`` evaluates TicTacToe instead (``rl_trainer.evaluate_tictactoe``),
+``--domain dond`` Deal-or-No-Deal on its curated dataset (``rl_trainer.evaluate_dond``).
 """
 
 from __future__ import annotations
@@ -72,8 +73,8 @@ class EvalArgs:
     embedded model."""
     out: Path = Path("runs/hint-eval")
     domain: str = "minigrid"
-    """minigrid (against the BabyAI bot on --envs) or tictactoe (against minimax and a
-    trained DQN, in games against --opponents)."""
+    """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
+    trained DQN, in games against --opponents) or dond (against the expert on the dataset)."""
     opponents: tuple[str, ...] = ("random", "heuristic")
     """TicTacToe: the opponents whose games give the states, one game per seed each."""
     available_actions: tuple[bool, ...] = (True, False)
@@ -85,6 +86,10 @@ class EvalArgs:
     dqn_frames: int = 20_000
     """TicTacToe: frames of training against the random opponent when no --dqn-path."""
     dqn_seed: int = 0
+    dond_dataset: Path | None = None
+    """DoND: a file written by dond-dataset; unset: its 100 default contexts, built here."""
+    dond_contexts: int | None = None
+    """DoND: only the first N contexts (a slow model's partial run)."""
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))
@@ -442,7 +447,7 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 def run(args: EvalArgs) -> str:
-    runners = {"minigrid": _run_minigrid, "tictactoe": _run_tictactoe}
+    runners = {"minigrid": _run_minigrid, "tictactoe": _run_tictactoe, "dond": _run_dond}
     if args.domain not in runners:
         raise SystemExit(f"hint-eval knows {sorted(runners)}, not {args.domain!r}")
     return _at_server(args, runners[args.domain])
@@ -460,6 +465,12 @@ def _run_tictactoe(client: httpx.Client, args: EvalArgs) -> str:
     from rl_trainer.evaluate_tictactoe import run_tictactoe
 
     return run_tictactoe(client, args)
+
+
+def _run_dond(client: httpx.Client, args: EvalArgs) -> str:
+    from rl_trainer.evaluate_dond import run_dond
+
+    return run_dond(client, args)
 
 
 def _at_server(args: EvalArgs, work: Callable[[httpx.Client, EvalArgs], str]) -> str:
