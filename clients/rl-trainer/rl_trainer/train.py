@@ -86,8 +86,10 @@ class TrainArgs:
     """A due hint is given only with this probability (the thesis: 0.5 for LLM runs)."""
     history: int = 4
     """p: the last p actions go into each hint request."""
-    hint_encoding: Literal["onehot", "index"] = "onehot"
-    """How the hint enters the observation (thesis Figure 5.7)."""
+    hint_encoding: str = "onehot"
+    """How the hint enters the observation (thesis Figure 5.7): onehot or index, or one of
+    the domain's own (dond: structured, the act, proposal and confidence); checked against
+    the domain's hint encoders."""
     hint_mode: Literal["neutral", "hold"] = "neutral"
     """Between queries: the neutral hint (the thesis), or hold the last one."""
     noise: float = 0.2
@@ -180,6 +182,11 @@ def resolved(args: TrainArgs) -> TrainArgs:
         domain = domain_for_env(args.env)
     else:
         domain = get_domain(DEFAULT_DOMAIN)
+    if args.hint_encoding not in domain.hint_encoders:
+        known = ", ".join(domain.hint_encoders)
+        raise ValueError(
+            f"domain {domain.name} has no hint encoding {args.hint_encoding!r} (known: {known})"
+        )
     return replace(args, domain=domain.name, env=args.env or domain.default_env)
 
 
