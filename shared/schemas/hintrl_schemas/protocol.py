@@ -71,6 +71,9 @@ class PromptResponse(BaseModel):
     )
     template_version: str
     model_id: str
+    adapter: str | None = Field(
+        default=None, description="The LoRA adapter merged into the model (hint-server --adapter)."
+    )
     cache_key: str
 
 

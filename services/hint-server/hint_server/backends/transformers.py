@@ -88,8 +88,9 @@ class TransformersBackend:
         self.prefix_reuse = prefix_reuse
         self.max_rows = max_rows
         self.model_id = resolve(model).model_id
-        if adapter is not None:
-            self.model_id += f"+{adapter_id(adapter)}"
+        self.adapter_name = adapter_id(adapter) if adapter is not None else None
+        if self.adapter_name is not None:
+            self.model_id += f"+{self.adapter_name}"
         self._ready = False
         self._lock = threading.Lock()  # one forward pass at a time, whatever the batcher does
         self._prefixes: LRUCache[str, tuple[int, Any]] = LRUCache(maxsize=32)
