@@ -3,10 +3,20 @@ confidence in its features, masked REINFORCE."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
 import pytest
 import tyro
+from stable_baselines3.common.vec_env import DummyVecEnv
 
+from hintrl_schemas import Hint, HintSource
+from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
+from rl_trainer.domains import get_domain
+from rl_trainer.hint_sources import HintQuery
 from rl_trainer.train import TrainArgs, resolved
+from rl_trainer.wrappers import HintObservation
 
 
 def test_structured_hint_encoding_is_accepted_on_the_cli_for_dond() -> None:
@@ -21,3 +31,61 @@ def test_a_domain_without_structured_hints_refuses_them_by_name(domain: str) -> 
     args = tyro.cli(TrainArgs, args=["--domain", domain, "--hint-encoding", "structured"])
     with pytest.raises(ValueError, match=rf"{domain} has no hint encoding 'structured'.*onehot"):
         resolved(args)
+
+
+class Confident:
+    """Hints the expert's action with a set confidence (None: the source gives none)."""
+
+    needs_oracle = True
+
+    def __init__(self, confidence: float | None) -> None:
+        self.confidence = confidence
+
+    def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
+        return [
+            Hint(
+                action=q.oracle_action,
+                action_name=ACTIONS[q.oracle_action] if q.oracle_action is not None else None,
+                confidence=self.confidence,
+                available=True,
+                source=HintSource.model,
+            )
+            for q in queries
+        ]
+
+
+def dond_venv(provider: Confident, **kwargs: Any) -> HintObservation:
+    domain = get_domain("dond")
+    venv = DummyVecEnv([lambda: domain.make_env(oracle=True)] * 2)
+    venv.seed(0)
+    return HintObservation(venv, provider, encoding="structured", domain=domain, **kwargs)
+
+
+@pytest.mark.parametrize(("given", "shown"), [(0.3, 0.3), (None, 1.0), (1.7, 1.0)])
+def test_the_hints_confidence_enters_the_structured_features(
+    given: float | None, shown: float
+) -> None:
+    obs = dond_venv(Confident(given)).reset()
+    assert isinstance(obs, dict)
+    assert obs["hint"][:, 8].tolist() == pytest.approx([shown, shown])
+    assert obs["hint"][:, 0:5].sum(axis=1).tolist() == [1.0, 1.0]  # one act each
+
+
+def test_held_hints_keep_their_confidence_and_neutral_ones_have_none() -> None:
+    held = dond_venv(Confident(0.25), hint_every=3, mode="hold")
+    neutral = dond_venv(Confident(0.25), hint_every=3)
+    obs = held.reset()
+    neutral.reset()
+    assert isinstance(obs, dict)
+    # Asking for every item: the heuristic partner refuses and counters, so the talk goes on.
+    greedy = np.array([action_index(Act.PROPOSE, tuple(w[0:3])) for w in obs["wire"]])
+    obs_held, _, dones, _ = held.step(greedy)
+    obs_neutral, _, _, _ = neutral.step(greedy)
+    assert isinstance(obs_held, dict)
+    assert isinstance(obs_neutral, dict)
+    live = [i for i in range(2) if not dones[i]]
+    assert live
+    for i in live:
+        assert obs_held["hint"][i, 8] == pytest.approx(0.25)
+        assert obs_held["hint_available"][i, 0] == 1.0
+        assert obs_neutral["hint"][i].tolist() == [0.0] * 9

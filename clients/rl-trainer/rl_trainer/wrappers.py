@@ -26,7 +26,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from hintrl_schemas import Hint, UnavailableReason
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
-from rl_trainer.domains.base import is_success
+from rl_trainer.domains.base import encode_hints, is_success
 from rl_trainer.hint_quality import HintQuality
 from rl_trainer.hint_sources import HintProvider, HintQuery
 from rl_trainer.schedule import HintSchedule, ScheduleConfig
@@ -85,6 +85,7 @@ class HintObservation(VecEnvWrapper):
         self._history: list[deque[str]] = [deque(maxlen=history) for _ in range(n)]
         self._shown: list[int | None] = [None] * n
         self._last: list[int | None] = [None] * n
+        self._last_confidence: list[float | None] = [None] * n
         self._episode = np.zeros((n, 3), dtype=np.int64)  # steps, under a hint, followed
         self.unavailable: Counter[str] = Counter()
         """Hints asked for and not shown, by reason (timeouts, a failed oracle, …)."""
@@ -101,6 +102,7 @@ class HintObservation(VecEnvWrapper):
         for h in self._history:
             h.clear()
         self._last = [None] * self.num_envs
+        self._last_confidence = [None] * self.num_envs
         self._episode[:] = 0
         return self._with_hints(obs, self._contexts([False] * self.num_envs, []))
 
@@ -130,6 +132,7 @@ class HintObservation(VecEnvWrapper):
                 self._steps[i] = 0
                 self._history[i].clear()
                 self._last[i] = None
+                self._last_confidence[i] = None
                 self._episode[i] = 0
             else:
                 self._steps[i] += 1
@@ -149,11 +152,14 @@ class HintObservation(VecEnvWrapper):
         assert isinstance(obs, dict)
         due = self.schedule.due(self._steps, lambda: self._neutral_batch(obs))
         hints = self._ask(obs, due, contexts) if due else []
-        shown: list[int | None] = (
-            list(self._last) if self.mode == "hold" else [None] * self.num_envs
+        hold = self.mode == "hold"
+        shown: list[int | None] = list(self._last) if hold else [None] * self.num_envs
+        confidence: list[float | None] = (
+            list(self._last_confidence) if hold else [None] * self.num_envs
         )
         for i, hint in zip(due, hints, strict=True):
             shown[i] = hint.action if hint.available else None
+            confidence[i] = hint.confidence if hint.available else None
             if not hint.available:
                 self.unavailable[str(hint.reason or "unknown")] += 1
             elif hint.action is not None:
@@ -161,9 +167,10 @@ class HintObservation(VecEnvWrapper):
                 if oracle is not None:
                     self.quality.add(hint.action, int(oracle))
             self._last[i] = shown[i]
+            self._last_confidence[i] = confidence[i]
         self._shown = shown
         out = dict(obs)
-        out["hint"] = self.encoder.encode(shown)
+        out["hint"] = encode_hints(self.encoder, shown, confidence)
         out["hint_available"] = np.array(
             [[1.0 if s is not None else 0.0] for s in shown], dtype=np.float32
         )

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -46,6 +46,26 @@ class HintEncoder(Protocol):
 
     def neutral(self) -> np.ndarray:
         """One env's ``hint`` value for no hint (for terminal observations)."""
+
+
+@runtime_checkable
+class ConfidentHintEncoder(Protocol):
+    """A hint encoder that also shows each hint's confidence (``Hint.confidence``)."""
+
+    def encode_confident(
+        self, shown: Sequence[int | None], confidence: Sequence[float | None]
+    ) -> np.ndarray:
+        """As ``encode``; ``confidence`` is each shown hint's, None where the source gave
+        none."""
+
+
+def encode_hints(
+    encoder: HintEncoder, shown: Sequence[int | None], confidence: Sequence[float | None]
+) -> np.ndarray:
+    """The batch's ``hint`` values; the confidences reach only an encoder that shows them."""
+    if isinstance(encoder, ConfidentHintEncoder):
+        return encoder.encode_confident(shown, confidence)
+    return encoder.encode(shown)
 
 
 class OneHotHints:

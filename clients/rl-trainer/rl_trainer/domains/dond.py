@@ -142,23 +142,29 @@ def goal_of(info: Mapping[str, Any]) -> str:
 class StructuredHints:
     """The thesis's hint features: the act one-hot (5), the proposal ÷ 4 (3, zeros for any
     act but PROPOSE; the policy's features divide it by the counts instead) and the
-    confidence (1), all zeros for no hint. The wire's ``Hint`` gets here as an action index
-    only, so every shown hint counts as confident (1)."""
+    confidence (1), all zeros for no hint. The confidence is the ``Hint``'s (a scoring
+    backend's probability of its answer; 1 for the trainer's own sources), and 1 where a
+    source gives none, so that a shown hint is never mistaken for no hint."""
 
     def __init__(self, actions: Sequence[str]) -> None:
         assert tuple(actions) == ACTIONS, "structured hints are DoND's"
         self.space: spaces.Space[Any] = spaces.Box(0.0, 1.0, (STRUCTURED_SIZE,), np.float32)
 
     def encode(self, shown: Sequence[int | None]) -> np.ndarray:
+        return self.encode_confident(shown, [None] * len(shown))
+
+    def encode_confident(
+        self, shown: Sequence[int | None], confidence: Sequence[float | None]
+    ) -> np.ndarray:
         out = np.zeros((len(shown), STRUCTURED_SIZE), dtype=np.float32)
-        for row, index in zip(out, shown, strict=True):
+        for row, index, p in zip(out, shown, confidence, strict=True):
             if index is None or not 0 <= index < len(ACTIONS):
                 continue
             act, allocation = decode_action(index)
             row[ACTS.index(act)] = 1.0
             if allocation is not None:
                 row[5:8] = np.asarray(allocation) / MAX_COUNT
-            row[8] = 1.0
+            row[8] = 1.0 if p is None else min(max(float(p), 0.0), 1.0)
         return out
 
     def neutral(self) -> np.ndarray:
