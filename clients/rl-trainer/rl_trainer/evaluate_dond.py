@@ -50,14 +50,14 @@ class Scores:
 
     name: str
     counts: Counter[str] = field(default_factory=Counter)
-    hits: dict[str, Counter[str]] = field(default_factory=dict)
+    hits: dict[str, dict[str, float]] = field(default_factory=dict)
     latency_ms: list[float] = field(default_factory=list)
     reasons: Counter[str] = field(default_factory=Counter)
 
     def add(self, context: Context, figures: Mapping[str, float]) -> None:
         for group in ("all", context["expert"]["act_type"]):
             self.counts[group] += 1
-            totals = self.hits.setdefault(group, Counter())
+            totals = self.hits.setdefault(group, dict.fromkeys(METRICS, 0.0))
             for metric in METRICS:
                 totals[metric] += float(figures[metric])
 
@@ -157,8 +157,10 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
     for name, groups_of in by_variant.items():
         cells = [name]
         for g in groups:
-            r = groups_of.get(g)
-            cells.append(f"{r['act_pct']} / {r['exact_pct']} (n={r['contexts']})" if r else "—")
+            got = groups_of.get(g)
+            cells.append(
+                f"{got['act_pct']} / {got['exact_pct']} (n={got['contexts']})" if got else "—"
+            )
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
