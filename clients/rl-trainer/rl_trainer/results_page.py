@@ -38,6 +38,15 @@ class ThesisEnv:
     """Final rolling success % (Table 5.4, and 5.6 for +text), by our method label."""
     frames: dict[str, dict[str, str]]
     """Frames to thresholds (Table 5.5), as the thesis writes them."""
+    figures: str
+    """Its code's folder of this env's plots (under ``THESIS_FIGURES``)."""
+
+
+THESIS_FIGURES = (
+    "https://github.com/Vab-jain/master-thesis-codebase/blob/"
+    "f5880cb11b051976a2fc19d1342abf262fc5c0c4/minigrid-rl-llm/5_RL_agent_comparison/"
+)
+"""The thesis's own plots (PNG in its repository, linked rather than copied)."""
 
 
 # The thesis's LLM was Llama-3.3-70B through an API; ours is the embedded Gemma 3 270M.
@@ -55,6 +64,7 @@ THESIS: dict[str, ThesisEnv] = {
             "baseline": {"50": "1.08M", "75": "1.58M"},
             "llm f=5 embedded": {"50": "120K", "75": "180K"},
         },
+        "results_gotoobj_final",
     ),
     "BabyAI-OpenDoor-v0": ThesisEnv(
         3_000_000,
@@ -69,6 +79,7 @@ THESIS: dict[str, ThesisEnv] = {
             "baseline": {"50": "475K", "75": "950K"},
             "llm f=5 embedded": {"50": "400K", "75": "800K"},
         },
+        "results_opendoor_final",
     ),
     "BabyAI-PickupLoc-v0": ThesisEnv(
         5_000_000,
@@ -80,6 +91,7 @@ THESIS: dict[str, ThesisEnv] = {
             "llm f=5 embedded": 29.5,
         },
         {"baseline": {"25": "never"}, "llm f=5 embedded": {"25": "reached"}},
+        "results_pickuploc_final",
     ),
 }
 
@@ -431,6 +443,16 @@ def results_page(
             "",
             f"![{env} learning curves]({rel}/{curves.name})",
         ]
+        thesis = THESIS.get(env)
+        if thesis is not None:
+            base = THESIS_FIGURES + thesis.figures
+            parts += [
+                "",
+                f"The thesis's own plots for {env} ({thesis.budget / 1e6:.0f}M frames, seed 42): "
+                f"[learning curves]({base}/no_text_comparisons.png), "
+                f"[with text]({base}/with_text_comparisons.png), "
+                f"[frames to thresholds]({base}/frames_to_thresholds_no_text.png).",
+            ]
     data = robustness(groups)
     plot = plot_robustness(data, figures / "robustness.png")
     parts += [
