@@ -11,10 +11,15 @@ from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
 from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST
 from rl_trainer.local_server import free_port
 
+PINNED_OPTIONS = {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"}
+
 
 def minigrid_request(**changes: Any) -> dict[str, Any]:
     """The example request (a red ball ahead-left), with top-level fields replaced."""
     request: dict[str, Any] = json.loads(json.dumps(EXAMPLE_REQUEST))  # no shared inner lists
+    # Pinned, not the shipped defaults (which hint-eval chooses): the tests built on this
+    # request check primitive answers and a golden cache key.
+    request["options"] = dict(PINNED_OPTIONS)
     request.update(changes)
     return request
 

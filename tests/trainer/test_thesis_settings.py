@@ -54,7 +54,7 @@ def request(
             "domain": "minigrid",
             "state": {"image": image, "direction": direction},
             "goal": goal,
-            "options": options,
+            "options": {"abstraction": "primitive", **options},  # not the shipped default
         }
     )
 

@@ -32,8 +32,8 @@ def test_golden_key() -> None:
 def test_the_key_is_the_same_in_a_fresh_process_with_another_hash_seed() -> None:
     code = (
         "from pydantic import TypeAdapter; from hintrl_schemas import HintRequest, cache_key;"
-        "from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST;"
-        "r = TypeAdapter(HintRequest).validate_python(EXAMPLE_REQUEST);"
+        "from tests.helpers import minigrid_request;"
+        "r = TypeAdapter(HintRequest).validate_python(minigrid_request());"
         "print(cache_key(r, model_id='mock-rules-v1', template_version='v1', decoding={}))"
     )
     env = {**os.environ, "PYTHONHASHSEED": "12345"}

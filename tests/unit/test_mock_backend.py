@@ -59,6 +59,7 @@ def test_following_its_hints_solves_go_to_obj() -> None:
                     "domain": "minigrid",
                     "goal": obs["mission"],
                     "state": {"image": obs["image"].tolist(), "direction": int(obs["direction"])},
+                    "options": {"abstraction": "primitive"},
                 }
             )
             obs, reward, terminated, truncated, _ = env.step(ACTIONS.index(mock_rule(request)))

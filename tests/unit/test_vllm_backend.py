@@ -44,7 +44,7 @@ async def test_direct_prompts_are_constrained_to_the_allowed_answers() -> None:
     requests = [
         backend_request(),
         backend_request(options={"abstraction": "subgoal"}),
-        backend_request(options={"prompting": "cot"}),
+        backend_request(options={"prompting": "cot", "abstraction": "primitive"}),
     ]
     answers = await backend.propose(requests)
     primitive, subgoal, cot = engine.batches[0]

@@ -13,8 +13,8 @@ so that the agent faces up (``egocentric``), as in a view, with objects behind i
 
 >>> from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST, MinigridOptions
 >>> request = MinigridHintRequest.model_validate(EXAMPLE_REQUEST)
->>> mock_rule(request)
-'forward'
+>>> mock_rule(request)  # the default abstraction is the instruction
+'go to the red ball'
 >>> subgoal = request.model_copy(update={"options": MinigridOptions(abstraction="subgoal")})
 >>> mock_rule(subgoal), to_action(subgoal, "Pickup(red ball)")
 ('GoTo(red ball)', 'forward')

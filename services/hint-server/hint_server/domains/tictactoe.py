@@ -8,10 +8,10 @@ right corner, which is action 8.
 
 >>> from hintrl_schemas.domains.tictactoe import EXAMPLE_REQUEST
 >>> request = TicTacToeHintRequest.model_validate(EXAMPLE_REQUEST)
->>> print(encode(request))
-X O .
-. X O
-. . .
+>>> print(encode(request))  # the default encoding: the matrix, 1 for the player to move
+1 -1 0
+0 1 -1
+0 0 0
 You play X, and it is your move.
 >>> mock_rule(request)  # X completes the diagonal 0-4-8
 '8'

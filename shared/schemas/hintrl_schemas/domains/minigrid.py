@@ -95,7 +95,7 @@ class MinigridAbstraction(StrEnum):
 
 
 DEFAULT_OPTIONS: Final[MappingProxyType[str, Any]] = MappingProxyType(
-    {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"}
+    {"encoding": "relative", "prompting": "zero_shot", "abstraction": "instruction"}
 )
 """The options a request gets for each one it leaves out, as a client writes them: set here
 and nowhere else (the pydantic model, the wire struct and the trainer read them)."""

@@ -64,7 +64,7 @@ class TicTacToeAbstraction(StrEnum):
 
 DEFAULT_OPTIONS: Final[MappingProxyType[str, Any]] = MappingProxyType(
     {
-        "encoding": "matrix_symbolic",
+        "encoding": "matrix_numeric",
         "prompting": "zero_shot",
         "abstraction": "primitive",
         "task_description": True,

@@ -1,0 +1,62 @@
+"""The shipped prompt defaults are the ones hint-eval chose (docs/hint-eval.md).
+
+``docs/hint-eval.md`` records each domain's choice as a line
+``<!-- default-options <domain>: encoding=… prompting=… abstraction=… -->`` beside the tables
+that measured it. Changing a domain's ``DEFAULT_OPTIONS`` without rerunning the evaluation
+(and updating that line) fails here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from pathlib import Path
+
+import pytest
+
+from hintrl_schemas import DOMAINS
+from rl_trainer.train import TrainArgs, prompt_options
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "hint-eval.md"
+RECORD = re.compile(r"<!-- default-options (\w+): ([^>]*?) -->")
+
+NOT_YET_EVALUATED = {"dond": "Deal-or-No-Deal has no hint-eval yet (its own issue)"}
+"""Registered domains whose defaults no evaluation has chosen yet, and why."""
+
+
+def recorded() -> dict[str, dict[str, str]]:
+    choices: dict[str, dict[str, str]] = {}
+    for domain, pairs in RECORD.findall(DOC.read_text()):
+        assert domain not in choices, f"{domain} is recorded twice in {DOC.name}"
+        choices[domain] = dict(pair.split("=", 1) for pair in pairs.split())
+    return choices
+
+
+def shipped(domain: str) -> dict[str, str]:
+    module = importlib.import_module(f"hintrl_schemas.domains.{domain}")
+    return {k: str(v) for k, v in module.DEFAULT_OPTIONS.items()}
+
+
+@pytest.mark.parametrize("domain", sorted(recorded()))
+def test_shipped_defaults_are_the_recorded_choice(domain: str) -> None:
+    assert domain in DOMAINS, f"{DOC.name} records a choice for an unknown domain {domain}"
+    chosen = recorded()[domain]
+    defaults = shipped(domain)
+    assert {k: defaults[k] for k in chosen} == chosen, (
+        f"{domain}'s DEFAULT_OPTIONS differ from the choice recorded in {DOC.name}: "
+        "rerun hint-eval (selection and held-out seeds) and record the new choice"
+    )
+    # The server fills in what a request leaves out from the same constant.
+    options = DOMAINS[domain].options_model.model_validate({})
+    assert {k: str(getattr(options, k)) for k in chosen} == chosen
+
+
+def test_every_registered_domain_has_an_evaluated_default() -> None:
+    missing = set(DOMAINS) - set(recorded()) - set(NOT_YET_EVALUATED)
+    assert not missing, f"no default-options line in {DOC.name} for {sorted(missing)}"
+    assert "minigrid" in recorded()
+
+
+def test_the_trainer_sends_no_options_of_its_own_by_default() -> None:
+    # So a trainer's hints use the server's (the recorded) defaults unless the user sets one.
+    assert prompt_options(TrainArgs()) == {}
