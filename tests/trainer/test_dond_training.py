@@ -4,6 +4,7 @@ confidence in its features, masked REINFORCE."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,8 +15,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from hintrl_schemas import Hint, HintSource
 from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
 from rl_trainer.domains import get_domain
-from rl_trainer.hint_sources import HintQuery
-from rl_trainer.train import TrainArgs, resolved
+from rl_trainer.hint_sources import HintQuery, OracleHints
+from rl_trainer.reinforce import Reinforce
+from rl_trainer.train import TrainArgs, build_model, make_vec_env, resolved
 from rl_trainer.wrappers import HintObservation
 
 
@@ -89,3 +91,46 @@ def test_held_hints_keep_their_confidence_and_neutral_ones_have_none() -> None:
         assert obs_held["hint"][i, 8] == pytest.approx(0.25)
         assert obs_held["hint_available"][i, 0] == 1.0
         assert obs_neutral["hint"][i].tolist() == [0.0] * 9
+
+
+def illegal_endings(masked: bool, tmp_path: Path) -> tuple[int, int]:
+    """(episodes, those ended by an illegal action) in a short REINFORCE run on DoND with
+    structured expert hints."""
+    args = resolved(
+        TrainArgs(
+            domain="dond",
+            algo="reinforce",
+            hints="oracle",
+            hint_encoding="structured",
+            n_envs=4,
+        )
+    )
+    venv = HintObservation(
+        make_vec_env(args, 0, oracle=True),
+        OracleHints(ACTIONS),
+        encoding="structured",
+        domain=get_domain("dond"),
+    )
+    if masked:
+        model = build_model(args, venv, 0, tmp_path / "tb")
+        assert isinstance(model, Reinforce)
+        assert model.masked
+    else:
+        model = Reinforce(venv, seed=0, features_extractor=get_domain("dond").features_extractor())
+    ended: list[bool] = []
+
+    def on_step(frames: int, infos: list[dict[str, Any]]) -> None:
+        ended.extend(bool(i["illegal_action"]) for i in infos if "illegal_action" in i)
+
+    model.learn(600, on_step=on_step)
+    venv.close()
+    return len(ended), sum(ended)
+
+
+def test_masked_reinforce_never_takes_an_illegal_dond_action(tmp_path: Path) -> None:
+    episodes, illegal = illegal_endings(True, tmp_path)
+    assert episodes > 50
+    assert illegal == 0
+    # Unmasked, most of the 129 actions are illegal in any state: the check can fail.
+    episodes, illegal = illegal_endings(False, tmp_path)
+    assert illegal > episodes / 2
