@@ -5,12 +5,14 @@
 # one-hot, proposal ÷ counts, confidence, availability). About 18 runs of 50,000 frames
 # (some 25,000 negotiations each): tens of minutes on 2 cores.
 #   rl-trainer sweep configs/dond.yaml      (then: rl-trainer report runs/dond)
-# The thesis's network is one hidden layer of 64 at lr 3e-4 (benchmarks/dond.py trains that
-# one); the sweep uses the trainer's MaskablePPO settings.
+# The thesis's network: one hidden layer of 64 for the policy and the value, lr 3e-4 (as
+# benchmarks/dond.py); the report gives the 100-episode rolling return and deal rate.
 out: runs/dond
 domain: dond
 env: DoND-heuristic-v0
 algo: ppo
+net_arch: [64]
+learning_rate: 3.0e-4
 frames: 50000
 n_envs: 8
 processes: 2

@@ -4,11 +4,13 @@ confidence in its features, masked REINFORCE."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import torch
 import tyro
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -17,13 +19,17 @@ from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
 from rl_trainer.domains import get_domain
 from rl_trainer.hint_sources import HintQuery, OracleHints
 from rl_trainer.reinforce import Reinforce
+from rl_trainer.sweep import load_runs
 from rl_trainer.train import TrainArgs, build_model, make_vec_env, resolved
 from rl_trainer.wrappers import HintObservation
 
 
 def test_structured_hint_encoding_is_accepted_on_the_cli_for_dond() -> None:
-    args = tyro.cli(TrainArgs, args=["--domain", "dond", "--hint-encoding", "structured"])
+    args = tyro.cli(
+        TrainArgs, args=["--domain", "dond", "--hint-encoding", "structured", "--net-arch", "64"]
+    )
     assert resolved(args).hint_encoding == "structured"
+    assert args.net_arch == (64,)
     by_env = tyro.cli(TrainArgs, args=["--env", "DoND-random-v0", "--hint-encoding", "index"])
     assert resolved(by_env).domain == "dond"
 
@@ -134,3 +140,16 @@ def test_masked_reinforce_never_takes_an_illegal_dond_action(tmp_path: Path) -> 
     # Unmasked, most of the 129 actions are illegal in any state: the check can fail.
     episodes, illegal = illegal_endings(False, tmp_path)
     assert illegal > episodes / 2
+
+
+def test_the_dond_config_trains_the_thesis_network(tmp_path: Path) -> None:
+    runs, _ = load_runs(Path("configs/dond.yaml"), out=tmp_path)
+    args = resolved(runs[0][0])
+    assert args.net_arch is not None
+    assert (tuple(args.net_arch), args.learning_rate) == ((64,), 3e-4)
+    venv = make_vec_env(replace(args, n_envs=1), 0, oracle=False)
+    model = build_model(args, venv, 0, tmp_path / "tb")
+    venv.close()
+    assert model.learning_rate == pytest.approx(3e-4)
+    hidden = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+    assert [m.out_features for m in hidden] == [64]

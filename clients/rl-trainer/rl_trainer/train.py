@@ -122,8 +122,11 @@ class TrainArgs:
     ppo_steps: int = 128
     """PPO's steps per env per update (the thesis's torch-ac: 256, with 32 envs)."""
     learning_rate: float | None = None
-    """ppo, a2c and dqn; unset: 2.5e-4 (ppo, dqn), 7e-4 (a2c). The thesis: 1e-4 for GoToObj
-    and OpenDoor, 5e-4 for PickupLoc."""
+    """ppo (MaskablePPO too), a2c and dqn; unset: 2.5e-4 (ppo, dqn), 7e-4 (a2c). The thesis:
+    1e-4 for GoToObj and OpenDoor, 5e-4 for PickupLoc, 3e-4 for DoND."""
+    net_arch: tuple[int, ...] | None = None
+    """ppo and a2c (MaskablePPO too): the policy's and the value's hidden layers; unset:
+    SB3's (64, 64). The thesis's DoND network: one layer of 64."""
     ent_coef: float = 0.01
     """ppo and a2c's entropy bonus (the thesis: 0.01, and 0.015 for PickupLoc)."""
     metrics_window: int = 100
@@ -316,6 +319,8 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         "features_extractor_class": features,
         "normalize_images": False,
     }
+    if args.net_arch is not None:
+        policy_kwargs["net_arch"] = list(args.net_arch)
     if args.hint_input != "flat":  # only Minigrid's network takes it
         if domain.name != "minigrid":
             raise ValueError(f"--hint-input {args.hint_input} is Minigrid's; not {domain.name}")
@@ -376,15 +381,18 @@ def build_masked_model(
     if args.algo == "ppo":
         from sb3_contrib import MaskablePPO
 
+        policy_kwargs: dict[str, Any] = {"features_extractor_class": features}
+        if args.net_arch is not None:
+            policy_kwargs["net_arch"] = list(args.net_arch)
         return MaskablePPO(
             "MultiInputPolicy",
             venv,
             n_steps=128,
             batch_size=256,
             n_epochs=4,
-            learning_rate=2.5e-4,
-            ent_coef=0.01,
-            policy_kwargs={"features_extractor_class": features},
+            learning_rate=args.learning_rate or 2.5e-4,
+            ent_coef=args.ent_coef,
+            policy_kwargs=policy_kwargs,
             seed=seed,
             verbose=0,
             tensorboard_log=str(tb_dir),
