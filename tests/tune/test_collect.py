@@ -87,3 +87,16 @@ def test_a_hint_log_is_a_tuning_set(tmp_path: Path) -> None:
     assert example.teacher == "log"
     assert example.options == json.loads(request.options.model_dump_json())
     assert "options" not in example.request
+
+
+def test_the_ceilings_inputs_are_the_view_direction_mission_and_history() -> None:
+    from rl_trainer.tune.ceiling import features
+
+    request = minigrid_request(history=["left", "forward"])
+    x = features([request])
+    assert x["image"].shape == (1, 7, 7, 3)
+    assert x["direction"][0].tolist() == [
+        float(i == request["state"]["direction"]) for i in range(4)
+    ]
+    assert x["mission"][0, : len(request["goal"].split())].all()
+    assert x["history"][0].reshape(4, 7).argmax(1)[:2].tolist() == [0, 2]  # left, forward

@@ -1,4 +1,5 @@
-"""``hint-tune collect | train``: a teacher's answers in, a LoRA adapter out.
+"""``hint-tune collect | train | ceiling``: a teacher's answers in, a LoRA adapter out,
+and the supervised CNN it is measured against.
 
 ``hint-server --adapter FOLDER`` then serves the adapter, and ``hint-eval`` measures it.
 """
@@ -11,6 +12,7 @@ from typing import Annotated
 
 import tyro
 
+from rl_trainer.tune.ceiling import CeilingArgs
 from rl_trainer.tune.collect import CollectArgs, collect
 from rl_trainer.tune.train import TuneArgs
 
@@ -20,10 +22,16 @@ def main() -> None:
     command = tyro.cli(
         Annotated[CollectArgs, tyro.conf.subcommand("collect")]
         | Annotated[TuneArgs, tyro.conf.subcommand("train")]
+        | Annotated[CeilingArgs, tyro.conf.subcommand("ceiling")]
     )
     if isinstance(command, CollectArgs):
         path, n = collect(command)
         print(f"{n} examples in {path}")
+    elif isinstance(command, CeilingArgs):
+        from rl_trainer.tune.ceiling import ceiling
+
+        for env, agree in ceiling(command).items():
+            print(f"{env}: {agree}% agreement with the bot")
     else:
         from rl_trainer.tune.train import train
 

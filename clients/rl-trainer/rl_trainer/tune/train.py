@@ -235,6 +235,13 @@ def agreement(backend: Any, items: Sequence[Encoded], batch_size: int = 16) -> f
     return hits / len(items)
 
 
+def _load_adapter(model: Any, folder: Path) -> None:
+    from peft import set_peft_model_state_dict
+    from safetensors.torch import load_file
+
+    set_peft_model_state_dict(model, load_file(folder / "adapter_model.safetensors"))
+
+
 def _last(model: Any, n: int | None) -> list[int] | None:
     if n is None:
         return None
@@ -321,11 +328,16 @@ def train(args: TuneArgs) -> dict[str, Any]:
     total_steps = max(1, math.ceil(args.epochs * steps_per_epoch))
     scorer = TransformersBackend.from_loaded(model, tokenizer, model_id=source.model_id + "+tuning")
 
-    def evaluate() -> float:
+    def evaluate(items: Sequence[Encoded] = test_set) -> float:
         model.eval()
-        value = agreement(scorer, test_set)
+        value = agreement(scorer, items)
         model.train()
         return value
+
+    # How well the states trained on are fit, before and after: what the adapter changed.
+    fit_set = train_set[: args.held_out_max]
+    with model.disable_adapter():
+        fit_base = evaluate(fit_set) if progress.step == 0 else None
 
     base_agreement: float | None = None
     if progress.step == 0 and test_set:
@@ -385,9 +397,12 @@ def train(args: TuneArgs) -> dict[str, Any]:
             stopped = "time"
             break
     bar.close()
-    if not test_set:
-        save_best()
     save_checkpoint()
+    if test_set:
+        _load_adapter(model, args.out)  # the best one, which the manifest describes
+    else:
+        save_best()
+    fit_after = evaluate(fit_set)
 
     manifest = {
         "base_model": source.model_id,
@@ -421,6 +436,8 @@ def train(args: TuneArgs) -> dict[str, Any]:
         "steps": progress.step,
         "best_step": progress.best_step,
         "stopped": stopped,
+        "train_agreement_base": fit_base,
+        "train_agreement": fit_after,
         "held_out_agreement_base": base_agreement,
         "held_out_agreement": progress.best_agreement if test_set else None,
         "history": progress.history,
