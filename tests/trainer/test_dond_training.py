@@ -3,6 +3,8 @@ confidence in its features, masked REINFORCE."""
 
 from __future__ import annotations
 
+import csv
+import json
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -19,6 +21,8 @@ from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
 from rl_trainer.domains import get_domain
 from rl_trainer.hint_sources import HintQuery, OracleHints
 from rl_trainer.reinforce import Reinforce
+from rl_trainer.report import report
+from rl_trainer.runlog import FIELDS
 from rl_trainer.sweep import load_runs
 from rl_trainer.train import TrainArgs, build_model, make_vec_env, resolved
 from rl_trainer.wrappers import HintObservation
@@ -153,3 +157,28 @@ def test_the_dond_config_trains_the_thesis_network(tmp_path: Path) -> None:
     assert model.learning_rate == pytest.approx(3e-4)
     hidden = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
     assert [m.out_features for m in hidden] == [64]
+
+
+def fake_run(root: Path, seed: int, returns: Sequence[float]) -> None:
+    run = root / "DoND-heuristic-v0" / "ppo-baseline" / f"seed{seed}"
+    run.mkdir(parents=True)
+    with (run / "episodes.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        for k, r in enumerate(returns):
+            writer.writerow(
+                {"frames": 10 * (k + 1), "episode_return": r, "length": 10, "success": r > 0}
+                | {"hint_available": "", "hint_followed": ""}
+            )
+    summary = {"env": "DoND-heuristic-v0", "domain": "dond", "algo": "ppo", "method": "baseline"}
+    (run / "summary.json").write_text(json.dumps(summary | {"seed": seed, "frames": 10 * 300}))
+
+
+def test_the_report_gives_dond_rolling_return_and_deal_rate_over_seeds(tmp_path: Path) -> None:
+    # Seed 0 ends on 100 deals worth 6; seed 1 on 50 deals worth 8 and 50 without a deal.
+    fake_run(tmp_path, 0, [0.0] * 200 + [6.0] * 100)
+    fake_run(tmp_path, 1, [9.0] * 200 + [8.0, 0.0] * 50)
+    text = report(tmp_path)
+    [row] = [line for line in text.splitlines() if line.count("|") == 7 and "DoND" in line]
+    assert row.split(" | ")[1:] == ["ppo", "baseline", "2", "5.00 ± 1.00", "75.0 ± 25.0 |"]
+    assert (tmp_path / "DoND-heuristic-v0_return.png").stat().st_size > 0

@@ -4,13 +4,15 @@ Every ``summary.json`` under the folder is one run; runs are grouped by env, alg
 method, and seeds are summarised as mean ± standard deviation. Learning curves show the
 rolling success (mean over seeds, with a band of one standard deviation) against frames;
 the bars show the frames each method needed to reach each success threshold. Runs against an
-opponent (two-player games) group by it too, and get win, draw and loss rates.
+opponent (two-player games) group by it too, and get win, draw and loss rates. Runs of a
+domain whose return grades an episode beyond success (DoND: a deal's worth, 0 to 10) get the
+rolling return too, as a table beside the success (there: the deal rate) and as curves.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,7 +20,19 @@ from typing import Any
 import numpy as np
 
 from rl_trainer.ledger import ledger_table
-from rl_trainer.runlog import THRESHOLDS, read_episodes, rolling_success, summarize
+from rl_trainer.runlog import (
+    THRESHOLDS,
+    WINDOW,
+    Episode,
+    read_episodes,
+    rolling_return,
+    rolling_success,
+    summarize,
+)
+
+Rolling = Callable[[Sequence[Episode]], tuple[np.ndarray, np.ndarray]]
+RETURN_DOMAINS = frozenset({"dond"})
+"""Domains whose return says more than success: the report adds their rolling return."""
 
 
 @dataclass(frozen=True)
@@ -115,16 +129,49 @@ def outcome_table(groups: Sequence[Group]) -> str:
     return "\n".join(lines) if len(lines) > 2 else ""
 
 
-def _curves(runs: Sequence[Path], grid: np.ndarray) -> np.ndarray | None:
+def graded(group: Group) -> bool:
+    return group.summaries[0].get("domain") in RETURN_DOMAINS
+
+
+def return_table(groups: Sequence[Group]) -> str:
+    """The final rolling return and success (DoND: the deal rate) over seeds."""
+    lines = [
+        f"| env | algo | method | seeds | final return (last {WINDOW}) | final success % |",
+        "|---|---|---|---:|---:|---:|",
+    ]
+    for g in (g for g in groups if graded(g)):
+        finals = []
+        for run in g.runs:
+            _, rolling = rolling_return(read_episodes(run / "episodes.csv"))
+            finals.append(float(rolling[-1]) if len(rolling) else None)
+        lines.append(
+            f"| {g.env} | {g.algo} | {g.method} | {len(g.runs)} | {_mean_std(finals, 1, 2)} "
+            f"| {_mean_std([x['final_success'] for x in g.summaries], 100)} |"
+        )
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
+def _curves(
+    runs: Sequence[Path], grid: np.ndarray, curve: Rolling = rolling_success
+) -> np.ndarray | None:
     curves = []
     for run in runs:
-        frames, rolling = rolling_success(read_episodes(run / "episodes.csv"))
+        frames, rolling = curve(read_episodes(run / "episodes.csv"))
         if len(frames):
             curves.append(np.interp(grid, frames, rolling, left=np.nan, right=rolling[-1]))
     return np.array(curves) if curves else None
 
 
-def plot_learning_curves(groups: Sequence[Group], path: Path, title: str) -> Path:
+def plot_learning_curves(
+    groups: Sequence[Group],
+    path: Path,
+    title: str,
+    *,
+    curve: Rolling = rolling_success,
+    ylabel: str = f"rolling success (last {WINDOW} episodes)",
+    bounded: bool = True,
+) -> Path:
+    """Each group's mean curve over seeds with a one-std band; ``bounded``: a rate in [0, 1]."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,7 +181,7 @@ def plot_learning_curves(groups: Sequence[Group], path: Path, title: str) -> Pat
     grid = np.linspace(0, frames, 200)
     fig, ax = plt.subplots(figsize=(7, 4))
     for g in groups:
-        curves = _curves(g.runs, grid)
+        curves = _curves(g.runs, grid, curve)
         if curves is None:
             continue
         seen = ~np.all(np.isnan(curves), axis=0)  # before a run's first window: no value
@@ -143,8 +190,9 @@ def plot_learning_curves(groups: Sequence[Group], path: Path, title: str) -> Pat
         ax.plot(grid[seen], mean, label=f"{g.method} ({g.algo})")
         ax.fill_between(grid[seen], mean - std, mean + std, alpha=0.2)
     ax.set_xlabel("frames")
-    ax.set_ylabel("rolling success (last 100 episodes)")
-    ax.set_ylim(0, 1)
+    ax.set_ylabel(ylabel)
+    if bounded:
+        ax.set_ylim(0, 1)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
@@ -210,6 +258,9 @@ def report(runs_dir: Path) -> str:
     if outcomes:
         parts += ["", f"## Win, draw and loss (last {OUTCOME_GAMES:,} games of each run)", ""]
         parts.append(outcomes)
+    returns = return_table(groups)
+    if returns:
+        parts += ["", f"## Final return (rolling, last {WINDOW} episodes)", "", returns]
     for env in sorted({g.env for g in groups}):
         env_groups = [g for g in groups if g.env == env]
         curve = plot_learning_curves(env_groups, runs_dir / f"{env}_curves.png", env)
@@ -221,6 +272,13 @@ def report(runs_dir: Path) -> str:
             f"![learning curves]({curve.name})",
             f"![frames]({bars.name})",
         ]
+        if any(graded(g) for g in env_groups):
+            path = runs_dir / f"{env}_return.png"
+            ylabel = f"rolling return (last {WINDOW} episodes)"
+            plot_learning_curves(
+                env_groups, path, env, curve=rolling_return, ylabel=ylabel, bounded=False
+            )
+            parts.append(f"![return]({path.name})")
     text = "\n".join(parts) + "\n"
     (runs_dir / "report.md").write_text(text)
     return text

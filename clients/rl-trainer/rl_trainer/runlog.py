@@ -96,12 +96,25 @@ def rolling_success(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(frames, rolling success over the last ``window`` episodes) at each episode from the
     ``MIN_EPISODES``-th on."""
-    success = np.array([e.success for e in episodes], dtype=np.float64)
+    return _rolling(episodes, [float(e.success) for e in episodes], window)
+
+
+def rolling_return(
+    episodes: Sequence[Episode], window: int = WINDOW
+) -> tuple[np.ndarray, np.ndarray]:
+    """As ``rolling_success``, of the episodes' returns (DoND's: a deal's worth, 0 to 10)."""
+    return _rolling(episodes, [e.episode_return for e in episodes], window)
+
+
+def _rolling(
+    episodes: Sequence[Episode], values: Sequence[float], window: int
+) -> tuple[np.ndarray, np.ndarray]:
+    series = np.array(values, dtype=np.float64)
     frames = np.array([e.frames for e in episodes], dtype=np.int64)
-    if len(success) < MIN_EPISODES:
-        return frames[:0], success[:0]
-    cumulative = np.concatenate([[0.0], np.cumsum(success)])
-    ends = np.arange(1, len(success) + 1)
+    if len(series) < MIN_EPISODES:
+        return frames[:0], series[:0]
+    cumulative = np.concatenate([[0.0], np.cumsum(series)])
+    ends = np.arange(1, len(series) + 1)
     starts = np.maximum(0, ends - window)
     rolling = (cumulative[ends] - cumulative[starts]) / (ends - starts)
     return frames[MIN_EPISODES - 1 :], rolling[MIN_EPISODES - 1 :]
