@@ -34,7 +34,7 @@ import sys
 import tempfile
 import time
 import urllib.parse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -46,7 +46,8 @@ import orjson
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from hintrl_schemas import DOMAINS, Hint, UnavailableReason  # noqa: E402
+from hintrl_schemas import DOMAINS, Abstraction, Hint, UnavailableReason  # noqa: E402
+from rl_trainer.client import HTTPTransport  # noqa: E402
 from rl_trainer.hint_sources import HintQuery  # noqa: E402
 from rl_trainer.local_server import free_port, local_hint_server  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
@@ -111,7 +112,9 @@ def transports(url: str, calls: int) -> dict[str, float]:
     parts = urllib.parse.urlsplit(url)
     hx = httpx.Client(base_url=url)
     pool = urllib3.HTTPConnectionPool(parts.hostname or "", parts.port, maxsize=1, retries=False)
-    conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=2)
+    # The client's own transport: http.client kept alive, reopened when the server closed it
+    # while the other clients were measured.
+    conn = HTTPTransport(url, 2.0)
 
     def with_httpx() -> bytes:
         return hx.post("/v1/hints", content=body, headers=headers).content
@@ -120,8 +123,7 @@ def transports(url: str, calls: int) -> dict[str, float]:
         return bytes(pool.request("POST", "/v1/hints", body=body, headers=headers).data)
 
     def with_http_client() -> bytes:
-        conn.request("POST", "/v1/hints", body, headers)
-        return conn.getresponse().read()
+        return conn.request("POST", "/v1/hints", body, headers).body
 
     out: dict[str, float] = {}
     for _ in range(2):  # twice, interleaved: the machine drifts
@@ -155,17 +157,23 @@ def _openai_mock(port: int, latency_ms: float, calls: Any) -> None:
         def log_message(self, *_: Any) -> None:
             pass
 
-        def do_POST(self) -> None:
-            self.rfile.read(int(self.headers.get("content-length", 0)))
-            time.sleep(latency_ms / 1000)
-            with calls.get_lock():
-                calls.value += 1
-            body = json.dumps({"choices": [{"index": 0, "text": " forward"}]}).encode()
+        def do_GET(self) -> None:
+            self._send({"object": "list", "data": [{"id": "m", "object": "model"}]})
+
+        def _send(self, value: Any) -> None:
+            body = json.dumps(value).encode()
             self.send_response(200)
             self.send_header("content-type", "application/json")
             self.send_header("content-length", str(len(body)))
             self.end_headers()
             self.wfile.write(body)
+
+        def do_POST(self) -> None:
+            self.rfile.read(int(self.headers.get("content-length", 0)))
+            time.sleep(latency_ms / 1000)
+            with calls.get_lock():
+                calls.value += 1
+            self._send({"choices": [{"index": 0, "text": " forward"}]})
 
     ThreadingHTTPServer(("127.0.0.1", port), Handler).serve_forever()
 
@@ -189,7 +197,7 @@ class ThesisPipeline:
         for q in queries:
             spec = DOMAINS[q.domain]
             request = spec.request_model.model_validate(
-                wire_request(q.domain, q.state, q.goal, history=q.history)
+                wire_request(q.domain, q.state, q.goal, history=q.history, options=PRIMITIVE)
             )
             prompt = render(spec, request)
             body = orjson.dumps(
@@ -203,6 +211,74 @@ class ThesisPipeline:
             else:
                 out.append(Hint.neutral(UnavailableReason.invalid_output))
         return out
+
+
+def warm_run(args: TrainArgs, url: str) -> tuple[float, dict[str, Any]]:
+    """``args`` trained twice with the same seed and one client: the first run fills the
+    server's cache and the client's near cache, the second (its stats reset) is timed."""
+    from rl_trainer import train as train_module
+    from rl_trainer.client import ClientStats, HintClient
+
+    made: list[HintClient] = []
+
+    def one_client(*a: Any, **kw: Any) -> HintClient:
+        if not made:
+            made.append(HintClient(*a, **kw))
+        made[0].stats = ClientStats()
+        return made[0]
+
+    original = vars(train_module)["HintClient"]
+    vars(train_module)["HintClient"] = one_client
+    try:
+        timed(replace(args, name=f"{args.name} cold"), url)
+        return timed(args, url)
+    finally:
+        vars(train_module)["HintClient"] = original
+
+
+def near_warm_only(base: TrainArgs) -> None:
+    """A short run of its own: no hints against the server at f=1 and f=5 with both caches
+    warm (``--near-warm``); its table goes into its own section."""
+    loads = [load()]
+    rows = []
+    fps_none, _ = timed(replace(base, name="none"), None)
+    with local_hint_server(["--backend", "mock"]) as url:
+        for k in (1, 5):
+            args = replace(base, hints="llm", deadline_ms=1000, hint_every=k, name=f"near f={k}")
+            fps, summary = warm_run(args, url)
+            rows.append(
+                server_case(f"server f={k} (mock, near and server caches warm)", fps, summary)
+            )
+    fps_again, _ = timed(replace(base, name="none-again"), None)
+    loads.append(load())
+    ref = (fps_none + fps_again) / 2
+    lines = [
+        "| case | frames/s | vs no hints | hint available | near hits | server cache hits |",
+        "|---|---:|---:|---:|---:|---:|",
+        f"| no hints (mean of first and last) | {ref:,.0f} | 1.00 | – | – | – |",
+    ]
+    for c in rows:
+        lines.append(
+            f"| {c.label} | {c.frames_per_s:,.0f} | {c.frames_per_s / ref:.2f} | "
+            f"{_cell(c.hint_available)} | {_cell(c.near_hit_rate)} | {_cell(c.server_hit_rate)} |"
+        )
+    body = "\n\n".join(
+        [
+            machine(),
+            f"Load average at the start and the end: {'; '.join(loads)}.",
+            f"Command: `python benchmarks/trainer.py --near-warm --frames {base.frames}`: the "
+            "same settings as the Trainer section; one client trains twice with the same seed, "
+            "the second run is timed, so its near cache holds every state of the run.",
+            "\n".join(lines),
+        ]
+    )
+    print(body)
+    update_section(ROOT / "BENCHMARKS.md", "trainer-near", "Trainer, near cache warm", body)
+
+
+PRIMITIVE = {"abstraction": "primitive"}
+"""Both pipelines ask for a primitive action, as the thesis's prompts did (the server's
+default abstraction for Minigrid answers with instructions)."""
 
 
 def thesis_pipeline_run(args: TrainArgs, openai_url: str) -> tuple[float, dict[str, Any]]:
@@ -232,6 +308,32 @@ def load() -> str:
     return f"{one:.1f}, {five:.1f}, {fifteen:.1f}"
 
 
+def other_cases(
+    base: TrainArgs, cli: argparse.Namespace, add: Callable[[Case], None], speeds: dict[str, float]
+) -> None:
+    """The unhinted subproc, oracle and mock-server cases, and the transports."""
+    fps, _ = timed(replace(base, name="none-subproc", vec="subproc"), None)
+    add(Case("no hints, --vec subproc", fps, None))
+    fps, summary = timed(replace(base, hints="oracle", name="oracle"), None)
+    add(Case("oracle f=1", fps, summary["hint_available"]))
+    fps, summary = timed(replace(base, hints="oracle", name="oracle-sub", vec="subproc"), None)
+    add(Case("oracle f=1, --vec subproc", fps, summary["hint_available"]))
+
+    with local_hint_server(["--backend", "mock"]) as url:
+        speeds.update(transports(url, cli.transport_calls))
+        print(speeds, flush=True)
+        llm = replace(base, hints="llm", deadline_ms=1000)
+        for label, changes in (
+            ("f=1", {"hint_every": 1}),
+            ("f=5", {"hint_every": 5}),
+            ("f=5, --cadence aligned", {"hint_every": 5, "cadence": "aligned"}),
+            ("f=1, no near cache", {"hint_every": 1, "near_cache": 0}),
+        ):
+            args = replace(llm, **changes, name=f"server {label}")
+            fps, summary = warm_run(args, url)
+            add(server_case(f"server {label} (mock, warm caches)", fps, summary))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=16_384)
@@ -239,6 +341,10 @@ def main() -> None:
     parser.add_argument("--openai-latency-ms", type=float, default=50.0)
     parser.add_argument("--transport-calls", type=int, default=1000)
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument("--near-warm", action="store_true", help="only the near-cache cases")
+    parser.add_argument(
+        "--pipeline-only", action="store_true", help="only no hints and the pipeline cases"
+    )
     cli = parser.parse_args()
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
     base = TrainArgs(
@@ -250,6 +356,9 @@ def main() -> None:
         hint_quality=False,
         torch_threads=1,  # the hint server takes the other core
     )
+    if cli.near_warm:
+        near_warm_only(base)
+        return
     loads = [load()]
     cases: list[Case] = []
 
@@ -260,27 +369,9 @@ def main() -> None:
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     fps, _ = timed(replace(base, name="none"), None)
     add(Case("no hints", fps, None))
-    fps, _ = timed(replace(base, name="none-subproc", vec="subproc"), None)
-    add(Case("no hints, --vec subproc", fps, None))
-    fps, summary = timed(replace(base, hints="oracle", name="oracle"), None)
-    add(Case("oracle f=1", fps, summary["hint_available"]))
-    fps, summary = timed(replace(base, hints="oracle", name="oracle-sub", vec="subproc"), None)
-    add(Case("oracle f=1, --vec subproc", fps, summary["hint_available"]))
-
-    with local_hint_server(["--backend", "mock"]) as url:
-        speeds = transports(url, cli.transport_calls)
-        print(speeds, flush=True)
-        llm = replace(base, hints="llm", deadline_ms=1000)
-        for label, changes in (
-            ("f=1", {"hint_every": 1}),
-            ("f=5", {"hint_every": 5}),
-            ("f=5, --cadence aligned", {"hint_every": 5, "cadence": "aligned"}),
-            ("f=1, no near cache", {"hint_every": 1, "near_cache": 0}),
-        ):
-            args = replace(llm, **changes, name=f"server {label}")
-            timed(replace(args, name=f"{args.name} cold"), url)  # fills the server's cache
-            fps, summary = timed(args, url)
-            add(server_case(f"server {label} (mock, warm cache)", fps, summary))
+    speeds: dict[str, float] = {}
+    if not cli.pipeline_only:
+        other_cases(base, cli, add, speeds)
     loads.append(load())
 
     # The thesis's pipeline against hintrl, on the same (mock) model server, at f=5.
@@ -300,7 +391,13 @@ def main() -> None:
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.1)
-    pipeline = replace(base, frames=cli.pipeline_frames, hint_every=5, deadline_ms=1000)
+    pipeline = replace(
+        base,
+        frames=cli.pipeline_frames,
+        hint_every=5,
+        deadline_ms=1000,
+        abstraction=Abstraction.primitive,
+    )
     latency = f"{cli.openai_latency_ms:.0f} ms"
     try:
         before = calls.value
@@ -335,16 +432,20 @@ def main() -> None:
 
     # A backend ten times slower than the deadline: the client rests it after three late
     # calls, so training should keep nearly the unhinted pace.
-    with local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as url:
-        args = replace(base, hints="llm", deadline_ms=100, name="server-slow", near_cache=0)
-        fps, summary = timed(args, url)
-        add(server_case("server f=1, backend 10× slower than the 100 ms deadline", fps, summary))
+    if not cli.pipeline_only:
+        with local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as url:
+            args = replace(base, hints="llm", deadline_ms=100, name="server-slow", near_cache=0)
+            fps, summary = timed(args, url)
+            label = "server f=1, backend 10× slower than the 100 ms deadline"
+            add(server_case(label, fps, summary))
     fps, _ = timed(replace(base, name="none-again"), None)
     add(Case("no hints, again at the end", fps, None))
     loads.append(load())
 
     base_fps = (cases[0].frames_per_s + cases[-1].frames_per_s) / 2
-    sub_fps = cases[1].frames_per_s
+    sub_fps = next(
+        (c.frames_per_s for c in cases if c.label == "no hints, --vec subproc"), base_fps
+    )
     lines = [
         "| case | frames | frames/s | vs no hints | hint available | near hits | server "
         "cache hits | request p50 ms | model calls |",
@@ -370,6 +471,7 @@ def main() -> None:
         + ", ".join(f"{name} {ms:.2f} ms" for name, ms in speeds.items())
         + ". The client uses http.client (kept alive, reopened when stale)."
     )
+    flag = " --pipeline-only" if cli.pipeline_only else ""
     body = "\n\n".join(
         [
             machine(),
@@ -377,7 +479,8 @@ def main() -> None:
             f"pipeline cases and at the end: {'; '.join(loads)}. Other engineers' tests and "
             "sweeps shared the 2 cores during this run: the ratios share its conditions, the "
             "absolute frames/s do not describe an idle machine.",
-            f"Command: `python benchmarks/trainer.py --frames {cli.frames} --pipeline-frames "
+            f"Command: `python benchmarks/trainer.py{flag} "
+            f"--frames {cli.frames} --pipeline-frames "
             f"{cli.pipeline_frames} --openai-latency-ms {cli.openai_latency_ms:.0f}`; SB3 PPO, "
             "MultiInputPolicy with the Minigrid CNN, 8 envs (DummyVecEnv unless named), "
             "n_steps 128, 4 epochs, `--no-hint-quality`, one torch thread; the hint server "
@@ -386,7 +489,7 @@ def main() -> None:
             "rows compare with the unhinted subproc row, the others with the mean of the two "
             "unhinted rows.",
             "\n".join(lines),
-            transport_line,
+            transport_line if speeds else "",
             TARGETS,
         ]
     )
@@ -404,7 +507,11 @@ def main() -> None:
     )
     print(headline)
     if not cli.no_write:
-        update_section(ROOT / "BENCHMARKS.md", "trainer", "Trainer", body)
+        if cli.pipeline_only:
+            title = "Trainer, against the thesis's pipeline"
+            update_section(ROOT / "BENCHMARKS.md", "trainer-pipeline", title, body)
+        else:
+            update_section(ROOT / "BENCHMARKS.md", "trainer", "Trainer", body)
         _put_at_top(ROOT / "BENCHMARKS.md", "headline", "Against the thesis's pipeline", headline)
 
 
