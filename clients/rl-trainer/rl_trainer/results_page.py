@@ -125,6 +125,10 @@ ours for orientation. Where they differ, these are the known reasons:
 - **Not in the thesis.** Noisy and random hints and the robustness sweep are ours (issue 15):
   they have no thesis figure.
 - Success is the env's `is_success`, which for BabyAI is the thesis's "return > 0".
+- **Speed.** Our GoToObj baseline reaches 50% in tens of thousands of frames where the
+  thesis's needed about a million (Table 5.5). The settings above differ in many ways at once
+  (the view, PPO's update size and learning rate); which of them matters is not measured here:
+  running `configs/thesis_gotoobj.yaml` would tell.
 """
 
 
@@ -169,13 +173,9 @@ def _to_threshold(values: Sequence[int | None]) -> str:
     return f"{_frames(mean)} [{_frames(low)}, {_frames(high)}]"
 
 
-def _thesis_window_success(group: Group) -> list[float]:
-    finals = []
-    for run in group.runs:
-        summary = summarize(read_episodes(run / "episodes.csv"), THESIS_WINDOW)
-        if summary["final_success"] is not None:
-            finals.append(float(summary["final_success"]))
-    return finals
+def _thesis_window(group: Group) -> list[dict[str, Any]]:
+    """Each run's summary over the thesis's 1,000-episode window."""
+    return [summarize(read_episodes(run / "episodes.csv"), THESIS_WINDOW) for run in group.runs]
 
 
 def env_table(env: str, groups: Sequence[Group]) -> str:
@@ -184,12 +184,17 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
     heads = " | ".join(f"frames to {round(t * 100)}%" for t in THRESHOLDS)
     lines = [
         f"| method | frames | seeds | final success % (last {WINDOW}) | (last {THESIS_WINDOW:,})"
-        f" | {budget} | {heads} | thesis frames to 50% / 75% |",
-        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---|",
+        f" | {budget} | {heads} | to 50% / 75% (last {THESIS_WINDOW:,})"
+        " | thesis frames to 50% / 75% |",
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|",
     ]
     for g in sorted(groups, key=lambda g: _method_order(g.method)):
         finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
-        wide = _thesis_window_success(g)
+        wide_runs = _thesis_window(g)
+        wide = [float(w["final_success"]) for w in wide_runs if w["final_success"] is not None]
+        wide_frames = " / ".join(
+            _to_threshold([w["frames_to_success"][k] for w in wide_runs]) for k in ("50", "75")
+        )
         cells = [
             _to_threshold([s["frames_to_success"][f"{round(t * 100)}"] for s in g.summaries])
             for t in THRESHOLDS
@@ -204,7 +209,7 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
             f"| {_pct(finals) if finals else '–'} | {_pct(wide) if wide else '–'} "
             f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
             + " | ".join(cells)
-            + f" | {frames_text if their_frames else '–'} |"
+            + f" | {wide_frames} | {frames_text if their_frames else '–'} |"
         )
     return "\n".join(lines)
 
