@@ -1,9 +1,11 @@
 """The trainer's HTTP client for the hint server(s): it never raises into the training loop.
 
-- Transport: one kept-alive ``http.client`` connection per server. On this hot path (a batch
-  of 8 Minigrid states over loopback) it took about half of httpx's time per call
-  (BENCHMARKS.md, trainer section); a connection the server closed while idle is reopened
-  once, transparently.
+- Transport: one kept-alive ``http.client`` connection per server (the standard library,
+  no pool to manage). On this hot path (a batch of 8 Minigrid states over loopback) it took
+  1.7 ms per call against httpx's 2.4 to 3.0 ms at a load average of 7; at a load average of
+  16 urllib3 measured fastest (BENCHMARKS.md, trainer section): both are far under httpx,
+  and the near cache removes the call for a warm state. A connection the server closed while
+  idle is reopened once, transparently.
 - Near cache (``near_cache`` > 0): a bounded LRU in the trainer, keyed on exactly the
   server's cache key (``hintrl_schemas.cache_key``: the request's canonical wire form, the
   model id, the prompt template and rule versions, the decoding parameters). The server
