@@ -8,6 +8,7 @@ from typing import Any
 
 from pydantic import SecretStr, TypeAdapter
 
+from hint_server.domains import SERVER_DOMAINS, ServerDomain
 from hint_server.settings import Settings
 from hint_server.ui import SHELL_PATHS
 from hintrl_schemas import DOMAINS, HintRequest
@@ -125,3 +126,18 @@ async def test_state_svg_answers_bad_input_with_the_error_envelope(make_client: 
     assert unknown.json()["error"]["param"] == "domain"
     assert not_json.status_code == 422
     assert not_json.json()["error"]["type"] == "invalid_request"
+
+
+async def test_a_domain_that_draws_no_picture_says_so(make_client: Any, monkeypatch: Any) -> None:
+    # A domain keeps ServerDomain's default picture (None) until it draws its own.
+    monkeypatch.setattr(type(SERVER_DOMAINS["tictactoe"]), "picture", ServerDomain.picture)
+    async with make_client() as client:
+        listed = (await client.get("/ui/domains")).json()["domains"]
+        drawn = await client.post("/ui/state.svg", json=example("tictactoe"))
+        other = await client.post("/ui/state.svg", json=example("dond"))
+    assert {d["name"]: d["picture"] for d in listed} == {
+        name: name != "tictactoe" for name in DOMAINS
+    }
+    assert drawn.status_code == 404
+    assert drawn.json()["error"]["param"] == "domain"
+    assert other.status_code == 200

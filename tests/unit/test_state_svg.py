@@ -1,13 +1,18 @@
-"""Each domain's SVG: well-formed XML, one element per cell, and the cells show the state."""
+"""Each domain's picture (``ServerDomain.picture``): well-formed SVG, one element per cell, and
+the cells show the state."""
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
 import pytest
+from pydantic import TypeAdapter
 
-from hint_server.state_svg import SVG_RENDERERS, dond_svg, minigrid_svg, tictactoe_svg
-from hintrl_schemas import DOMAINS
+from hint_server.domains import SERVER_DOMAINS
+from hint_server.domains.dond import draw as dond_svg
+from hint_server.domains.minigrid import draw as minigrid_svg
+from hint_server.domains.tictactoe import draw as tictactoe_svg
+from hintrl_schemas import DOMAINS, HintRequest
 from hintrl_schemas.domains.dond import DondState
 from hintrl_schemas.domains.minigrid import MinigridState
 from hintrl_schemas.domains.tictactoe import TicTacToeState
@@ -40,9 +45,17 @@ def minigrid_state(**cells_at: list[int]) -> MinigridState:
     return MinigridState.model_validate({"image": image, "direction": 3})
 
 
-def test_every_registered_renderer_names_a_registered_domain() -> None:
-    assert set(SVG_RENDERERS) <= set(DOMAINS)
-    assert {"minigrid", "tictactoe", "dond"} <= set(SVG_RENDERERS)
+@pytest.mark.parametrize("name", sorted(DOMAINS))
+def test_every_domain_that_draws_pictures_its_example_request(name: str) -> None:
+    domain = SERVER_DOMAINS[name]
+    picture = domain.picture(TypeAdapter(HintRequest).validate_python(DOMAINS[name].example))
+    assert (picture is not None) == domain.draws_pictures()
+    if picture is not None:
+        assert parse(picture).findall(".//svg:g[@class='cell']", NS)
+
+
+def test_the_shipped_domains_draw_pictures() -> None:
+    assert all(SERVER_DOMAINS[name].draws_pictures() for name in ("minigrid", "tictactoe", "dond"))
 
 
 @pytest.mark.parametrize("size", [3, 7, 9])

@@ -17,8 +17,8 @@ from fastapi import APIRouter, Request
 from pydantic import TypeAdapter
 from starlette.responses import Response
 
+from hint_server.domains import SERVER_DOMAINS
 from hint_server.errors import APIError
-from hint_server.state_svg import SVG_RENDERERS
 from hintrl_schemas import DOMAINS, DomainSpec, HintRequest
 
 _STATIC = files("hint_server") / "static"
@@ -75,7 +75,7 @@ def describe(spec: DomainSpec) -> dict[str, Any]:
             }
             for name, choices in spec.option_choices().items()
         ],
-        "picture": spec.name in SVG_RENDERERS,
+        "picture": SERVER_DOMAINS[spec.name].draws_pictures(),
     }
 
 
@@ -92,10 +92,9 @@ async def domains() -> Response:
 
 @router.post("/state.svg")
 async def state_svg(request: Request) -> Response:
-    """The request's state drawn by its domain's renderer; a bad request is the usual 422."""
+    """The request's state drawn by its domain; a bad request is the usual 422."""
     hint_request = _request.validate_json(await request.body())
-    render = SVG_RENDERERS.get(hint_request.domain)
-    if render is None:
+    svg = SERVER_DOMAINS[hint_request.domain].picture(hint_request)
+    if svg is None:
         raise APIError(404, f"no picture for domain {hint_request.domain} yet", param="domain")
-    svg = render(getattr(hint_request, "state"))  # noqa: B009 - every domain's request has one
     return Response(svg, media_type="image/svg+xml")

@@ -1,5 +1,6 @@
 """What a domain supplies to the server: its prompt's wording, its state encoders, worked
-examples, the answers it allows, their mapping to actions, and the mock's rule.
+examples, the answers it allows, their mapping to actions, the mock's rule, and the prompt
+lab's picture of its state.
 
 The prompt renderer (``hint_server.prompts``), the parser and the backends call these and
 never name a domain.
@@ -72,3 +73,17 @@ class ServerDomain(ABC, Generic[R]):
     def examples(self) -> Sequence[R]:
         """Fixed example requests for few-shot prompts, answered there by ``mock_rule``."""
         return ()
+
+    def picture(self, request: R) -> str | None:
+        """The request's state drawn as an SVG document for the prompt lab (``/ui``), or None
+        when the domain draws none.
+
+        Built with ``hint_server.svg``; every drawn cell (or item) is one ``<g class="cell">``
+        element whose ``data-*`` attributes say what it shows, with a ``<title>`` the browser
+        shows as a tooltip.
+        """
+        return None
+
+    def draws_pictures(self) -> bool:
+        """Whether ``picture`` is overridden, so that the page knows without drawing one."""
+        return type(self).picture is not ServerDomain.picture

@@ -29,19 +29,23 @@ from __future__ import annotations
 
 import json
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
 
+from hint_server import svg
 from hint_server.domains.base import ServerDomain
 from hintrl_schemas.domains.dond import (
     ACTIONS,
     ACTS,
     ITEMS,
     OFFER_ACTS,
+    TOTAL_VALUE,
     Act,
     Allocation,
     DondEncoding,
     DondHintRequest,
+    DondState,
     NegotiationState,
     action_index,
     allocations_within,
@@ -217,6 +221,116 @@ def _legal_act_names(state: NegotiationState) -> str:
     return ", ".join(acts)
 
 
+# The prompt lab's picture ----------------------------------------------------------------
+
+_DOND_ROW = 44
+_DOND_TOKEN = 18
+_DOND_OFFER_X = 160
+_DOND_ASKED_X = 360
+_DOND_COLUMNS = (
+    ("item", 8),
+    ("my value", 92),
+    ("offered to me: ■ mine, □ theirs", _DOND_OFFER_X),
+    ("I asked", _DOND_ASKED_X),
+)
+_DOND_WIDTH = 440
+
+
+def _dond_text(parent: ET.Element, x: float, y: float, text: str, **attrs: str) -> None:
+    node = ET.SubElement(
+        parent,
+        "text",
+        {
+            "x": f"{x:g}",
+            "y": f"{y:g}",
+            "font-family": "sans-serif",
+            "font-size": "13",
+            "fill": "currentColor",
+            **attrs,
+        },
+    )
+    node.text = text
+
+
+def draw(state: DondState) -> str:
+    """One row per item: its name and my value of one, then its count as tokens, those the
+    partner's latest offer gives me filled (the rest it keeps), and my own last ask. The
+    partner's values are private to it, so they are not in the state and not drawn."""
+    offer, asked = state.partner_offer, state.my_last_offer
+    height = _DOND_ROW * (len(ITEMS) + 1) + svg.CAPTION + 8
+    root = svg.document(_DOND_WIDTH, height, "Deal-or-No-Deal: the items, my values and the offers")
+    head = ET.SubElement(root, "g", {"class": "header"})
+    for title, x in _DOND_COLUMNS:
+        _dond_text(head, x, 24, title, fill="#6b7280", **{"font-size": "12"})
+    grid = ET.SubElement(root, "g", {"class": "grid"})
+    for i, item in enumerate(ITEMS):
+        y0 = _DOND_ROW * (i + 1)
+        count, value = state.counts[i], state.my_values[i]
+        offered = offer[i] if offer is not None else None
+        cell = ET.SubElement(
+            grid,
+            "g",
+            {
+                "class": "cell",
+                "data-item": item,
+                "data-count": str(count),
+                "data-value": str(value),
+                **({"data-offered": str(offered)} if offered is not None else {}),
+                **({"data-asked": str(asked[i])} if asked is not None else {}),
+            },
+        )
+        ET.SubElement(
+            cell,
+            "rect",
+            {
+                "x": "0",
+                "y": f"{y0:g}",
+                "width": f"{_DOND_WIDTH:g}",
+                "height": f"{_DOND_ROW:g}",
+                "fill": "#f6f7f9" if i % 2 == 0 else "#ffffff",
+                "class": "ground",
+            },
+        )
+        middle = y0 + _DOND_ROW / 2
+        _dond_text(cell, 8, middle + 5, f"{count} × {item}", **{"font-weight": "600"})
+        _dond_text(cell, 92, middle + 5, str(value))
+        for t in range(count):
+            mine = offered is not None and t < offered
+            ET.SubElement(
+                cell,
+                "rect",
+                {
+                    "x": f"{_DOND_OFFER_X + t * (_DOND_TOKEN + 6):g}",
+                    "y": f"{middle - _DOND_TOKEN / 2:g}",
+                    "width": f"{_DOND_TOKEN:g}",
+                    "height": f"{_DOND_TOKEN:g}",
+                    "rx": "4",
+                    "fill": "#2f6fde" if mine else "none",
+                    "stroke": "#2f6fde",
+                    "stroke-width": "2",
+                    "class": "token offered" if mine else "token",
+                },
+            )
+        _dond_text(cell, _DOND_ASKED_X, middle + 5, str(asked[i]) if asked is not None else "—")
+        shown = f"{count} {item}, worth {value} each to me"
+        if offered is not None:
+            shown += f"; the partner offers me {offered}"
+        ET.SubElement(cell, "title").text = shown
+    last = state.partner_last_act.value if state.partner_last_act is not None else "not moved yet"
+    summary = f"partner: {last}"
+    if offer is not None:
+        summary += f" · its offer is worth {worth(state.my_values, offer)} of {TOTAL_VALUE} to me"
+    summary += f" · {state.turns_remaining} turns left"
+    _dond_text(
+        root,
+        _DOND_WIDTH / 2,
+        height - 10,
+        summary,
+        **{"text-anchor": "middle", "font-size": "12", "class": "caption"},
+    )
+    return svg.to_text(root)
+
+
 class DondDomain(ServerDomain[DondHintRequest]):
     name = "dond"
     rule_version = "1"
@@ -260,6 +374,9 @@ class DondDomain(ServerDomain[DondHintRequest]):
 
     def examples(self) -> Sequence[DondHintRequest]:
         return _EXAMPLES
+
+    def picture(self, request: DondHintRequest) -> str:
+        return draw(request.state)
 
 
 _EXAMPLES: tuple[DondHintRequest, ...] = (

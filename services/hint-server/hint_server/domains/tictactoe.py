@@ -19,9 +19,11 @@ You play X, and it is your move.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import cache
 
+from hint_server import svg
 from hint_server.domains.base import ServerDomain
 from hintrl_schemas.domains.tictactoe import (
     ACTIONS,
@@ -106,6 +108,102 @@ _TASK = (
 )
 
 
+# The prompt lab's picture ----------------------------------------------------------------
+
+_TTT_CELL = 72
+_TTT_MARKS = {"X": "#2f6fde", "O": "#d9480f"}
+
+
+def draw(state: TicTacToeState) -> str:
+    """The 3×3 board with each cell's number as the actions number them (row r holds cells
+    3r, 3r+1, 3r+2), the marks, and the legal moves shaded."""
+    s = _TTT_CELL
+    margin = 2  # the outer lines' full width inside the picture
+    width, height = 3 * s + 2 * margin, 3 * s + 2 * margin + svg.CAPTION
+    legal = set(state.legal)
+    root = svg.document(width, height, f"TicTacToe board, {state.to_move} to move")
+    grid = ET.SubElement(root, "g", {"class": "grid", "transform": f"translate({margin} {margin})"})
+    for k, mark in enumerate(state.board):
+        row, column = divmod(k, 3)
+        x0, y0 = column * s, row * s
+        cell = ET.SubElement(
+            grid,
+            "g",
+            {
+                "class": "cell",
+                "data-cell": str(k),
+                "data-x": str(column),
+                "data-y": str(row),
+                "data-mark": mark,
+                "data-legal": "true" if k in legal else "false",
+            },
+        )
+        ET.SubElement(
+            cell,
+            "rect",
+            {
+                "x": f"{x0:g}",
+                "y": f"{y0:g}",
+                "width": f"{s:g}",
+                "height": f"{s:g}",
+                "fill": "#eef6ee" if k in legal else "#ffffff",
+                "stroke": "#1d2330",
+                "stroke-width": "2",
+                "class": "ground",
+            },
+        )
+        number = ET.SubElement(
+            cell,
+            "text",
+            {
+                "x": f"{x0 + 6:g}",
+                "y": f"{y0 + 16:g}",
+                "font-family": "sans-serif",
+                "font-size": "13",
+                "fill": "#6b7280",
+                "class": "number",
+            },
+        )
+        number.text = str(k)
+        pad = s * 0.25
+        if mark == "X":
+            ET.SubElement(
+                cell,
+                "path",
+                {
+                    "d": f"M{x0 + pad:g} {y0 + pad:g} L{x0 + s - pad:g} {y0 + s - pad:g} "
+                    f"M{x0 + s - pad:g} {y0 + pad:g} L{x0 + pad:g} {y0 + s - pad:g}",
+                    "stroke": _TTT_MARKS["X"],
+                    "stroke-width": "7",
+                    "stroke-linecap": "round",
+                    "class": "mark mark-x",
+                },
+            )
+        elif mark == "O":
+            ET.SubElement(
+                cell,
+                "circle",
+                {
+                    "cx": f"{x0 + s / 2:g}",
+                    "cy": f"{y0 + s / 2:g}",
+                    "r": f"{s / 2 - pad:g}",
+                    "fill": "none",
+                    "stroke": _TTT_MARKS["O"],
+                    "stroke-width": "7",
+                    "class": "mark mark-o",
+                },
+            )
+        shown = mark or ("empty, legal" if k in legal else "empty")
+        ET.SubElement(cell, "title").text = f"cell {k} (row {row}, column {column}): {shown}"
+    svg.caption(
+        root,
+        width / 2,
+        3 * s + 2 * margin + 16,
+        f"{state.to_move} to move · legal: {', '.join(map(str, state.legal))}",
+    )
+    return svg.to_text(root)
+
+
 class TicTacToeDomain(ServerDomain[TicTacToeHintRequest]):
     name = "tictactoe"
     rule_version = "1"
@@ -158,6 +256,9 @@ class TicTacToeDomain(ServerDomain[TicTacToeHintRequest]):
 
     def examples(self) -> Sequence[TicTacToeHintRequest]:
         return _examples()
+
+    def picture(self, request: TicTacToeHintRequest) -> str:
+        return draw(request.state)
 
 
 def mock_rule(request: TicTacToeHintRequest) -> str:
