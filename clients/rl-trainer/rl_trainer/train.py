@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import tyro
 
-from hintrl_schemas import Abstraction, Encoding, Prompting
+from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer import threads
 from rl_trainer.client import HintClient
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
@@ -157,12 +157,16 @@ class TrainArgs:
     """Sent as X-Client-Id, so a shared server can tell trainers apart."""
     deadline_ms: int = 2500
     """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
-    encoding: Encoding | None = None
-    """How the server writes the state into the prompt (thesis Table 5.2); unset: the
-    server's default for the domain. So are the next two."""
+    encoding: str | None = None
+    """How the server writes the state into the prompt (thesis Table 5.2), one of the run's
+    domain's encodings (its ``Encoding`` enumeration in
+    ``hintrl_schemas/domains/<domain>.py``, or ``GET /ui/domains``; e.g. minigrid: relative,
+    tictactoe: matrix_numeric, dond: fields); unset: the server's default for the domain.
+    So are the next two."""
     prompting: Prompting | None = None
-    abstraction: Abstraction | None = None
-    """What the model answers with (thesis Table 5.3); always mapped to an action."""
+    abstraction: str | None = None
+    """What the model answers with (thesis Table 5.3), one of the domain's abstractions (its
+    ``Abstraction`` enumeration, as for ``encoding``); always mapped to an action."""
     out: Path = Path("runs")
     """Each run gets a folder under it."""
     name: str | None = None
@@ -190,7 +194,22 @@ def resolved(args: TrainArgs) -> TrainArgs:
         raise ValueError(
             f"domain {domain.name} has no hint encoding {args.hint_encoding!r} (known: {known})"
         )
+    check_prompt_options(args, domain.name)
     return replace(args, domain=domain.name, env=args.env or domain.default_env)
+
+
+def check_prompt_options(args: TrainArgs, domain: str) -> None:
+    """Refuse, before a run starts, an encoding or abstraction the domain's server would
+    answer with a 422 on every hint."""
+    spec = DOMAINS[domain]
+    for option, value, known in (
+        ("encoding", args.encoding, spec.encodings),
+        ("abstraction", args.abstraction, spec.abstractions),
+    ):
+        if value is not None and value not in known:
+            raise ValueError(
+                f"domain {domain} has no {option} {value!r} (known: {', '.join(known)})"
+            )
 
 
 def domain_of(args: TrainArgs) -> TrainerDomain:
@@ -295,11 +314,11 @@ def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
 def prompt_options(args: TrainArgs) -> dict[str, str]:
     """The prompt options the user set; the server's domain defaults apply to the rest."""
     given = {  # a sweep's YAML gives plain strings
-        "encoding": None if args.encoding is None else Encoding(args.encoding),
-        "prompting": None if args.prompting is None else Prompting(args.prompting),
-        "abstraction": None if args.abstraction is None else Abstraction(args.abstraction),
+        "encoding": args.encoding,
+        "prompting": None if args.prompting is None else Prompting(args.prompting).value,
+        "abstraction": args.abstraction,
     }
-    return {k: v.value for k, v in given.items() if v is not None}
+    return {k: v for k, v in given.items() if v is not None}
 
 
 def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
