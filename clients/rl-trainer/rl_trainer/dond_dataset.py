@@ -37,7 +37,14 @@ from typing import Any
 import numpy as np
 import tyro
 
-from hintrl_schemas.domains.dond import ACTIONS, Act, Allocation, NegotiationState, decode_action
+from hintrl_schemas.domains.dond import (
+    ACTIONS,
+    Act,
+    Allocation,
+    NegotiationState,
+    decode_action,
+    table_allocation,
+)
 from rl_trainer.dond_env import DondEnv
 from rl_trainer.dond_partners import PartnerName
 from rl_trainer.dond_scenarios import Scenario
@@ -60,19 +67,6 @@ class DatasetArgs:
     """How many contexts of each expert act; they must add up to --size."""
     explore: float = 0.5
     """The chance that the agent plays some other legal act instead of the expert's."""
-
-
-def table_allocation(
-    state: NegotiationState, act: Act, allocation: Allocation | None
-) -> Allocation:
-    """The allocation for me that an act puts on the table (zeros when none)."""
-    if act is Act.PROPOSE and allocation is not None:
-        return allocation
-    if act is Act.INSIST and state.my_last_offer is not None:
-        return state.my_last_offer
-    if act is Act.AGREE and state.partner_offer is not None:
-        return state.partner_offer
-    return 0, 0, 0
 
 
 def state_json(state: NegotiationState) -> dict[str, Any]:
@@ -128,7 +122,7 @@ def build(args: DatasetArgs) -> list[dict[str, Any]]:
         if found is None:
             continue
         state, action, scenario = found
-        act, allocation = decode_action(action)
+        act, _ = decode_action(action)
         key = (state, scenario.partner_values)
         if taken[act.value] >= quotas.get(act.value, 0) or key in seen:
             continue
@@ -143,7 +137,7 @@ def build(args: DatasetArgs) -> list[dict[str, Any]]:
                 "state": state_json(state),
                 "expert": {
                     "act_type": act.value,
-                    "oA": list(table_allocation(state, act, allocation)),
+                    "oA": list(table_allocation(state, action)),
                     "action": action,
                     "action_name": ACTIONS[action],
                 },
