@@ -3,7 +3,6 @@ observation flattening, the frozen copy, and a short run on TicTacToe."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +14,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from rl_trainer.masked_dqn import DQNConfig, Flattener, GreedyPolicy, MaskedDQN
 from rl_trainer.tictactoe_env import TicTacToeEnv, board_of, legal_moves
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread() -> Iterator[None]:
-    """These networks are tiny: on a busy machine a second torch thread only waits."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# These networks are tiny (tests/trainer/conftest.py).
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def tictactoe_venv(n: int = 2, opponent: str = "random") -> DummyVecEnv:

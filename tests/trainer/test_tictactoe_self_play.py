@@ -3,25 +3,16 @@ moves, and the refresh pushes a new copy into every env every N games."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
-import torch
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 from rl_trainer.masked_dqn import DQNConfig, GreedyPolicy, MaskedDQN
 from rl_trainer.self_play import FrozenSB3Policy, SelfPlayRefresh, frozen_copy
 from rl_trainer.tictactoe_env import SelfPlayOpponent, TicTacToeEnv
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread() -> Iterator[None]:
-    """These networks are tiny: on a busy machine a second torch thread only waits."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# These networks are tiny (tests/trainer/conftest.py).
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def self_play_venv(n: int = 2) -> VecMonitor:
