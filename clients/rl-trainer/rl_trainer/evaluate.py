@@ -172,6 +172,25 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def rate_columns(key: str, hits: float, n: int) -> dict[str, Any]:
+    """A rate of ``hits`` in ``n`` as a table's two columns: ``<key>_pct`` and its 95%
+    Wilson interval ``<key>_ci`` (whole percents, "low–high").
+
+    >>> rate_columns("exact", 8, 10)
+    {'exact_pct': 80.0, 'exact_ci': '49–94'}
+    """
+    low, high = wilson_interval(round(hits), n)
+    return {
+        f"{key}_pct": round(100 * hits / n, 1),
+        f"{key}_ci": f"{100 * low:.0f}–{100 * high:.0f}",
+    }
+
+
+def median_latency(latency_ms: Sequence[float]) -> float | str:
+    """The median latency in ms to a tenth, or "" (an empty cell) when nothing was timed."""
+    return round(statistics.median(latency_ms), 1) if latency_ms else ""
+
+
 def bootstrap_interval(
     differences: Sequence[float], *, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
 ) -> tuple[float, float]:

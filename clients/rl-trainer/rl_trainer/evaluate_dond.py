@@ -19,7 +19,6 @@ partner-blind rule is the mock backend's answer: run with ``--backend mock`` for
 
 from __future__ import annotations
 
-import statistics
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -37,7 +36,7 @@ from hintrl_schemas.domains.dond import (
     legal_acts,
 )
 from rl_trainer.dond_dataset import DatasetArgs, agreement, build, load
-from rl_trainer.evaluate import ask, wilson_interval, write_csv
+from rl_trainer.evaluate import ask, median_latency, rate_columns, write_csv
 
 METRICS = ("valid", "act", "exact")
 Context = Mapping[str, Any]
@@ -126,13 +125,8 @@ def summary(scores: Scores) -> list[dict[str, Any]]:
         n = scores.counts[group]
         row: dict[str, Any] = {"variant": scores.name, "expert_act": group, "contexts": n}
         for metric in METRICS:
-            hits = scores.hits[group][metric]
-            low, high = wilson_interval(round(hits), n)
-            row[f"{metric}_pct"] = round(100 * hits / n, 1)
-            row[f"{metric}_ci"] = f"{100 * low:.0f}–{100 * high:.0f}"
-        row["latency_ms_p50"] = (
-            round(statistics.median(scores.latency_ms), 1) if scores.latency_ms else ""
-        )
+            row |= rate_columns(metric, scores.hits[group][metric], n)
+        row["latency_ms_p50"] = median_latency(scores.latency_ms)
         row["unavailable"] = ", ".join(f"{k} {v}" for k, v in scores.reasons.most_common())
         rows.append(row)
     return rows

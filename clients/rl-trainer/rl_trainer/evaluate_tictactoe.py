@@ -21,7 +21,6 @@ Reported per variant:
 
 from __future__ import annotations
 
-import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,7 @@ from typing import Any, Protocol
 import httpx
 import numpy as np
 
-from rl_trainer.evaluate import ask, wilson_interval, write_csv
+from rl_trainer.evaluate import ask, median_latency, rate_columns, write_csv
 from rl_trainer.tictactoe_env import (
     CELLS,
     Board,
@@ -274,13 +273,8 @@ def summary(scores: Scores, references: Sequence[Reference]) -> dict[str, Any]:
     for ref in references:
         for metric in METRICS:
             key = f"{ref.name}_{metric}"
-            hits = scores.hits.get(key, 0.0)
-            low, high = wilson_interval(round(hits), n)
-            row[f"{key}_pct"] = round(100 * hits / n, 1)
-            row[f"{key}_ci"] = f"{100 * low:.0f}–{100 * high:.0f}"
-    row["latency_ms_p50"] = (
-        round(statistics.median(scores.latency_ms), 1) if scores.latency_ms else ""
-    )
+            row |= rate_columns(key, scores.hits.get(key, 0.0), n)
+    row["latency_ms_p50"] = median_latency(scores.latency_ms)
     return row
 
 
