@@ -46,7 +46,8 @@ import orjson
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from hintrl_schemas import DOMAINS, Abstraction, Hint, UnavailableReason  # noqa: E402
+from hintrl_schemas import DOMAINS, Hint, UnavailableReason  # noqa: E402
+from hintrl_schemas.domains.minigrid import MinigridAbstraction  # noqa: E402
 from rl_trainer.client import HTTPTransport  # noqa: E402
 from rl_trainer.hint_sources import HintQuery  # noqa: E402
 from rl_trainer.local_server import free_port, local_hint_server  # noqa: E402
@@ -396,7 +397,7 @@ def main() -> None:
         frames=cli.pipeline_frames,
         hint_every=5,
         deadline_ms=1000,
-        abstraction=Abstraction.primitive,
+        abstraction=MinigridAbstraction.primitive.value,  # the thesis's BabyAI pipeline
     )
     latency = f"{cli.openai_latency_ms:.0f} ms"
     try:
