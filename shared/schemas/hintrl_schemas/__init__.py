@@ -14,12 +14,6 @@ from hintrl_schemas.base import (
 )
 from hintrl_schemas.cache_key import cache_key
 from hintrl_schemas.domains import DOMAINS, DomainSpec, HintRequest
-
-# Minigrid's option types under their old, domain-less names, for code written before each
-# domain had its own (the trainer's flags); new code reads its domain's module.
-from hintrl_schemas.domains.minigrid import MinigridAbstraction as Abstraction
-from hintrl_schemas.domains.minigrid import MinigridEncoding as Encoding
-from hintrl_schemas.domains.minigrid import MinigridOptions as HintOptions
 from hintrl_schemas.protocol import (
     ErrorDetail,
     ErrorResponse,
@@ -31,15 +25,12 @@ from hintrl_schemas.protocol import (
 __all__ = [
     "DOMAINS",
     "SCHEMA_VERSION",
-    "Abstraction",
     "DomainSpec",
-    "Encoding",
     "ErrorDetail",
     "ErrorResponse",
     "Hint",
     "HintBatchRequest",
     "HintBatchResponse",
-    "HintOptions",
     "HintRequest",
     "HintSource",
     "OptionsBase",
