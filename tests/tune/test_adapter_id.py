@@ -51,3 +51,10 @@ async def test_without_an_adapter_they_say_none(make_client: Any) -> None:
     async with make_client(Settings(), backend=RecordingBackend()) as client:
         assert (await client.get("/readyz")).json()["adapter"] is None
         assert (await client.post("/v1/prompt", json=minigrid_request())).json()["adapter"] is None
+
+
+def test_calibration_enters_the_cache_key_only_when_on(tmp_path: Path) -> None:
+    plain = TransformersBackend(cache_dir=tmp_path)
+    calibrated = TransformersBackend(cache_dir=tmp_path, calibrate=True)
+    assert "calibrate" not in plain.decoding  # the keys of uncalibrated hints stay as they were
+    assert calibrated.decoding == {**plain.decoding, "calibrate": "contextual"}
