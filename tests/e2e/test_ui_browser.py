@@ -358,10 +358,15 @@ def test_a_distribution_is_drawn_as_bars_over_the_allowed_answers(
 ) -> None:
     open_lab(browser, scoring_server, key=None)
     Select(browser.find_element(By.ID, "domain")).select_by_value("minigrid")
+    idle(browser)
+    # Primitive answers: the default (instructions) can map every answer to one action. The
+    # page's option values are JSON.
+    abstraction = Select(browser.find_element(By.ID, "option-abstraction"))
+    abstraction.select_by_value('"primitive"')
     ask(browser)
-    expected = httpx.post(
-        f"{scoring_server}/v1/hint", json=page_request(DOMAINS["minigrid"].example)
-    ).json()
+    request = page_request(DOMAINS["minigrid"].example)
+    request["options"] = {**request["options"], "abstraction": "primitive"}
+    expected = httpx.post(f"{scoring_server}/v1/hint", json=request).json()
     actions = DOMAINS["minigrid"].actions
     labels = browser.find_elements(By.CSS_SELECTOR, "#answer .bars .label")
     assert [e.get_attribute("textContent") for e in labels] == [
@@ -377,9 +382,7 @@ def test_a_distribution_is_drawn_as_bars_over_the_allowed_answers(
         assert float(width[1]) == pytest.approx(100 * p, abs=0.01)
     assert f"{expected['confidence'] * 100:.1f}%" in text_of(browser, "#answer .meta")
     assert text_of(browser, "#answer .source") in ("model", "cache")
-    prompt = httpx.post(
-        f"{scoring_server}/v1/prompt", json=page_request(DOMAINS["minigrid"].example)
-    ).json()
+    prompt = httpx.post(f"{scoring_server}/v1/prompt", json=request).json()
     tokens = text_of(browser, "#prompt-meta dd[data-meta='tokens']")
     assert tokens == str(prompt["prompt_tokens"]) == str(len(prompt["prompt"].split()))
 
