@@ -26,7 +26,7 @@ async def test_each_model_answer_is_logged_once_with_its_request_and_no_secret(
 ) -> None:
     path = tmp_path / "hints.jsonl"
     backend = RecordingBackend(answers={1: "no idea"})
-    settings = Settings(api_key=SecretStr(KEY), hint_log_path=path)
+    settings = Settings(api_key=SecretStr(KEY), log_path=path)
     headers = {"authorization": f"Bearer {KEY}", "x-client-id": "trainer-secret-7"}
     requests = [minigrid_request(goal="pick up the red ball"), minigrid_request()]
     async with make_client(settings, backend=backend) as client:

@@ -41,12 +41,12 @@ def build_cache(settings: Settings, metrics: Metrics) -> HintCache:
 
 
 def build_hint_log(settings: Settings) -> HintLog | None:
-    if settings.hint_log_path is None:
+    if settings.log_path is None:
         return None
     return HintLog(
-        settings.hint_log_path.expanduser(),
-        max_bytes=settings.hint_log_max_bytes,
-        backups=settings.hint_log_backups,
+        settings.log_path.expanduser(),
+        max_bytes=settings.log_max_bytes,
+        backups=settings.log_backups,
     )
 
 

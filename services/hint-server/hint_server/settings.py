@@ -132,16 +132,16 @@ class Settings(BaseSettings):
     mock_seed: int = Field(default=0, description="Mock: seed of its failure draws.")
 
     # The hint log
-    hint_log_path: Path | None = Field(
+    log_path: Path | None = Field(
         default=None,
-        description="Append every model answer with its request here as JSON lines (the "
-        "debugging record and hint-tune's distillation set); unset: no log. No secret is "
-        "written: no headers, no keys, no client ids.",
+        description="The hint log: every model answer with its request, appended here as "
+        "JSON lines (the debugging record and hint-tune's distillation set); unset: no log. "
+        "No secret is written: no headers, no keys, no client ids.",
     )
-    hint_log_max_bytes: int = Field(
+    log_max_bytes: int = Field(
         default=64 * 1024 * 1024, ge=1024, description="The hint log rotates past this size."
     )
-    hint_log_backups: int = Field(
+    log_backups: int = Field(
         default=3, ge=0, description="Rotated hint log files kept (file.1, file.2, ...)."
     )
 
