@@ -157,6 +157,7 @@ class HintService:
         self.metrics = metrics
         self.config = config
         self.hint_log = hint_log
+        self._key_params: dict[str, Any] | None = None
         self._batcher: MicroBatcher[_Computation, Outcome] = MicroBatcher(
             self._compute,
             max_batch_size=config.max_batch_size,
@@ -213,13 +214,14 @@ class HintService:
     def key_params(self) -> dict[str, Any]:
         """What the cache key is made of besides the request, and its short ``id``: a client
         keeping its own near cache keys it the same way and empties it when ``id`` changes."""
-        params: dict[str, Any] = {
-            "model": self.backend.model_id,
-            "decoding": dict(self.backend.decoding),
-            "templates": _TEMPLATE_VERSIONS,
-        }
-        params["id"] = hashlib.blake2b(canonical_json(params), digest_size=8).hexdigest()
-        return params
+        model, decoding = self.backend.model_id, dict(self.backend.decoding)
+        known = self._key_params
+        # Every /v1/hints answer names the id: hash the parameters once while they hold.
+        if known is None or known["model"] != model or known["decoding"] != decoding:
+            known = {"model": model, "decoding": decoding, "templates": _TEMPLATE_VERSIONS}
+            known["id"] = hashlib.blake2b(canonical_json(known), digest_size=8).hexdigest()
+            self._key_params = known
+        return known
 
     # Requests ----------------------------------------------------------------------------
 
@@ -240,10 +242,11 @@ class HintService:
         """The prompt and cache key of a validated request; ``RenderFailed`` when it cannot
         be rendered."""
         spec = DOMAINS[request.domain]
-        prompt = self._prompt(_Computation(self.key_for(request), spec, request, ANONYMOUS))
+        key = self.key_for(request)
+        prompt = self._prompt(_Computation(key, spec, request, ANONYMOUS))
         if isinstance(prompt, UnavailableReason):
             raise RenderFailed(f"could not render the prompt of this {spec.name} request")
-        return prompt, self.key_for(request)
+        return prompt, key
 
     async def hints(
         self,
