@@ -119,6 +119,34 @@ def test_uncertainty_asks_only_where_the_policy_is_unsure_on_the_neutral_observa
     assert plan.asked == 8
 
 
+def test_an_uncertainty_budget_asks_about_that_share_of_the_most_uncertain_envs() -> None:
+    # Entropies near log |A| (an early PPO policy): a fixed threshold of 0.5 would ask all.
+    rng = np.random.default_rng(0)
+    plan = schedule(kind="uncertainty", threshold=0.5, budget=0.25)
+    values = rng.uniform(0.90, 0.99, size=(400, 8))
+    step = iter(values)
+    plan.set_policy(lambda _: next(step) * math.log(len(ACTIONS)))
+    steps = np.zeros(8, dtype=np.int64)
+    chosen = [plan.due(steps, dict) for _ in range(len(values))]
+    asked = sum(len(c) for c in chosen)
+    assert 0.22 < asked / values.size < 0.28
+    assert plan.skipped["certain"] == values.size - asked
+    later = [(v, c) for v, c in zip(values[100:], chosen[100:], strict=True) if c]
+    # the asked envs are the unsure ones: above the running quantile, near 0.9675
+    assert min(v[c].min() for v, c in later) > 0.95
+    assert plan.summary()["budget"] == 0.25
+    assert 0.95 < plan.summary()["threshold_at_end"] < 0.98
+
+
+def test_the_budget_follows_the_entropy_as_it_falls() -> None:
+    plan = schedule(kind="uncertainty", budget=0.5, budget_window=64)
+    level = iter(np.repeat([0.95, 0.3], 100))  # the policy grows sure: every entropy falls
+    plan.set_policy(lambda _: np.full(8, next(level)) + np.linspace(0, 0.01, 8))
+    steps = np.zeros(8, dtype=np.int64)
+    asked = [len(plan.due(steps, dict)) for _ in range(200)]
+    assert sum(asked[-50:]) / (50 * 8) == pytest.approx(0.5, abs=0.1)  # still half
+
+
 def test_a_hint_is_given_with_the_hint_probability() -> None:
     plan = schedule(probability=0.5)
     steps = np.zeros(8, dtype=np.int64)
@@ -137,7 +165,14 @@ def test_a_skipped_hint_is_the_neutral_one() -> None:
 
 @pytest.mark.parametrize(
     "config",
-    [{"every": 0}, {"every": 5, "every_max": 2}, {"probability": 1.5}, {"threshold": -0.1}],
+    [
+        {"every": 0},
+        {"every": 5, "every_max": 2},
+        {"probability": 1.5},
+        {"threshold": -0.1},
+        {"budget": 0.0},
+        {"budget_window": 0},
+    ],
 )
 def test_impossible_settings_are_refused(config: dict[str, float]) -> None:
     with pytest.raises(ValueError, match=r"must be|need"):

@@ -13,8 +13,12 @@ not chosen shows the neutral hint, exactly as between two hints of the fixed cad
   so a policy that succeeds asks less. ``uncertainty``: at each step the cadence makes due,
   ask only for the envs where the policy's action entropy, on the observation with the
   neutral hint, is above ``threshold`` (as a share of the largest entropy, log |A|): one
-  extra forward pass, far cheaper than a model call. Until the policy exists (the first
-  reset), every due env is asked.
+  extra forward pass, far cheaper than a model call. A PPO policy's entropy stays near
+  log |A| for a long time, so a fixed threshold skips little early on; with ``budget`` B
+  the threshold is instead the (1 − B) quantile of the last ``budget_window`` entropies of
+  due envs, so about a share B of the due hints is asked, the most uncertain ones, however
+  far the policy's entropy has fallen. Until the policy exists (the first reset), every
+  due env is asked.
 - Probability. A due hint is given only with probability ``probability`` (the thesis used
   0.5 for its LLM runs and 1 for the oracle).
 """
@@ -46,7 +50,12 @@ class ScheduleConfig:
     window: int = 100
     """progress: episodes in the rolling success rate."""
     threshold: float = 0.5
-    """uncertainty: ask when entropy / log |A| is above this."""
+    """uncertainty: ask when entropy / log |A| is above this (unless ``budget`` is set)."""
+    budget: float | None = None
+    """uncertainty: ask for about this share of the due hints, the most uncertain ones (the
+    threshold is then the running (1 − budget) quantile of recent entropies)."""
+    budget_window: int = 2048
+    """uncertainty with a budget: how many recent entropies of due envs set the quantile."""
     probability: float = 1.0
     """A due hint is given with this probability."""
 
@@ -61,6 +70,10 @@ class ScheduleConfig:
             raise ValueError(f"the entropy threshold must be in [0, 1], got {self.threshold}")
         if self.window < 1:
             raise ValueError(f"the success window must be at least 1, got {self.window}")
+        if self.budget is not None and not 0 < self.budget <= 1:
+            raise ValueError(f"the uncertainty budget must be in (0, 1], got {self.budget}")
+        if self.budget_window < 1:
+            raise ValueError(f"the budget window must be at least 1, got {self.budget_window}")
 
 
 class HintSchedule:
@@ -71,8 +84,11 @@ class HintSchedule:
         self.max_entropy = math.log(n_actions) if n_actions > 1 else 1.0
         self._rng = np.random.default_rng(seed)
         self._successes: deque[bool] = deque(maxlen=config.window)
+        self._entropies: deque[float] = deque(maxlen=config.budget_window)
         self._vector_step = 0
         self.policy_entropy: PolicyEntropy | None = None
+        self.threshold_now: float | None = config.threshold if config.budget is None else None
+        """uncertainty: the threshold last applied (with a budget it moves)."""
         """Set by the trainer once the policy exists (``uncertainty`` only)."""
         self.asked = 0
         """Hints asked for (env steps)."""
@@ -126,7 +142,7 @@ class HintSchedule:
         self._vector_step += 1
         if mask.any() and self.needs_policy and self.policy_entropy is not None:
             entropy = np.asarray(self.policy_entropy(neutral_obs())) / self.max_entropy
-            uncertain = entropy > self.config.threshold
+            uncertain = entropy > self._threshold(entropy[mask])
             self.skipped["certain"] += int((mask & ~uncertain).sum())
             mask &= uncertain
         if mask.any() and self.config.probability < 1:
@@ -138,6 +154,18 @@ class HintSchedule:
         self.calls += bool(due)
         return due
 
+    def _threshold(self, due_entropies: np.ndarray) -> float:
+        """The fixed threshold, or with a budget the running quantile that asks about that
+        share of the due envs (the new entropies count before it is taken)."""
+        budget = self.config.budget
+        if budget is None:
+            return self.config.threshold
+        self._entropies.extend(due_entropies.tolist())
+        if budget >= 1:
+            return -math.inf
+        self.threshold_now = float(np.quantile(np.fromiter(self._entropies, float), 1 - budget))
+        return self.threshold_now
+
     def summary(self) -> dict[str, Any]:
         """What the run's summary.json records of the schedule."""
         c = self.config
@@ -146,7 +174,9 @@ class HintSchedule:
             "cadence": c.cadence,
             "every": c.every,
             "every_max": c.every_max if c.kind == "progress" else None,
-            "threshold": c.threshold if c.kind == "uncertainty" else None,
+            "threshold": c.threshold if c.kind == "uncertainty" and c.budget is None else None,
+            "budget": c.budget if c.kind == "uncertainty" else None,
+            "threshold_at_end": self.threshold_now if c.kind == "uncertainty" else None,
             "probability": c.probability,
             "asked": self.asked,
             "calls": self.calls,

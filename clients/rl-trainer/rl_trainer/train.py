@@ -82,6 +82,10 @@ class TrainArgs:
     """progress: episodes in the rolling success rate."""
     uncertainty_threshold: float = 0.5
     """uncertainty: ask when the entropy is above this share of its largest, log |A|."""
+    uncertainty_budget: float | None = None
+    """uncertainty: ask for about this share of the due hints instead, the most uncertain
+    ones (the threshold becomes the running quantile of recent entropies that asks that
+    share); --uncertainty-threshold is then unused."""
     hint_probability: float = 1.0
     """A due hint is given only with this probability (the thesis: 0.5 for LLM runs)."""
     history: int = 4
@@ -306,6 +310,7 @@ def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
         every_max=max(args.hint_every_max, args.hint_every),
         window=args.success_window,
         threshold=args.uncertainty_threshold,
+        budget=args.uncertainty_budget,
         probability=args.hint_probability,
     )
     return HintSchedule(config, len(domain_of(args).actions), seed)
