@@ -2,18 +2,22 @@
 # and PickupLoc × {baseline, +text, oracle f=1 and f=5, noisy q=0.25 and 0.5, random} × 3 seeds,
 # and the robustness sweep's noise q=0.75 and 1.0 on GoToObj and PickupLoc (q=0 is the oracle
 # f=1 run: a noise of 0 never changes a hint). Our defaults, not the thesis's settings
-# (configs/thesis_*.yaml): the 7×7 egocentric view, SB3 PPO (8 envs × 128 steps). 200,000
-# frames per run: the whole set, with configs/results_llm.yaml, is about 4 hours of a 2-core
-# machine alone (measured here: ~750 hinted frames/s per core). The thesis ran 3M-5M frames.
+# (configs/thesis_*.yaml): the 7×7 egocentric view, SB3 PPO (8 envs × 128 steps). A budget
+# per env: 50,000 frames on GoToObj (the baseline passes 90% at about 36,000), 100,000 on
+# OpenDoor and PickupLoc. Measured on an idle 2-core machine: 945 unhinted and 690 oracle
+# frames/s per process, so the 75 runs take about 75 minutes over 2 processes. The thesis
+# ran 3M, 3M and 5M frames.
 #   rl-trainer sweep configs/results_minigrid.yaml
 #   rl-trainer report results/minigrid --markdown docs/results.md
 out: results/minigrid
 algo: ppo
-frames: 200_000
 n_envs: 8
 processes: 2
 seeds: [0, 1, 2]
-envs: [BabyAI-GoToObj-v0, BabyAI-OpenDoor-v0, BabyAI-PickupLoc-v0]
+envs:
+  BabyAI-GoToObj-v0: {frames: 50_000}
+  BabyAI-OpenDoor-v0: {frames: 100_000}
+  BabyAI-PickupLoc-v0: {frames: 100_000}
 history: 4
 plot: false
 methods:

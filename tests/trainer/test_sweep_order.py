@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
-from rl_trainer.sweep import SweepConfigError, load_runs, seeds_first
-from rl_trainer.train import TrainArgs
+from rl_trainer.sweep import SweepConfigError, load_runs, pending, seeds_first
+from rl_trainer.train import TrainArgs, run_dir_for
 
 
 def test_a_sweep_runs_every_first_seed_before_any_second() -> None:
@@ -54,3 +55,32 @@ def test_the_cli_hands_the_ray_choice_to_the_sweep(
     monkeypatch.setattr(sys, "argv", ["rl-trainer", "sweep", "grid.yaml", *flags])
     cli.main()
     assert seen == {"path": Path("grid.yaml"), "ray": ray, "ray_address": address}
+
+
+def test_an_env_may_have_settings_of_its_own_and_a_method_overrides_them(tmp_path: Path) -> None:
+    config = tmp_path / "grid.yaml"
+    config.write_text(
+        "seeds: [0]\nframes: 999\nenvs:\n  BabyAI-GoToObj-v0: {frames: 100}\n"
+        "  BabyAI-OpenDoor-v0:\nmethods:\n  - {hints: none}\n  - {hints: oracle, frames: 7}\n"
+    )
+    runs, _ = load_runs(config)
+    assert [(a.env, a.hints, a.frames) for a, _ in runs] == [
+        ("BabyAI-GoToObj-v0", "none", 100),
+        ("BabyAI-GoToObj-v0", "oracle", 7),
+        ("BabyAI-OpenDoor-v0", "none", 999),
+        ("BabyAI-OpenDoor-v0", "oracle", 7),
+    ]
+    config.write_text("envs:\n  BabyAI-GoToObj-v0: {frams: 100}\n")
+    with pytest.raises(SweepConfigError, match="frams"):
+        load_runs(config)
+
+
+def test_a_finished_run_of_another_budget_is_run_again(tmp_path: Path) -> None:
+    args = TrainArgs(out=tmp_path, frames=100)
+    folder = run_dir_for(args, 0)
+    folder.mkdir(parents=True)
+    assert pending([(args, 0)]) == [(args, 0)]
+    (folder / "summary.json").write_text(json.dumps({"frames": 200}))
+    assert pending([(args, 0)]) == [(args, 0)]
+    (folder / "summary.json").write_text(json.dumps({"frames": 100}))
+    assert pending([(args, 0)]) == []

@@ -2,8 +2,11 @@
 
 The config names the shared settings (any ``TrainArgs`` field), the envs, the seeds and the
 methods (each a label and the ``TrainArgs`` fields it changes; a method may name its own
-``envs``, a subset of the grid's, where it belongs to some envs only). A run whose
-``summary.json`` exists is skipped, so a stopped sweep goes on where it stopped. Runs go to
+``envs``, a subset of the grid's, where it belongs to some envs only). ``envs`` is a list
+of env ids, or a mapping of env id to the settings of that env alone (a budget of frames
+per env, say); a method's own settings come last. A run whose ``summary.json`` exists for
+the same budget of frames is skipped, so a stopped sweep goes on where it stopped, and a
+changed budget reruns what it changed. Runs go to
 several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.ray_sweep``); the
 LLM runs share one hint server (the config's ``server``, or a local one started for the
 sweep). Every env and method runs its first seed before any runs its second. A run that
@@ -14,6 +17,7 @@ rest are done, and a rerun retries only what is missing.
 from __future__ import annotations
 
 import concurrent.futures
+import json
 import multiprocessing
 import traceback
 from dataclasses import fields, replace
@@ -72,8 +76,15 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     base = replace(TrainArgs(), **shared, progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
     envs = config.get("envs") or [base.env]
+    per_env: dict[str, dict[str, Any]] = (
+        {str(e): dict(v or {}) for e, v in envs.items()}
+        if isinstance(envs, dict)
+        else {str(e): {} for e in envs}
+    )
+    for env, settings in per_env.items():
+        _check(set(settings), f"{path}: env {env}")
     runs = []
-    for env in envs:
+    for env, env_settings in per_env.items():
         for method in methods:
             where = f"{path}: method {method.get('name')}"
             _check(set(method), where, _METHOD_KEYS)
@@ -84,16 +95,26 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
                 )
             if only is not None and env not in only:
                 continue
-            settings = {k: v for k, v in method.items() if k not in _METHOD_KEYS}
+            settings = env_settings | {k: v for k, v in method.items() if k not in _METHOD_KEYS}
             args = replace(base, env=env, **settings)
             for seed in config.get("seeds") or list(base.seeds):
                 runs.append((replace(args, seeds=(int(seed),)), int(seed)))
     return runs, int(config.get("processes", 1))
 
 
+def finished(args: TrainArgs, seed: int) -> bool:
+    """The run has a ``summary.json`` of the same budget (a smaller or larger budget of
+    frames is another run, trained again into the same folder)."""
+    path = run_dir_for(args, seed) / "summary.json"
+    if not path.exists():
+        return False
+    summary = json.loads(path.read_text())
+    return int(summary.get("frames", -1)) == args.frames
+
+
 def pending(runs: list[Run]) -> list[Run]:
-    """The runs without a ``summary.json``: the resumable skip."""
-    return [(a, s) for a, s in runs if not (run_dir_for(a, s) / "summary.json").exists()]
+    """The runs not finished: the resumable skip."""
+    return [(a, s) for a, s in runs if not finished(a, s)]
 
 
 def seeds_first(runs: list[Run]) -> list[Run]:
