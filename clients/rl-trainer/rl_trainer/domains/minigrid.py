@@ -185,17 +185,26 @@ class BotOracle:
 
     It is told the action the agent really took, so it replans from where the agent is
     when the agent did not follow it. When it cannot plan even afresh (BabyAI's bot gives
-    up on some states the agent led it into), it has no action: None, never a guess.
+    up on some states the agent led it into), it has no action: None, never a guess. The
+    bot is BabyAI's own, reading the view the env already computed
+    (``rl_trainer.domains.minigrid_bot``): the same actions at half the cost.
     """
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
+        from rl_trainer.domains.minigrid_bot import ViewMemo
+
         self.env = env
         self._bot: Any = None
+        self._views = ViewMemo(env.unwrapped)
+
+    def _new_bot(self) -> Any:
+        from rl_trainer.domains.minigrid_bot import fast_bot_class
+
+        return fast_bot_class()(self.env.unwrapped)
 
     def reset(self) -> int | None:
-        from minigrid.utils.baby_ai_bot import BabyAIBot
-
-        self._bot = BabyAIBot(self.env.unwrapped)  # type: ignore[no-untyped-call]
+        self._views.forget()
+        self._bot = self._new_bot()
         return self._suggest(None)
 
     def step(self, action_taken: int) -> int | None:
@@ -207,9 +216,7 @@ class BotOracle:
         try:
             return int(self._bot.replan(action_taken))
         except Exception:
-            from minigrid.utils.baby_ai_bot import BabyAIBot
-
-            self._bot = BabyAIBot(self.env.unwrapped)  # type: ignore[no-untyped-call]
+            self._bot = self._new_bot()
             try:
                 return int(self._bot.replan())
             except Exception:
