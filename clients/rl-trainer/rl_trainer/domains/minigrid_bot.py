@@ -50,7 +50,7 @@ def fast_bot_class() -> type[Any]:
     """The bot's class, made on first use so that importing this module stays light."""
     from minigrid.utils.baby_ai_bot import BabyAIBot
 
-    class FastBabyAIBot(BabyAIBot):  # type: ignore[misc]
+    class FastBabyAIBot(BabyAIBot):
         def _process_obs(self) -> None:
             env = self.mission.unwrapped
             _, visible = env.gen_obs_grid()
