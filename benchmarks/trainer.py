@@ -16,11 +16,17 @@ In one run, on one machine, after an untimed warm-up, side by side:
   server with a set latency per completion, since llama.cpp's server is not installed here;
 - a server whose backend takes ten times the deadline (RELIABILITY.md).
 
+``--embedded``: instead, the embedded model (the server's default backend, on the CPU) at f=5
+for history p = 0 and p = 4, each against a fresh server (both caches cold at the start, as
+a real run starts): the wall time against unhinted training, the model's answers per 1,000
+frames, the near and server cache hit rates, and the hints not shown, by reason.
+
 Before them, the transports on the same server: one batch of 8 Minigrid states per call
 with httpx, urllib3 and http.client. Prints a table and writes it into BENCHMARKS.md, and
 the ratio against the thesis's pipeline at the top of it.
 
     python benchmarks/trainer.py [--frames 16384] [--openai-latency-ms 50]
+    python benchmarks/trainer.py --embedded [--embedded-frames 50000] [--histories 0 4]
 """
 
 from __future__ import annotations
@@ -73,6 +79,8 @@ class Case:
     client_p50_ms: float | None = None
     model_calls: int | None = None
     frames: int | None = None
+    spread: tuple[float, float] | None = None
+    """The lowest and highest frames/s over the rounds (the median is ``frames_per_s``)."""
 
 
 def timed(args: TrainArgs, server: str | None) -> tuple[float, dict[str, Any]]:
@@ -214,27 +222,54 @@ class ThesisPipeline:
         return out
 
 
-def warm_run(args: TrainArgs, url: str) -> tuple[float, dict[str, Any]]:
-    """``args`` trained twice with the same seed and one client: the first run fills the
-    server's cache and the client's near cache, the second (its stats reset) is timed."""
-    from rl_trainer import train as train_module
-    from rl_trainer.client import ClientStats, HintClient
+class WarmServer:
+    """``args`` trained again and again with the same seed and one client: the first run
+    (untimed) fills the server's cache and the client's near cache; every later one (its
+    stats reset) is timed."""
 
-    made: list[HintClient] = []
+    def __init__(self, label: str, args: TrainArgs, url: str) -> None:
+        self.label, self.args, self.url = label, args, url
+        self._client: Any = None
+        self._warm = False
 
-    def one_client(*a: Any, **kw: Any) -> HintClient:
-        if not made:
-            made.append(HintClient(*a, **kw))
-        made[0].stats = ClientStats()
-        return made[0]
+    def _one_client(self, *a: Any, **kw: Any) -> Any:
+        from rl_trainer.client import ClientStats, HintClient
 
-    original = vars(train_module)["HintClient"]
-    vars(train_module)["HintClient"] = one_client
-    try:
-        timed(replace(args, name=f"{args.name} cold"), url)
-        return timed(args, url)
-    finally:
-        vars(train_module)["HintClient"] = original
+        if self._client is None:
+            self._client = HintClient(*a, **kw)
+        self._client.stats = ClientStats()
+        return self._client
+
+    def __call__(self) -> Case:
+        from rl_trainer import train as train_module
+
+        original = vars(train_module)["HintClient"]
+        vars(train_module)["HintClient"] = self._one_client
+        try:
+            if not self._warm:
+                timed(replace(self.args, name=f"{self.args.name} cold"), self.url)
+                self._warm = True
+            fps, summary = timed(self.args, self.url)
+        finally:
+            vars(train_module)["HintClient"] = original
+        return server_case(self.label, fps, summary)
+
+
+def in_rounds(measures: Sequence[Callable[[], Case]], rounds: int) -> list[Case]:
+    """Every measure ``rounds`` times, interleaved (all once, then all again), so that the
+    machine's drift falls on every case alike; each case's median run, with the spread."""
+    runs: list[list[Case]] = [[] for _ in measures]
+    for r in range(rounds):
+        for i, measure in enumerate(measures):
+            runs[i].append(measure())
+            print(f"round {r + 1}: {runs[i][-1]}", flush=True)
+    out = []
+    for cases in runs:
+        ordered = sorted(cases, key=lambda c: c.frames_per_s)
+        median = ordered[len(ordered) // 2]
+        spread = (ordered[0].frames_per_s, ordered[-1].frames_per_s)
+        out.append(replace(median, spread=spread))
+    return out
 
 
 def near_warm_only(base: TrainArgs) -> None:
@@ -246,9 +281,8 @@ def near_warm_only(base: TrainArgs) -> None:
     with local_hint_server(["--backend", "mock"]) as url:
         for k in (1, 5):
             args = replace(base, hints="llm", deadline_ms=1000, hint_every=k, name=f"near f={k}")
-            fps, summary = warm_run(args, url)
             rows.append(
-                server_case(f"server f={k} (mock, near and server caches warm)", fps, summary)
+                WarmServer(f"server f={k} (mock, near and server caches warm)", args, url)()
             )
     fps_again, _ = timed(replace(base, name="none-again"), None)
     loads.append(load())
@@ -275,6 +309,52 @@ def near_warm_only(base: TrainArgs) -> None:
     )
     print(body)
     update_section(ROOT / "BENCHMARKS.md", "trainer-near", "Trainer, near cache warm", body)
+
+
+def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> None:
+    """The embedded model at f=5 for each history length, both caches cold at the start."""
+    loads = [load()]
+    started = time.perf_counter()
+    run_one(replace(base, frames=frames, name="none"), 0, None)
+    none_s = time.perf_counter() - started
+    lines = [
+        "| case | frames | wall s | vs no hints | hints asked | model answers per 1,000 "
+        "frames | near hits | server cache hits | shown | not shown, by reason |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        f"| no hints | {frames:,} | {none_s:,.0f} | 1.00 | – | – | – | – | – | – |",
+    ]
+    for p in histories:
+        # The server's own default backend (the embedded model) on the other core.
+        with local_hint_server(["--torch-threads", "1"]) as url:
+            args = replace(base, frames=frames, hints="llm", hint_every=5, history=p)
+            fps, summary = timed(replace(args, name=f"embedded p={p}"), url)
+        ledger = summary["ledger"]
+        answers, hints = ledger["answers"], max(ledger["hints"], 1)
+        reasons = ", ".join(f"{k} {v:,}" for k, v in ledger["neutral_by_reason"].items())
+        lines.append(
+            f"| embedded model f=5, history p={p} | {frames:,} | {frames / fps:,.0f} | "
+            f"{frames / fps / none_s:.1f} | {ledger['hints']:,} | "
+            f"{answers['model'] / frames * 1000:.1f} | {answers['near'] / hints:.2f} | "
+            f"{answers['server_cache'] / hints:.2f} | {summary['hint_available']:.2f} | "
+            f"{reasons or '–'} |"
+        )
+        print(lines[-1], flush=True)
+    loads.append(load())
+    body = "\n\n".join(
+        [
+            machine(),
+            f"Load average at the start and the end: {'; '.join(loads)}. {load_note(loads)}",
+            f"Command: `python benchmarks/trainer.py --embedded --embedded-frames {frames} "
+            f"--histories {' '.join(map(str, histories))}`; the settings of the Trainer "
+            "section, with `hint-server --torch-threads 1` (its default backend, the embedded "
+            f"Gemma 3 270M, on the other core), a fresh server per row, the trainer's default "
+            f"deadline ({base.deadline_ms} ms; a hint later than that is shown neutral, and "
+            "the server still finishes it into its cache).",
+            "\n".join(lines),
+        ]
+    )
+    print(body)
+    update_section(ROOT / "BENCHMARKS.md", "trainer-embedded", "Trainer, embedded model", body)
 
 
 PRIMITIVE = {"abstraction": "primitive"}
@@ -304,35 +384,57 @@ def _put_at_top(path: Path, name: str, title: str, body: str) -> None:
     update_section(path, name, title, body)
 
 
+def load_note(loads: Sequence[str]) -> str:
+    """Whether other work shared the cores (the benchmark itself keeps about 2 busy)."""
+    if max(float(x.split(",")[0]) for x in loads) <= 3:
+        return "Nothing else ran on the machine: the benchmark's own processes only."
+    return (
+        "Other work shared the 2 cores during this run: the ratios share its conditions, the "
+        "absolute frames/s do not describe an idle machine."
+    )
+
+
 def load() -> str:
     one, five, fifteen = os.getloadavg()
     return f"{one:.1f}, {five:.1f}, {fifteen:.1f}"
 
 
-def other_cases(
-    base: TrainArgs, cli: argparse.Namespace, add: Callable[[Case], None], speeds: dict[str, float]
-) -> None:
-    """The unhinted subproc, oracle and mock-server cases, and the transports."""
-    fps, _ = timed(replace(base, name="none-subproc", vec="subproc"), None)
-    add(Case("no hints, --vec subproc", fps, None))
-    fps, summary = timed(replace(base, hints="oracle", name="oracle"), None)
-    add(Case("oracle f=1", fps, summary["hint_available"]))
-    fps, summary = timed(replace(base, hints="oracle", name="oracle-sub", vec="subproc"), None)
-    add(Case("oracle f=1, --vec subproc", fps, summary["hint_available"]))
+def plain(label: str, args: TrainArgs) -> Callable[[], Case]:
+    """A run without a hint server: no hints, or the oracle."""
 
-    with local_hint_server(["--backend", "mock"]) as url:
-        speeds.update(transports(url, cli.transport_calls))
-        print(speeds, flush=True)
-        llm = replace(base, hints="llm", deadline_ms=1000)
-        for label, changes in (
-            ("f=1", {"hint_every": 1}),
-            ("f=5", {"hint_every": 5}),
-            ("f=5, --cadence aligned", {"hint_every": 5, "cadence": "aligned"}),
-            ("f=1, no near cache", {"hint_every": 1, "near_cache": 0}),
-        ):
-            args = replace(llm, **changes, name=f"server {label}")
-            fps, summary = warm_run(args, url)
-            add(server_case(f"server {label} (mock, warm caches)", fps, summary))
+    def measure() -> Case:
+        fps, summary = timed(args, None)
+        return Case(label, fps, summary.get("hint_available"))
+
+    return measure
+
+
+def round_cases(base: TrainArgs, mock_url: str, slow_url: str) -> list[Callable[[], Case]]:
+    """The cases measured in rounds: no hints, the oracle, and the mock server's."""
+    llm = replace(base, hints="llm", deadline_ms=1000)
+    measures = [
+        plain("no hints", replace(base, name="none")),
+        plain("no hints, --vec subproc", replace(base, name="none-subproc", vec="subproc")),
+        plain("oracle f=1", replace(base, hints="oracle", name="oracle")),
+        plain(
+            "oracle f=1, --vec subproc",
+            replace(base, hints="oracle", name="oracle-sub", vec="subproc"),
+        ),
+    ]
+    for label, changes in (
+        ("f=1", {"hint_every": 1}),
+        ("f=5", {"hint_every": 5}),
+        ("f=5, --cadence aligned", {"hint_every": 5, "cadence": "aligned"}),
+        ("f=1, no near cache", {"hint_every": 1, "near_cache": 0}),
+    ):
+        args = replace(llm, **changes, name=f"server {label}")
+        measures.append(WarmServer(f"server {label} (mock, warm caches)", args, mock_url))
+    # A backend ten times slower than the deadline: the client rests it after three late
+    # calls, so training should keep nearly the unhinted pace.
+    slow = replace(base, hints="llm", deadline_ms=100, name="server-slow", near_cache=0)
+    label = "server f=1, backend 10× slower than the 100 ms deadline"
+    measures.append(lambda: server_case(label, *timed(slow, slow_url)))
+    return measures
 
 
 def main() -> None:
@@ -346,6 +448,10 @@ def main() -> None:
     parser.add_argument(
         "--pipeline-only", action="store_true", help="only no hints and the pipeline cases"
     )
+    parser.add_argument("--rounds", type=int, default=3, help="runs of each case, interleaved")
+    parser.add_argument("--embedded", action="store_true", help="only the embedded-model cases")
+    parser.add_argument("--embedded-frames", type=int, default=50_000)
+    parser.add_argument("--histories", type=int, nargs="+", default=[0, 4])
     cli = parser.parse_args()
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
     base = TrainArgs(
@@ -360,6 +466,9 @@ def main() -> None:
     if cli.near_warm:
         near_warm_only(base)
         return
+    if cli.embedded:
+        embedded_only(base, cli.embedded_frames, cli.histories)
+        return
     loads = [load()]
     cases: list[Case] = []
 
@@ -368,14 +477,21 @@ def main() -> None:
         print(case, flush=True)
 
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
-    fps, _ = timed(replace(base, name="none"), None)
-    add(Case("no hints", fps, None))
     speeds: dict[str, float] = {}
-    if not cli.pipeline_only:
-        other_cases(base, cli, add, speeds)
+    if cli.pipeline_only:
+        cases += in_rounds([plain("no hints", replace(base, name="none"))], cli.rounds)
+    else:
+        with (
+            local_hint_server(["--backend", "mock"]) as mock_url,
+            local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as slow_url,
+        ):
+            speeds.update(transports(mock_url, cli.transport_calls))
+            print(speeds, flush=True)
+            cases += in_rounds(round_cases(base, mock_url, slow_url), cli.rounds)
     loads.append(load())
 
-    # The thesis's pipeline against hintrl, on the same (mock) model server, at f=5.
+    # The thesis's pipeline against hintrl, on the same (mock) model server, at f=5: once
+    # each, since a cold cache is the point.
     calls = multiprocessing.get_context("spawn").Value("i", 0)
     port = free_port()
     mock = multiprocessing.get_context("spawn").Process(
@@ -412,49 +528,39 @@ def main() -> None:
         )
         add(thesis)
         server_flags = ["--backend", "openai", "--openai-base-url", openai_url, "--model", "m"]
+
+        def hintrl(url: str, label: str, **changes: Any) -> None:
+            before = calls.value
+            args = replace(pipeline, hints="llm", name=f"hintrl {label}", **changes)
+            fps, summary = timed(args, url)
+            label = f"hintrl f=5, same {latency} model, {label}"
+            model_calls = calls.value - before
+            add(server_case(label, fps, summary, model_calls=model_calls, frames=args.frames))
+
         with local_hint_server(server_flags) as url:
-            for run in ("cold", "warm"):
-                before = calls.value
-                fps, summary = timed(replace(pipeline, hints="llm", name=f"hintrl {run}"), url)
-                label = f"hintrl f=5, same {latency} model, {run} cache"
-                add(
-                    server_case(
-                        label,
-                        fps,
-                        summary,
-                        model_calls=calls.value - before,
-                        frames=pipeline.frames,
-                    )
-                )
+            hintrl(url, "cold cache")
+            hintrl(url, "warm cache")
+        with local_hint_server(server_flags) as url:  # a fresh server: its cache empty
+            hintrl(url, "--cadence aligned, cold cache", cadence="aligned")
     finally:
         mock.terminate()
-    hintrl_cold = cases[-2]
+    hintrl_cold, hintrl_aligned = cases[-3], cases[-1]
     loads.append(load())
 
-    # A backend ten times slower than the deadline: the client rests it after three late
-    # calls, so training should keep nearly the unhinted pace.
-    if not cli.pipeline_only:
-        with local_hint_server(["--backend", "mock", "--mock-latency-ms", "1000"]) as url:
-            args = replace(base, hints="llm", deadline_ms=100, name="server-slow", near_cache=0)
-            fps, summary = timed(args, url)
-            label = "server f=1, backend 10× slower than the 100 ms deadline"
-            add(server_case(label, fps, summary))
-    fps, _ = timed(replace(base, name="none-again"), None)
-    add(Case("no hints, again at the end", fps, None))
-    loads.append(load())
-
-    base_fps = (cases[0].frames_per_s + cases[-1].frames_per_s) / 2
+    base_fps = cases[0].frames_per_s
     sub_fps = next(
         (c.frames_per_s for c in cases if c.label == "no hints, --vec subproc"), base_fps
     )
     lines = [
-        "| case | frames | frames/s | vs no hints | hint available | near hits | server "
-        "cache hits | request p50 ms | model calls |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| case | frames | frames/s | lowest–highest | vs no hints | hint available | near "
+        "hits | server cache hits | request p50 ms | model calls |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for c in cases:
         ratio = c.frames_per_s / (sub_fps if "subproc" in c.label else base_fps)
         cells = [
+            "–" if c.spread is None else f"{c.spread[0]:,.0f}–{c.spread[1]:,.0f}",
+            f"{ratio:.2f}",
             _cell(c.hint_available),
             _cell(c.near_hit_rate),
             _cell(c.server_hit_rate),
@@ -462,7 +568,7 @@ def main() -> None:
             "–" if c.model_calls is None else f"{c.model_calls:,}",
         ]
         lines.append(
-            f"| {c.label} | {c.frames or cli.frames:,} | {c.frames_per_s:,.0f} | {ratio:.2f} | "
+            f"| {c.label} | {c.frames or cli.frames:,} | {c.frames_per_s:,.0f} | "
             + " | ".join(cells)
             + " |"
         )
@@ -476,19 +582,21 @@ def main() -> None:
     body = "\n\n".join(
         [
             machine(),
-            f"Load average (1, 5, 15 min) at the start, after the server cases, after the "
-            f"pipeline cases and at the end: {'; '.join(loads)}. Other engineers' tests and "
-            "sweeps shared the 2 cores during this run: the ratios share its conditions, the "
-            "absolute frames/s do not describe an idle machine.",
-            f"Command: `python benchmarks/trainer.py{flag} "
+            f"Load average (1, 5, 15 min) at the start, after the rounds and at the end: "
+            f"{'; '.join(loads)}. {load_note(loads)}",
+            f"Command: `python benchmarks/trainer.py{flag} --rounds {cli.rounds} "
             f"--frames {cli.frames} --pipeline-frames "
             f"{cli.pipeline_frames} --openai-latency-ms {cli.openai_latency_ms:.0f}`; SB3 PPO, "
             "MultiInputPolicy with the Minigrid CNN, 8 envs (DummyVecEnv unless named), "
             "n_steps 128, 4 epochs, `--no-hint-quality`, one torch thread; the hint server "
             "is `hint-server` in its own process (one worker, in-process cache), reached "
-            "over loopback. Subproc "
-            "rows compare with the unhinted subproc row, the others with the mean of the two "
-            "unhinted rows.",
+            "over loopback. Every case but the pipeline's is run once per round, all cases in "
+            "turn, for "
+            f"{cli.rounds} rounds; a row is its median run, with the lowest and highest "
+            "frames/s of its rounds (the machine's speed drifts by 10 to 20% between runs). "
+            "A server case's client trains once untimed before its rounds, so its near "
+            "cache is warm. The pipeline's rows are one run each. Subproc rows compare "
+            "with the unhinted subproc row, the others with the unhinted row.",
             "\n".join(lines),
             transport_line if speeds else "",
             TARGETS,
@@ -496,15 +604,19 @@ def main() -> None:
     )
     print(body)
     speedup = hintrl_cold.frames_per_s / thesis.frames_per_s
+    aligned = hintrl_aligned.frames_per_s / thesis.frames_per_s
     headline = (
         f"hintrl at f=5 trains **{speedup:.1f}× faster** than the thesis's pipeline (one "
         f"blocking completion call per env that is due, no batching, no cache) on the same "
         f"model server: {hintrl_cold.frames_per_s:,.0f} against {thesis.frames_per_s:,.0f} "
         f"frames/s, with {hintrl_cold.model_calls:,} model calls against "
         f"{thesis.model_calls:,} over the same {pipeline.frames:,} frames (hintrl's server "
-        f"cache cold at the start). The model server is a mock OpenAI-compatible server "
-        f"answering in {latency} per completion (llama.cpp's server is not installed here); "
-        "PPO, 8 envs, GoToObj; details in the Trainer section."
+        f"cache cold at the start: the gain is batching alone), and **{aligned:.1f}×** with "
+        f"`--cadence aligned` ({hintrl_aligned.frames_per_s:,.0f} frames/s, "
+        f"{hintrl_aligned.model_calls:,} model calls: every env asks at the same steps, one "
+        "batch each). The model server is a mock OpenAI-compatible server answering in "
+        f"{latency} per completion (llama.cpp's server is not installed here); PPO, 8 envs, "
+        "GoToObj; details in the Trainer section."
     )
     print(headline)
     if not cli.no_write:
