@@ -102,11 +102,12 @@ DIFFERENCES = """\
 These are our figures at a CPU budget, not a reproduction; the thesis's numbers sit beside
 ours for orientation. Where they differ, these are the known reasons:
 
-- **Budget.** 200,000 frames per run (LLM runs: 4,096), sized so that the whole grid fits
-  about 4 hours of a 2-core machine; the thesis ran 3M (GoToObj, OpenDoor) and 5M (PickupLoc)
-  frames. Our final success is where a run stands after 4-7% of the thesis's frames, so a
-  lower figure here is not a contradiction; frames to a threshold compare directly where both
-  reach it.
+- **Budget.** 50,000 frames per run on GoToObj, 100,000 on OpenDoor and PickupLoc (LLM
+  runs: 4,096), sized so that the whole grid fits about 75 minutes of an idle 2-core machine
+  (`configs/results_minigrid.yaml`); the thesis ran 3M (GoToObj, OpenDoor) and 5M
+  (PickupLoc) frames. Our final success is where a run stands after 2-3% of the thesis's
+  frames, so a lower figure here is not a contradiction; frames to a threshold compare
+  directly where both reach it.
 - **Settings.** Ours, not the thesis's (those are `configs/thesis_*.yaml`): the 7×7
   egocentric view (the thesis: the full grid), the hint as one-hot plus an availability bit
   (the thesis: learned 32-d and 16-d embeddings), SB3's PPO with 8 envs × 128 steps and lr
