@@ -2,18 +2,18 @@
 # the thesis's heuristic partner; the baseline against expert hints (every step and every
 # 5th), the noisy expert, random hints and LLM hints (the mock backend: the expert without the
 # partner's values), three seeds. Hints enter as the thesis's structured features (act
-# one-hot, proposal ÷ counts, confidence, availability). About 18 runs of 50,000 frames
-# (some 25,000 negotiations each): tens of minutes on 2 cores.
-#   rl-trainer sweep configs/dond.yaml      (then: rl-trainer report runs/dond)
+# one-hot, proposal ÷ counts, confidence, availability). 18 runs of 30,000 frames (some
+# 15,000 negotiations each; the return levels off by about 15,000 frames, BENCHMARKS.md).
+#   rl-trainer sweep configs/dond.yaml      (then: rl-trainer report results/dond)
 # The thesis's network: one hidden layer of 64 for the policy and the value, lr 3e-4 (as
 # benchmarks/dond.py); the report gives the 100-episode rolling return and deal rate.
-out: runs/dond
+out: results/dond
 domain: dond
 env: DoND-heuristic-v0
 algo: ppo
 net_arch: [64]
 learning_rate: 3.0e-4
-frames: 50000
+frames: 30000
 n_envs: 8
 processes: 2
 seeds: [0, 1, 2]

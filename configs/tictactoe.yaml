@@ -6,8 +6,8 @@
 # loaded to 20).
 # The agent makes at most 5 moves a game, so with f=5 or f=10 its only hint is at its first
 # move, where the mock's heuristic and the oracle agree: those runs coincide with the mock.
-#   rl-trainer sweep configs/tictactoe.yaml      (then: rl-trainer report runs/tictactoe)
-out: runs/tictactoe
+#   rl-trainer sweep configs/tictactoe.yaml      (then: rl-trainer report results/tictactoe)
+out: results/tictactoe
 domain: tictactoe
 algo: dqn
 opponent: random

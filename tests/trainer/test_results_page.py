@@ -68,9 +68,37 @@ def test_unfinished_runs_of_the_configs_are_listed_as_pending(tmp_path: Path) ->
     fake_run(runs, "baseline", 0, [True] * 120)
     config = tmp_path / "grid.yaml"
     config.write_text(
-        f"out: {runs}\nseeds: [0, 1]\nenvs: [{ENV}]\n"
+        f"out: {runs}\nframes: 200000\nseeds: [0, 1]\nenvs: [{ENV}]\n"
         "methods:\n  - {name: baseline, hints: none}\n"
     )
     text = results_page(runs, tmp_path / "results.md", [config])
     assert "1 of 2 runs finished" in text
     assert f"pending: {ENV} baseline, seeds [1]" in text
+
+
+def test_the_extended_domains_get_a_section_each_with_their_own_table(tmp_path: Path) -> None:
+    games = tmp_path / "tictactoe"
+    for seed in range(2):
+        run = games / "tictactoe_v3" / "dqn-baseline" / f"seed{seed}"
+        run.mkdir(parents=True)
+        returns = [1.0, 1.0, 0.0, -1.0]  # 50% won, 25% drawn, 25% lost
+        rows = [Episode((i + 1) * 5, r, 5, r > 0, None, None) for i, r in enumerate(returns)]
+        lines = [",".join(FIELDS)] + [",".join(str(v) for v in asdict(e).values()) for e in rows]
+        (run / "episodes.csv").write_text("\n".join(lines) + "\n")
+        summary = {
+            "env": "tictactoe_v3",
+            "domain": "tictactoe",
+            "opponent": "random",
+            "algo": "dqn",
+            "method": "baseline",
+            "seed": seed,
+            "frames": 20,
+        }
+        (run / "summary.json").write_text(json.dumps(summary))
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[games])
+    assert "## TicTacToe (thesis section 5.3.1)" in text
+    row = next(line for line in text.splitlines() if "tictactoe_v3-vs-random" in line)
+    assert "| 2 | 50.0 ± 0.0 | 25.0 ± 0.0 | 25.0 ± 0.0 |" in row
+    assert "--extended" in text.splitlines()[2]
+    assert (tmp_path / "results" / "tictactoe_v3-vs-random_curves.png").stat().st_size > 0

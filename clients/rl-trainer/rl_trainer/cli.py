@@ -47,6 +47,8 @@ class ReportArgs:
     """With --markdown: the sweep configs whose unfinished runs the page lists as pending."""
     intro: Path | None = None
     """With --markdown: hand-written markdown put first (how our settings differ)."""
+    extended: tuple[Path, ...] = ()
+    """With --markdown: folders of TicTacToe or Deal-or-No-Deal runs, a section each."""
 
 
 LOCAL_RAY = "local"
@@ -98,7 +100,13 @@ def main() -> None:
         if command.markdown is not None:
             from rl_trainer.results_page import results_page
 
-            results_page(command.runs_dir, command.markdown, command.configs, command.intro)
+            results_page(
+                command.runs_dir,
+                command.markdown,
+                command.configs,
+                command.intro,
+                command.extended,
+            )
             print(f"results page: {command.markdown}")
 
 

@@ -20,8 +20,24 @@ from typing import Any
 
 import numpy as np
 
-from rl_trainer.report import Group, load_groups
-from rl_trainer.runlog import THRESHOLDS, WINDOW, read_episodes, rolling_success, summarize
+from rl_trainer.report import (
+    OUTCOME_GAMES,
+    Group,
+    graded,
+    load_groups,
+    outcome_table,
+    plot_learning_curves,
+    return_table,
+    success_table,
+)
+from rl_trainer.runlog import (
+    THRESHOLDS,
+    WINDOW,
+    read_episodes,
+    rolling_return,
+    rolling_success,
+    summarize,
+)
 
 BOOTSTRAP = 10_000
 THESIS_WINDOW = 1_000
@@ -396,6 +412,60 @@ def _provenance(runs_dir: Path) -> str:
     )
 
 
+EXTENDED = {
+    "tictactoe": (
+        "TicTacToe (thesis section 5.3.1)",
+        "The thesis reports no table here, only that hints help little: DQN with masking "
+        "learns competent play without them, the horizon is a few moves, and the ceiling is "
+        "high (its Figure 5.7: one-hot and index encodings of the hint give similar curves "
+        "and final returns; very frequent hints can interfere).",
+    ),
+    "dond": (
+        "Deal-or-No-Deal (thesis section 5.3.2)",
+        "The thesis reports learning curves only (its Figures 5.8 and 5.9): limited gains "
+        "from LLM hints, moderate cadences on par with the baseline, frequent hints neutral "
+        "or mildly distracting. Success here is a deal; the return is the deal's worth to "
+        "the agent (0 to 10).",
+    ),
+}
+"""The extended domains' sections: a title and what the thesis says there."""
+
+
+def extended_section(runs_dir: Path, figures: Path) -> list[str]:
+    """A compact domain's section: its runs' outcome or return table and its curves."""
+    groups = load_groups(runs_dir)
+    if not groups:
+        return []
+    domain = str(groups[0].summaries[0].get("domain", runs_dir.name))
+    title, thesis = EXTENDED.get(domain, (domain, ""))
+    parts = ["", f"## {title}", "", thesis, "", _provenance(runs_dir), ""]
+    outcomes = outcome_table(groups)
+    returns = return_table(groups)
+    if outcomes:
+        parts += [f"Win, draw and loss over the last {OUTCOME_GAMES:,} games of each run:"]
+        parts += ["", outcomes]
+    if returns:
+        parts += ["Final rolling return and deal rate:", "", returns]
+    if not (outcomes or returns):
+        parts.append(success_table(groups))
+    for env in sorted({g.env for g in groups}):
+        env_groups = [g for g in groups if g.env == env]
+        name = f"{env}_curves.png"
+        if any(graded(g) for g in env_groups):
+            plot_learning_curves(
+                env_groups,
+                figures / name,
+                env,
+                curve=rolling_return,
+                ylabel=f"rolling return (last {WINDOW} episodes)",
+                bounded=False,
+            )
+        else:
+            plot_learning_curves(env_groups, figures / name, env)
+        parts += ["", f"![{env} learning curves]({figures.name}/{name})"]
+    return parts
+
+
 def _head() -> str:
     try:
         out = subprocess.run(
@@ -407,11 +477,16 @@ def _head() -> str:
 
 
 def results_page(
-    runs_dir: Path, markdown: Path, configs: Sequence[Path] = (), intro: Path | None = None
+    runs_dir: Path,
+    markdown: Path,
+    configs: Sequence[Path] = (),
+    intro: Path | None = None,
+    extended: Sequence[Path] = (),
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
-    ``intro``: a hand-written markdown file put first instead of ``DIFFERENCES``.
+    ``intro``: a hand-written markdown file put first instead of ``DIFFERENCES``;
+    ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's.
     """
     groups = [g for g in load_groups(runs_dir) if g.env.startswith(("BabyAI-", "MiniGrid-"))]
     figures = markdown.parent / markdown.stem
@@ -420,6 +495,8 @@ def results_page(
     command = f"rl-trainer report {runs_dir} --markdown {markdown}"
     if configs:
         command += " --configs " + " ".join(str(c) for c in configs)
+    if extended:
+        command += " --extended " + " ".join(str(e) for e in extended)
     parts = [
         "# Results",
         "",
@@ -472,6 +549,8 @@ def results_page(
         "",
         robustness_text(data),
     ]
+    for folder in extended:
+        parts += extended_section(folder, figures)
     if configs:
         parts += ["", "## Pending", "", pending_text(configs)]
     text = "\n".join(parts) + "\n"
