@@ -1,13 +1,14 @@
 # LLM hints (f=5) from the embedded model (Gemma 3 270M, 4-bit, on the CPU, through a local
 # hint server the sweep starts) on the three Minigrid envs, 3 seeds. At about 4 hints/s on
-# 2 cores this is the slowest method by far, so it runs at a small budget of its own: 4,096
-# frames per run (configs/results_minigrid.yaml runs 50,000 and 100,000). Its figures say whether the
-# hint path works end to end and how good the hints are (summary.json hint_quality), not
-# how far the agent gets; for that, point --server at a GPU server.
+# 2 cores this is the slowest method by far (some 410 hints asked per 2,048 frames), so it
+# runs at a small budget of its own: 2,048 frames per run (configs/results_minigrid.yaml
+# runs 50,000 and 100,000). Its figures say whether the hint path works end to end and how
+# good the hints are (summary.json hint_quality), not how far the agent gets; for that,
+# point --server at a GPU server.
 #   rl-trainer sweep configs/results_llm.yaml
 out: results/minigrid
 algo: ppo
-frames: 4096
+frames: 2048
 n_envs: 8
 processes: 2
 seeds: [0, 1, 2]
