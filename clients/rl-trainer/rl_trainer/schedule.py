@@ -87,9 +87,9 @@ class HintSchedule:
         self._entropies: deque[float] = deque(maxlen=config.budget_window)
         self._vector_step = 0
         self.policy_entropy: PolicyEntropy | None = None
+        """Set by the trainer once the policy exists (``uncertainty`` only)."""
         self.threshold_now: float | None = config.threshold if config.budget is None else None
         """uncertainty: the threshold last applied (with a budget it moves)."""
-        """Set by the trainer once the policy exists (``uncertainty`` only)."""
         self.asked = 0
         """Hints asked for (env steps)."""
         self.calls = 0
