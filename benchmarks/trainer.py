@@ -1,20 +1,27 @@
 """Trainer throughput: PPO frames/s on BabyAI-GoToObj with 8 envs, with and without hints.
 
-In one run, on one machine, after an untimed warm-up, side by side:
+In one run, on one machine, after an untimed warm-up, in ``--rounds`` interleaved rounds
+(every case once, then every case again: the machine's speed drifts between runs, and this
+spreads the drift over every case alike; each row is the case's median run):
 
-- no hints (first and last, so that drift shows; the mean of both is the reference), and no
-  hints with SubprocVecEnv (the reference of the oracle over subprocesses);
+- no hints (the reference), and no hints with SubprocVecEnv (the reference of the oracle
+  over subprocesses);
 - the oracle at f=1 (the BabyAI bot in every env, every step), in one process and with
   ``--vec subproc`` (the bot then plans in the workers);
-- hints from a hint server (mock backend, its own process) with a warm cache: each case is
-  trained twice with the same seed against the same server, and the second is timed: at
-  f=1 and f=5 with the near cache (the default), f=5 with the aligned cadence, and f=1
-  without the near cache (every hint crosses the wire);
+- hints from a hint server (mock backend, its own process) with a warm cache: each case's
+  client trains once untimed with the same seed against the same server, so its near cache
+  and the server's cache hold the run's states, then once per round: at f=1 and f=5 with
+  the near cache (the default), f=5 with the aligned cadence, and f=1 without the near
+  cache (every hint crosses the wire);
+- a server whose backend takes ten times the deadline (RELIABILITY.md);
+
+then once each:
+
 - what a user would otherwise write, the thesis's pipeline: one blocking OpenAI-compatible
   completion call per env that is due, no batching, no cache, against hintrl on the same
   model server (``hint-server --backend openai`` in front of it): a mock OpenAI-compatible
-  server with a set latency per completion, since llama.cpp's server is not installed here;
-- a server whose backend takes ten times the deadline (RELIABILITY.md).
+  server with a set latency per completion, since llama.cpp's server is not installed here
+  (hintrl with its cache cold, then warm, and cold again with ``--cadence aligned``).
 
 ``--embedded``: instead, the embedded model (the server's default backend, on the CPU) at f=5
 for history p = 0 and p = 4, each against a fresh server (both caches cold at the start, as
@@ -314,6 +321,7 @@ def near_warm_only(base: TrainArgs) -> None:
 def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> None:
     """The embedded model at f=5 for each history length, both caches cold at the start."""
     loads = [load()]
+    timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     started = time.perf_counter()
     run_one(replace(base, frames=frames, name="none"), 0, None)
     none_s = time.perf_counter() - started
@@ -448,11 +456,15 @@ def main() -> None:
     parser.add_argument(
         "--pipeline-only", action="store_true", help="only no hints and the pipeline cases"
     )
-    parser.add_argument("--rounds", type=int, default=3, help="runs of each case, interleaved")
+    parser.add_argument(
+        "--rounds", type=int, default=3, help="runs of each case, interleaved (odd: a median)"
+    )
     parser.add_argument("--embedded", action="store_true", help="only the embedded-model cases")
     parser.add_argument("--embedded-frames", type=int, default=50_000)
     parser.add_argument("--histories", type=int, nargs="+", default=[0, 4])
     cli = parser.parse_args()
+    if cli.rounds < 1:
+        parser.error("--rounds must be at least 1")
     out = Path(tempfile.mkdtemp(prefix="hintrl-bench-"))
     base = TrainArgs(
         frames=cli.frames,
@@ -544,7 +556,10 @@ def main() -> None:
             hintrl(url, "--cadence aligned, cold cache", cadence="aligned")
     finally:
         mock.terminate()
-    hintrl_cold, hintrl_aligned = cases[-3], cases[-1]
+        mock.join()
+    by_label = {c.label: c for c in cases}
+    hintrl_cold = by_label[f"hintrl f=5, same {latency} model, cold cache"]
+    hintrl_aligned = by_label[f"hintrl f=5, same {latency} model, --cadence aligned, cold cache"]
     loads.append(load())
 
     base_fps = cases[0].frames_per_s

@@ -12,8 +12,9 @@ from rl_trainer.domains.minigrid import make_env
 from rl_trainer.domains.minigrid_bot import ViewMemo, fast_bot_class
 
 
-def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str]:
-    """The bot's action at every step of a run that follows it half the time."""
+def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str | bytes]:
+    """The bot's action and the agent's view at every step of a run that follows the bot
+    half the time (and resets twice in a row now and then)."""
     from minigrid.utils.baby_ai_bot import BabyAIBot
 
     env = make_env(env_id)
@@ -25,7 +26,7 @@ def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str]:
     env.reset(seed=seed)
     bot = bot_class(base)
     taken: int | None = None
-    chosen: list[int | str] = []
+    chosen: list[int | str | bytes] = []
     for _ in range(steps):
         try:
             action = int(bot.replan(taken))
@@ -35,11 +36,14 @@ def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str]:
         else:
             chosen.append(action)
         taken = action if rng.random() < 0.5 else int(rng.integers(7))
-        _, _, terminated, truncated, _ = env.step(taken)
+        obs, _, terminated, truncated, _ = env.step(taken)
+        chosen.append(obs["image"].tobytes())
         if terminated or truncated:
-            env.reset()
-            if fast:
-                views.forget()
+            for _ in range(1 + int(rng.random() < 0.2)):
+                obs, _ = env.reset()
+                chosen.append(obs["image"].tobytes())
+                if fast:
+                    views.forget()
             bot, taken = bot_class(base), None
     return chosen
 
@@ -47,7 +51,7 @@ def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str]:
 @pytest.mark.parametrize(
     "env_id", ["BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0"]
 )
-def test_the_fast_bot_chooses_the_original_bots_actions(env_id: str) -> None:
+def test_the_fast_bot_chooses_the_original_bots_actions_and_the_views_agree(env_id: str) -> None:
     assert _actions(env_id, True, 1500, seed=3) == _actions(env_id, False, 1500, seed=3)
 
 

@@ -102,3 +102,13 @@ def test_the_extended_domains_get_a_section_each_with_their_own_table(tmp_path: 
     assert "| 2 | 50.0 ± 0.0 | 25.0 ± 0.0 | 25.0 ± 0.0 |" in row
     assert "--extended" in text.splitlines()[2]
     assert (tmp_path / "results" / "tictactoe_v3-vs-random_curves.png").stat().st_size > 0
+
+
+def test_seeds_of_different_budgets_are_marked_mixed(tmp_path: Path) -> None:
+    runs = tmp_path / "results"
+    fake_run(runs, "baseline", 0, [True] * 120)
+    fake_run(runs, "baseline", 1, [True] * 120)
+    summary = runs / ENV / "ppo-baseline" / "seed1" / "summary.json"
+    summary.write_text(json.dumps(json.loads(summary.read_text()) | {"frames": 50_000}))
+    text = results_page(runs, tmp_path / "results.md")
+    assert "| baseline | 50K / 200K (mixed) | 2 |" in text

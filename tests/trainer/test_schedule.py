@@ -138,6 +138,14 @@ def test_an_uncertainty_budget_asks_about_that_share_of_the_most_uncertain_envs(
     assert 0.95 < plan.summary()["threshold_at_end"] < 0.98
 
 
+def test_a_budget_asks_its_share_of_envs_whose_entropies_are_equal() -> None:
+    plan = schedule(kind="uncertainty", budget=0.5)
+    plan.set_policy(lambda _: np.full(8, 0.7))  # every env the same (a first observation)
+    steps = np.zeros(8, dtype=np.int64)
+    asked = sum(len(plan.due(steps, dict)) for _ in range(200))
+    assert asked / (200 * 8) == pytest.approx(0.5, abs=0.05)
+
+
 def test_the_budget_follows_the_entropy_as_it_falls() -> None:
     plan = schedule(kind="uncertainty", budget=0.5, budget_window=64)
     level = iter(np.repeat([0.95, 0.3], 100))  # the policy grows sure: every entropy falls

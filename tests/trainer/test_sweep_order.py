@@ -84,3 +84,11 @@ def test_a_finished_run_of_another_budget_is_run_again(tmp_path: Path) -> None:
     assert pending([(args, 0)]) == [(args, 0)]
     (folder / "summary.json").write_text(json.dumps({"frames": 100}))
     assert pending([(args, 0)]) == []
+
+
+@pytest.mark.parametrize("key", ["env", "seeds"])
+def test_an_env_may_not_set_what_the_grid_sets(tmp_path: Path, key: str) -> None:
+    config = tmp_path / "grid.yaml"
+    config.write_text(f"envs:\n  BabyAI-GoToObj-v0: {{{key}: 1}}\n")
+    with pytest.raises(SweepConfigError, match="belong to the grid"):
+        load_runs(config)

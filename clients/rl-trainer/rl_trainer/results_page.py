@@ -119,7 +119,7 @@ These are our figures at a CPU budget, not a reproduction; the thesis's numbers 
 ours for orientation. Where they differ, these are the known reasons:
 
 - **Budget.** 50,000 frames per run on GoToObj, 100,000 on OpenDoor and PickupLoc (LLM
-  runs: 4,096), sized so that the whole grid fits about 75 minutes of an idle 2-core machine
+  runs: 2,048), sized so that the whole grid fits about 75 minutes of an idle 2-core machine
   (`configs/results_minigrid.yaml`); the thesis ran 3M (GoToObj, OpenDoor) and 5M
   (PickupLoc) frames. Our final success is where a run stands after 2-3% of the thesis's
   frames, so a lower figure here is not a contradiction; frames to a threshold compare
@@ -190,6 +190,13 @@ def _to_threshold(values: Sequence[int | None]) -> str:
     return f"{_frames(mean)} [{_frames(low)}, {_frames(high)}]"
 
 
+def _budgets(group: Group) -> str:
+    """The runs' frames; seeds of different budgets (a sweep half rerun) show each, marked."""
+    budgets = sorted({int(s["frames"]) for s in group.summaries})
+    text = " / ".join(_frames(float(b)) for b in budgets)
+    return text if len(budgets) == 1 else f"{text} (mixed)"
+
+
 def _thesis_window(group: Group) -> list[dict[str, Any]]:
     """Each run's summary over the thesis's 1,000-episode window."""
     return [summarize(read_episodes(run / "episodes.csv"), THESIS_WINDOW) for run in group.runs]
@@ -222,7 +229,7 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
         if "25" in their_frames:
             frames_text = f"25%: {their_frames['25']}"
         lines.append(
-            f"| {g.method} | {_frames(float(g.summaries[0]['frames']))} | {len(g.summaries)} "
+            f"| {g.method} | {_budgets(g)} | {len(g.summaries)} "
             f"| {_pct(finals) if finals else '–'} | {_pct(wide) if wide else '–'} "
             f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
             + " | ".join(cells)
@@ -445,7 +452,7 @@ def extended_section(runs_dir: Path, figures: Path) -> list[str]:
         parts += [f"Win, draw and loss over the last {OUTCOME_GAMES:,} games of each run:"]
         parts += ["", outcomes]
     if returns:
-        parts += ["Final rolling return and deal rate:", "", returns]
+        parts += ["", "Final rolling return and deal rate:", "", returns]
     if not (outcomes or returns):
         parts.append(success_table(groups))
     for env in sorted({g.env for g in groups}):

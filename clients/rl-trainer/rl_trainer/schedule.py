@@ -142,7 +142,12 @@ class HintSchedule:
         self._vector_step += 1
         if mask.any() and self.needs_policy and self.policy_entropy is not None:
             entropy = np.asarray(self.policy_entropy(neutral_obs())) / self.max_entropy
-            uncertain = entropy > self._threshold(entropy[mask])
+            if self.config.budget is not None:
+                # Equal entropies (the same first observation of every episode, say) would
+                # all fall on the quantile and none be asked: a jitter far below any real
+                # difference breaks the ties at random.
+                entropy = entropy + self._rng.uniform(0, 1e-9, len(entropy))
+            uncertain = entropy > self._record_and_threshold(entropy[mask])
             self.skipped["certain"] += int((mask & ~uncertain).sum())
             mask &= uncertain
         if mask.any() and self.config.probability < 1:
@@ -154,9 +159,9 @@ class HintSchedule:
         self.calls += bool(due)
         return due
 
-    def _threshold(self, due_entropies: np.ndarray) -> float:
+    def _record_and_threshold(self, due_entropies: np.ndarray) -> float:
         """The fixed threshold, or with a budget the running quantile that asks about that
-        share of the due envs (the new entropies count before it is taken)."""
+        share of the due envs (the due envs' entropies are recorded first)."""
         budget = self.config.budget
         if budget is None:
             return self.config.threshold
@@ -176,6 +181,7 @@ class HintSchedule:
             "every_max": c.every_max if c.kind == "progress" else None,
             "threshold": c.threshold if c.kind == "uncertainty" and c.budget is None else None,
             "budget": c.budget if c.kind == "uncertainty" else None,
+            "budget_window": c.budget_window if c.budget is not None else None,
             "threshold_at_end": self.threshold_now if c.kind == "uncertainty" else None,
             "probability": c.probability,
             "asked": self.asked,

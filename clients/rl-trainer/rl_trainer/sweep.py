@@ -83,6 +83,11 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     )
     for env, settings in per_env.items():
         _check(set(settings), f"{path}: env {env}")
+        grid_keys = set(settings) & {"env", "seeds"}
+        if grid_keys:
+            raise SweepConfigError(f"{path}: env {env}: {sorted(grid_keys)} belong to the grid")
+        if "out" in settings:
+            settings["out"] = Path(settings["out"])
     runs = []
     for env, env_settings in per_env.items():
         for method in methods:
@@ -108,7 +113,10 @@ def finished(args: TrainArgs, seed: int) -> bool:
     path = run_dir_for(args, seed) / "summary.json"
     if not path.exists():
         return False
-    summary = json.loads(path.read_text())
+    try:
+        summary = json.loads(path.read_text())
+    except json.JSONDecodeError:  # written by a run that was stopped mid-write
+        return False
     return int(summary.get("frames", -1)) == args.frames
 
 
@@ -172,8 +180,8 @@ def _run_locally(todo: list[Run], processes: int) -> dict[Path, str]:
                 pool.submit(_run, a, s, url if a.hints == "llm" else None): run_dir_for(a, s)
                 for a, s in todo
             }
-            finished = concurrent.futures.as_completed(futures)
-            for done, future in enumerate(finished, start=1):
+            completed = concurrent.futures.as_completed(futures)
+            for done, future in enumerate(completed, start=1):
                 try:
                     print(f"[{done}/{len(todo)}] {future.result()}", flush=True)
                 except Exception as error:  # one run's failure must not cost the others

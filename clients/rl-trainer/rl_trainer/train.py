@@ -472,6 +472,9 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
+    # A summary means a finished run: one left by an earlier budget goes before the new
+    # episodes.csv replaces that run's episodes.
+    (run_dir / "summary.json").unlink(missing_ok=True)
     config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
     config["method"] = method_label(args)
     config["python"] = platform.python_version()

@@ -20,15 +20,19 @@ import numpy as np
 
 class ViewMemo:
     """Replaces an env's ``gen_obs_grid`` with one that answers the same call from memory
-    while the agent's state is unchanged: the same step of the same episode, position,
-    direction and carried object. Nothing in Minigrid changes the grid between the env's
-    observation at the end of a step and the next ``step`` or ``reset``. ``forget`` is
-    called at every reset, since a new episode starts again at step 0."""
+    while the agent's state is the one it was computed in: the same step count, position
+    and direction, the same grid object and the same carried object (compared by identity,
+    and held, so that a new grid can never pass for the old one). Minigrid's ``step``
+    changes the grid before the observation it ends with, and a reset makes a new grid;
+    ``forget`` is called at every reset all the same, since some levels (PutNext) change
+    the grid after their reset's observation."""
 
     def __init__(self, env: Any) -> None:
         self._compute = env.gen_obs_grid
         self._env = env
         self._key: tuple[Any, ...] | None = None
+        self._grid: Any = None
+        self._carrying: Any = None
         self._view: Any = None
         env.gen_obs_grid = self
 
@@ -36,13 +40,14 @@ class ViewMemo:
         if agent_view_size is not None:  # another size (a render): not what is kept
             return self._compute(agent_view_size)
         env = self._env
-        key = (env.step_count, *env.agent_pos, env.agent_dir, id(env.carrying), id(env.grid))
-        if key != self._key:
-            self._view, self._key = self._compute(), key
+        key = (env.step_count, *env.agent_pos, env.agent_dir)
+        if key != self._key or env.grid is not self._grid or env.carrying is not self._carrying:
+            self._view = self._compute()
+            self._key, self._grid, self._carrying = key, env.grid, env.carrying
         return self._view
 
     def forget(self) -> None:
-        self._key = None
+        self._key = self._grid = self._carrying = self._view = None
 
 
 @cache
