@@ -76,10 +76,11 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     base = replace(TrainArgs(), **shared, progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
     envs = config.get("envs") or [base.env]
-    per_env: dict[str, dict[str, Any]] = (
-        {str(e): dict(v or {}) for e, v in envs.items()}
+    # None (no envs named): the domain's default env, resolved by the trainer.
+    per_env: dict[str | None, dict[str, Any]] = (
+        {e: dict(v or {}) for e, v in envs.items()}
         if isinstance(envs, dict)
-        else {str(e): {} for e in envs}
+        else {e: {} for e in envs}
     )
     for env, settings in per_env.items():
         _check(set(settings), f"{path}: env {env}")
