@@ -141,6 +141,12 @@ ours for orientation. Where they differ, these are the known reasons:
   never a silent switch to the oracle.
 - **Not in the thesis.** Noisy and random hints and the robustness sweep are ours (issue 15):
   they have no thesis figure.
+- **How much the agents use the hint** (the tables' last column: the share of hinted steps
+  whose action was the hint's; chance is 1/7 ≈ 14%). Where it is near chance, the policy
+  has not yet learnt to use the hint at this budget, so neither a good hint can help much
+  nor a misleading one hurt: the oracle's large margins in the thesis come after millions
+  of frames. Where it is below chance for a misleading source, the policy has learnt to
+  avoid the hint, the thesis's discounting in its strongest form.
 - Success is the env's `is_success`, which for BabyAI is the thesis's "return > 0".
 - **Speed.** Our GoToObj baseline reaches 50% in tens of thousands of frames where the
   thesis's needed about a million (Table 5.5). The settings above differ in many ways at once
@@ -190,6 +196,12 @@ def _to_threshold(values: Sequence[int | None]) -> str:
     return f"{_frames(mean)} [{_frames(low)}, {_frames(high)}]"
 
 
+def _followed(group: Group) -> str:
+    """The share of hinted steps whose action was the hint's, over seeds (chance: 1/7)."""
+    values = [float(s["hint_followed"]) for s in group.summaries if s.get("hint_followed")]
+    return f"{100 * np.mean(values):.0f}" if values else "–"
+
+
 def _budgets(group: Group) -> str:
     """The runs' frames; seeds of different budgets (a sweep half rerun) show each, marked."""
     budgets = sorted({int(s["frames"]) for s in group.summaries})
@@ -209,8 +221,8 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
     lines = [
         f"| method | frames | seeds | final success % (last {WINDOW}) | (last {THESIS_WINDOW:,})"
         f" | {budget} | {heads} | to 50% / 75% (last {THESIS_WINDOW:,})"
-        " | thesis frames to 50% / 75% |",
-        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|",
+        " | thesis frames to 50% / 75% | hint followed % |",
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|---:|",
     ]
     for g in sorted(groups, key=lambda g: _method_order(g.method)):
         finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
@@ -233,7 +245,7 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
             f"| {_pct(finals) if finals else '–'} | {_pct(wide) if wide else '–'} "
             f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
             + " | ".join(cells)
-            + f" | {wide_frames} | {frames_text if their_frames else '–'} |"
+            + f" | {wide_frames} | {frames_text if their_frames else '–'} | {_followed(g)} |"
         )
     return "\n".join(lines)
 
