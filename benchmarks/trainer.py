@@ -34,6 +34,7 @@ the ratio against the thesis's pipeline at the top of it.
 
     python benchmarks/trainer.py [--frames 16384] [--openai-latency-ms 50]
     python benchmarks/trainer.py --embedded [--embedded-frames 50000] [--histories 0 4]
+        [--embedded-deadline-ms 5000]
 """
 
 from __future__ import annotations
@@ -353,7 +354,8 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
             machine(),
             f"Load average at the start and the end: {'; '.join(loads)}. {load_note(loads)}",
             f"Command: `python benchmarks/trainer.py --embedded --embedded-frames {frames} "
-            f"--histories {' '.join(map(str, histories))}`; the settings of the Trainer "
+            f"--histories {' '.join(map(str, histories))} --embedded-deadline-ms "
+            f"{base.deadline_ms}`; the settings of the Trainer "
             "section, with `hint-server --torch-threads 1` (its default backend, the embedded "
             f"Gemma 3 270M, on the other core), a fresh server per row, the trainer's default "
             f"deadline ({base.deadline_ms} ms; a hint later than that is shown neutral, and "
@@ -462,6 +464,12 @@ def main() -> None:
     parser.add_argument("--embedded", action="store_true", help="only the embedded-model cases")
     parser.add_argument("--embedded-frames", type=int, default=50_000)
     parser.add_argument("--histories", type=int, nargs="+", default=[0, 4])
+    parser.add_argument(
+        "--embedded-deadline-ms",
+        type=int,
+        default=TrainArgs.deadline_ms,
+        help="the trainer's deadline per hint request in the embedded cases",
+    )
     cli = parser.parse_args()
     if cli.rounds < 1:
         parser.error("--rounds must be at least 1")
@@ -479,7 +487,8 @@ def main() -> None:
         near_warm_only(base)
         return
     if cli.embedded:
-        embedded_only(base, cli.embedded_frames, cli.histories)
+        embedded = replace(base, deadline_ms=cli.embedded_deadline_ms)
+        embedded_only(embedded, cli.embedded_frames, cli.histories)
         return
     loads = [load()]
     cases: list[Case] = []
