@@ -14,6 +14,11 @@ processes: 2
 seeds: [0, 1, 2]
 envs: [BabyAI-GoToObj-v0, BabyAI-OpenDoor-v0, BabyAI-PickupLoc-v0]
 history: 4
+# The embedded model on 2 CPU cores beside two trainers needs more than the trainer's
+# default 2.5 s for a reset's 8 prompts: at that deadline the first calls time out, the
+# client's breaker rests the server, and a short run ends before it returns (measured
+# 2026-12-17: 0.3% of steps hinted). 10 s lets it answer.
+deadline_ms: 10000
 plot: false
 methods:
   - {name: llm f=5 embedded, hints: llm, hint_every: 5}
