@@ -10,14 +10,15 @@ out: results/minigrid
 algo: ppo
 frames: 2048
 n_envs: 8
-processes: 2
+processes: 1
 seeds: [0, 1, 2]
 envs: [BabyAI-GoToObj-v0, BabyAI-OpenDoor-v0, BabyAI-PickupLoc-v0]
 history: 4
 # The embedded model on 2 CPU cores beside two trainers needs more than the trainer's
 # default 2.5 s for a reset's 8 prompts: at that deadline the first calls time out, the
 # client's breaker rests the server, and a short run ends before it returns (measured
-# 2026-12-17: 0.3% of steps hinted). 10 s lets it answer.
+# 2026-12-17: 0.3% of steps hinted). Two trainers at once kept it late even at 10 s, so
+# the runs go one at a time (the server then has a core of its own).
 deadline_ms: 10000
 plot: false
 methods:
