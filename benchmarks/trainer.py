@@ -323,9 +323,8 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
     """The embedded model at f=5 for each history length, both caches cold at the start."""
     loads = [load()]
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
-    started = time.perf_counter()
-    run_one(replace(base, frames=frames, name="none"), 0, None)
-    none_s = time.perf_counter() - started
+    fps_none, _ = timed(replace(base, frames=frames, name="none"), None)
+    none_s = frames / fps_none
     lines = [
         "| case | frames | wall s | vs no hints | hints asked | model answers per 1,000 "
         "frames | near hits | server cache hits | shown | not shown, by reason |",
@@ -357,8 +356,8 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
             f"--histories {' '.join(map(str, histories))} --embedded-deadline-ms "
             f"{base.deadline_ms}`; the settings of the Trainer "
             "section, with `hint-server --torch-threads 1` (its default backend, the embedded "
-            f"Gemma 3 270M, on the other core), a fresh server per row, the trainer's default "
-            f"deadline ({base.deadline_ms} ms; a hint later than that is shown neutral, and "
+            f"Gemma 3 270M, on the other core), a fresh server per row, a deadline of "
+            f"{base.deadline_ms} ms per hint request (a hint later than that is shown neutral, and "
             "the server still finishes it into its cache).",
             "\n".join(lines),
         ]

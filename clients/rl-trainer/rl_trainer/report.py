@@ -205,6 +205,14 @@ def plot_learning_curves(
     return path
 
 
+def plot_return_curves(groups: Sequence[Group], path: Path, title: str) -> Path:
+    """The rolling return's curves, for a domain whose return grades an episode (DoND)."""
+    ylabel = f"rolling return (last {WINDOW} episodes)"
+    return plot_learning_curves(
+        groups, path, title, curve=rolling_return, ylabel=ylabel, bounded=False
+    )
+
+
 def plot_frames_to_threshold(groups: Sequence[Group], path: Path, title: str) -> Path:
     import matplotlib
 
@@ -273,11 +281,7 @@ def report(runs_dir: Path) -> str:
             f"![frames]({bars.name})",
         ]
         if any(graded(g) for g in env_groups):
-            path = runs_dir / f"{env}_return.png"
-            ylabel = f"rolling return (last {WINDOW} episodes)"
-            plot_learning_curves(
-                env_groups, path, env, curve=rolling_return, ylabel=ylabel, bounded=False
-            )
+            path = plot_return_curves(env_groups, runs_dir / f"{env}_return.png", env)
             parts.append(f"![return]({path.name})")
     text = "\n".join(parts) + "\n"
     (runs_dir / "report.md").write_text(text)

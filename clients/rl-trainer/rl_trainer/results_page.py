@@ -27,6 +27,7 @@ from rl_trainer.report import (
     load_groups,
     outcome_table,
     plot_learning_curves,
+    plot_return_curves,
     return_table,
     success_table,
 )
@@ -34,7 +35,6 @@ from rl_trainer.runlog import (
     THRESHOLDS,
     WINDOW,
     read_episodes,
-    rolling_return,
     rolling_success,
     summarize,
 )
@@ -470,17 +470,8 @@ def extended_section(runs_dir: Path, figures: Path) -> list[str]:
     for env in sorted({g.env for g in groups}):
         env_groups = [g for g in groups if g.env == env]
         name = f"{env}_curves.png"
-        if any(graded(g) for g in env_groups):
-            plot_learning_curves(
-                env_groups,
-                figures / name,
-                env,
-                curve=rolling_return,
-                ylabel=f"rolling return (last {WINDOW} episodes)",
-                bounded=False,
-            )
-        else:
-            plot_learning_curves(env_groups, figures / name, env)
+        plot = plot_return_curves if any(graded(g) for g in env_groups) else plot_learning_curves
+        plot(env_groups, figures / name, env)
         parts += ["", f"![{env} learning curves]({figures.name}/{name})"]
     return parts
 
