@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, cast
 
 import httpx
+import numpy as np
 import pytest
 import tyro
 from fastapi.testclient import TestClient
@@ -101,6 +102,20 @@ def test_seeds_pick_the_given_env_seeds() -> None:
     first = bot_visits(GOTO, [103], max_states=1, history=2)[0]
     assert first.request == next(v for v in visits if v.seed == 103).request
     assert first.request != visits[0].request
+
+
+def test_full_grid_visits_are_the_same_bot_states_shown_whole() -> None:
+    view = bot_visits(GOTO, [5], max_states=4, history=2)
+    full = bot_visits(GOTO, [5], max_states=4, history=2, observation="full")
+    assert [v.reference for v in full] == [v.reference for v in view]
+    assert [v.request["history"] for v in full] == [v.request["history"] for v in view]
+    grid = np.asarray(full[0].request["state"]["image"])
+    assert grid.shape[:2] != (7, 7)
+    assert (grid[..., 0] == 10).sum() == 1  # one agent cell: the schema's full grid
+    with TestClient(create_app(Settings(backend="mock"))) as client:
+        response = client.post("/v1/hints", json={"requests": [v.request for v in full]})
+    assert response.status_code == 200
+    assert all(hint["available"] for hint in response.json()["hints"])
 
 
 def rows(path: Path) -> list[dict[str, Any]]:

@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import httpx
 import numpy as np
@@ -29,7 +29,8 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.domains.minigrid import ACTIONS
-from rl_trainer.domains.minigrid import hint_request, make_env
+from rl_trainer.domains.base import EnvSettings
+from rl_trainer.domains.minigrid import MinigridOptions, env_factory, hint_request
 from rl_trainer.local_server import local_hint_server, local_server_args
 
 DEFAULT_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0")
@@ -53,6 +54,9 @@ class EvalArgs:
     it on others."""
     max_states: int = 8
     """States per episode at most (the first ones the bot visits)."""
+    observation: Literal["view", "full"] = "view"
+    """Minigrid: the state each prompt shows, the agent's 7×7 view or the full grid (what
+    the thesis's LLM saw); the bot, and so the states and its actions, are the same."""
     history: int = 4
     """Recent actions in each request (the p of the thesis)."""
     encodings: tuple[str, ...] | None = None
@@ -248,8 +252,15 @@ def baseline_hits(
     return [uniform_p[v] for v in visits]
 
 
-def bot_visits(env_id: str, seeds: Iterable[int], max_states: int, history: int) -> list[Visit]:
-    env = make_env(env_id, oracle=True)
+def bot_visits(
+    env_id: str,
+    seeds: Iterable[int],
+    max_states: int,
+    history: int,
+    observation: Literal["view", "full"] = "view",
+) -> list[Visit]:
+    options = MinigridOptions(observation=observation)
+    env = env_factory(EnvSettings(env_id, oracle=True, options=options))
     visits = []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
@@ -475,7 +486,9 @@ def run(args: EvalArgs) -> str:
 def _run_minigrid(client: httpx.Client, args: EvalArgs) -> str:
     seeds = args.env_seeds()
     visits = [
-        v for env_id in args.envs for v in bot_visits(env_id, seeds, args.max_states, args.history)
+        v
+        for env_id in args.envs
+        for v in bot_visits(env_id, seeds, args.max_states, args.history, args.observation)
     ]
     return evaluate_and_write(client, args, visits)
 
@@ -518,7 +531,8 @@ def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Vi
     seeds = ", ".join(map(str, args.env_seeds()))
     table = (
         f"Model `{model_id}`; {len(visits)} bot states from {envs} "
-        f"(seeds {seeds}, at most {args.max_states} states each, history {args.history}). "
+        f"(seeds {seeds}, at most {args.max_states} states each, history {args.history}; "
+        f"the prompt shows the {'full grid' if args.observation == 'full' else '7×7 view'}). "
         "agree: the hint is the bot's action (of all states), with a 95% Wilson interval; "
         "margin: agree less the best trivial baseline, with a 95% paired bootstrap interval.\n\n"
         + markdown(rows)
