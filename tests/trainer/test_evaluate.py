@@ -102,6 +102,7 @@ def test_seeds_pick_the_given_env_seeds() -> None:
     first = bot_visits(GOTO, [103], max_states=1, history=2)[0]
     assert first.request == next(v for v in visits if v.seed == 103).request
     assert first.request != visits[0].request
+    assert all(v.request["history"] == [] for v in bot_visits(GOTO, [103], 4, history=0))
 
 
 def test_full_grid_visits_are_the_same_bot_states_shown_whole() -> None:

@@ -269,7 +269,7 @@ def bot_visits(
             action = info["oracle_action"]
             if action is None:  # the bot gave up: there is nothing to compare with
                 break
-            request = hint_request(obs, info["mission"], history=past[-history:])
+            request = hint_request(obs, info["mission"], history=past[len(past) - history :])
             visits.append(Visit(env_id, seed, step, request, ACTIONS[action]))
             past.append(ACTIONS[action])
             obs, _, terminated, truncated, info = env.step(action)
