@@ -27,6 +27,7 @@ def test_a_share_is_the_cores_divided_among_the_processes_and_at_least_one() -> 
 def test_a_local_server_is_told_its_share_only_when_there_is_one() -> None:
     assert local_server_args("mock", 3) == ["--backend", "mock", "--torch-threads", "3"]
     assert local_server_args(None) == []
+    assert local_server_args(None, adapter=Path("models/a")) == ["--adapter", "models/a"]
 
 
 @pytest.fixture

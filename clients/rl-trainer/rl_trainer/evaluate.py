@@ -75,6 +75,8 @@ class EvalArgs:
     backend: str | None = None
     """The local server's backend (mock, transformers, ...); unset: its default, the
     embedded model."""
+    adapter: Path | None = None
+    """The local server's LoRA adapter (``hint-tune train``'s folder), served merged."""
     out: Path = Path("runs/hint-eval")
     domain: str = "minigrid"
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
@@ -512,7 +514,7 @@ def _at_server(args: EvalArgs, work: Callable[[httpx.Client, EvalArgs], str]) ->
         with httpx.Client(base_url=args.server, timeout=timeout) as client:
             return work(client, args)
     with (
-        local_hint_server(local_server_args(args.backend)) as url,
+        local_hint_server(local_server_args(args.backend, adapter=args.adapter)) as url,
         httpx.Client(base_url=url, timeout=timeout) as client,
     ):
         return work(client, args)

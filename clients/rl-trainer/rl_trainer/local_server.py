@@ -16,6 +16,7 @@ import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import httpx
 
@@ -30,12 +31,16 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def local_server_args(backend: str | None, torch_threads: int | None = None) -> list[str]:
-    """Flags for a local server: its backend, and its share of the cores when it shares
-    them with trainers (unset: the server's own default)."""
+def local_server_args(
+    backend: str | None, torch_threads: int | None = None, adapter: Path | None = None
+) -> list[str]:
+    """Flags for a local server: its backend, its share of the cores when it shares them
+    with trainers (unset: the server's own default), and a LoRA adapter to serve."""
     args = ["--backend", backend] if backend else []
     if torch_threads:
         args += ["--torch-threads", str(torch_threads)]
+    if adapter is not None:
+        args += ["--adapter", str(adapter)]
     return args
 
 

@@ -155,6 +155,9 @@ class TrainArgs:
     """A hosted endpoint's price per million tokens, for the ledger's estimated cost."""
     backend: str | None = None
     """The local server's backend (unset: the embedded model)."""
+    adapter: Path | None = None
+    """The local server's LoRA adapter (``hint-tune train``'s folder, served merged); ask
+    with the options it was trained for (--encoding, --prompting, --abstraction)."""
     api_key: str | None = None
     """The server's API key, if it has one."""
     client_id: str | None = None
@@ -446,7 +449,7 @@ def hint_server_for(args: TrainArgs, *, torch_threads: int | None = None) -> Ite
         urls = server_urls(args)
         yield urls[0] if len(urls) == 1 else urls
     else:
-        with local_hint_server(local_server_args(args.backend, torch_threads)) as url:
+        with local_hint_server(local_server_args(args.backend, torch_threads, args.adapter)) as url:
             yield url
 
 
