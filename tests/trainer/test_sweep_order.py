@@ -92,3 +92,13 @@ def test_an_env_may_not_set_what_the_grid_sets(tmp_path: Path, key: str) -> None
     config.write_text(f"envs:\n  BabyAI-GoToObj-v0: {{{key}: 1}}\n")
     with pytest.raises(SweepConfigError, match="belong to the grid"):
         load_runs(config)
+
+
+def test_llm_methods_that_need_different_hint_servers_are_refused(tmp_path: Path) -> None:
+    config = tmp_path / "grid.yaml"
+    methods = "methods:\n  - {hints: llm, backend: mock}\n  - {hints: llm, %s}\n"
+    config.write_text("seeds: [0]\n" + methods % "backend: mock, hint_every: 5")
+    assert len(load_runs(config)[0]) == 2
+    config.write_text("seeds: [0]\n" + methods % "backend: mock, adapter: models/a")
+    with pytest.raises(SweepConfigError, match="different hint servers"):
+        load_runs(config)

@@ -105,7 +105,25 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
             args = replace(base, env=env, **settings)
             for seed in config.get("seeds") or list(base.seeds):
                 runs.append((replace(args, seeds=(int(seed),)), int(seed)))
+    _one_hint_server(runs, path)
     return runs, int(config.get("processes", 1))
+
+
+_SERVER_FIELDS = ("server", "backend", "adapter")
+"""The settings that say which hint server answers: one per sweep."""
+
+
+def _one_hint_server(runs: list[Run], path: Path) -> None:
+    """A sweep's LLM runs share one hint server, so they must agree on which it is: a
+    method with its own backend or adapter would otherwise be answered by another's."""
+    servers = {
+        tuple(str(getattr(a, f)) for f in _SERVER_FIELDS) for a, _ in runs if a.hints == "llm"
+    }
+    if len(servers) > 1:
+        raise SweepConfigError(
+            f"{path}: the LLM methods name different hint servers ({', '.join(_SERVER_FIELDS)}: "
+            f"{sorted(servers)}); a sweep shares one, so put them in separate configs"
+        )
 
 
 def finished(args: TrainArgs, seed: int) -> bool:
