@@ -96,9 +96,11 @@ def test_an_env_may_not_set_what_the_grid_sets(tmp_path: Path, key: str) -> None
 
 def test_llm_methods_that_need_different_hint_servers_are_refused(tmp_path: Path) -> None:
     config = tmp_path / "grid.yaml"
-    methods = "methods:\n  - {hints: llm, backend: mock}\n  - {hints: llm, %s}\n"
-    config.write_text("seeds: [0]\n" + methods % "backend: mock, hint_every: 5")
+    methods = "methods:\n  - {hints: llm}\n  - {hints: llm, %s}\n"
+    config.write_text("seeds: [0]\nbackend: mock\n" + methods % "hint_every: 5")
     assert len(load_runs(config)[0]) == 2
-    config.write_text("seeds: [0]\n" + methods % "backend: mock, adapter: models/a")
+    config.write_text("seeds: [0]\nbackend: mock\n" + methods % "adapter: models/a")
     with pytest.raises(SweepConfigError, match="different hint servers"):
         load_runs(config)
+    config.write_text("seeds: [0]\nadapter: models/a\n" + methods % "hint_every: 5")
+    assert {a.adapter for a, _ in load_runs(config)[0]} == {Path("models/a")}

@@ -63,6 +63,14 @@ def _check(keys: set[str], where: str, extra: frozenset[str] = frozenset()) -> N
         raise SweepConfigError(f"{where}: unknown settings {sorted(unknown)}")
 
 
+_PATH_FIELDS = ("out", "adapter")
+
+
+def _with_paths(settings: dict[str, Any]) -> dict[str, Any]:
+    """YAML's strings as the ``Path`` of the ``TrainArgs`` fields that are paths."""
+    return {k: Path(v) if k in _PATH_FIELDS and v is not None else v for k, v in settings.items()}
+
+
 def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     """Every (args, seed) of the grid, and how many processes to use.
 
@@ -71,8 +79,7 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     config: dict[str, Any] = yaml.safe_load(path.read_text()) or {}
     shared = {k: v for k, v in config.items() if k not in _SWEEP_KEYS} | overrides
     _check(set(shared), str(path))
-    if "out" in shared:
-        shared["out"] = Path(shared["out"])
+    shared = _with_paths(shared)
     base = replace(TrainArgs(), **shared, progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
     envs = config.get("envs") or [base.env]
@@ -87,8 +94,7 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
         grid_keys = set(settings) & {"env", "seeds"}
         if grid_keys:
             raise SweepConfigError(f"{path}: env {env}: {sorted(grid_keys)} belong to the grid")
-        if "out" in settings:
-            settings["out"] = Path(settings["out"])
+        per_env[env] = _with_paths(settings)
     runs = []
     for env, env_settings in per_env.items():
         for method in methods:
@@ -101,7 +107,8 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
                 )
             if only is not None and env not in only:
                 continue
-            settings = env_settings | {k: v for k, v in method.items() if k not in _METHOD_KEYS}
+            own = _with_paths({k: v for k, v in method.items() if k not in _METHOD_KEYS})
+            settings = env_settings | own
             args = replace(base, env=env, **settings)
             for seed in config.get("seeds") or list(base.seeds):
                 runs.append((replace(args, seeds=(int(seed),)), int(seed)))
