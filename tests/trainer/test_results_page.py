@@ -112,3 +112,22 @@ def test_seeds_of_different_budgets_are_marked_mixed(tmp_path: Path) -> None:
     summary.write_text(json.dumps(json.loads(summary.read_text()) | {"frames": 50_000}))
     text = results_page(runs, tmp_path / "results.md")
     assert "| baseline | 50K / 200K (mixed) | 2 |" in text
+
+
+def test_hint_quality_is_the_share_of_shown_hints_that_were_the_bots(tmp_path: Path) -> None:
+    runs = tmp_path / "results"
+    for seed, matched in enumerate((0.4, 0.6)):
+        fake_run(runs, "llm f=5", seed, [True] * 120)
+        summary = runs / ENV / "ppo-llm_f5" / f"seed{seed}" / "summary.json"
+        quality = {"shown": 100, "matched_oracle": matched, "best_constant": None}
+        summary.write_text(json.dumps(json.loads(summary.read_text()) | {"hint_quality": quality}))
+    fake_run(runs, "baseline", 0, [True] * 120)
+    text = results_page(runs, tmp_path / "results.md")
+    head = next(line for line in text.splitlines() if line.startswith("| method |"))
+    column = [c.strip() for c in head.split("|")].index("hint = bot %")
+    cells = {
+        line.split("|")[1].strip(): [c.strip() for c in line.split("|")][column]
+        for line in text.splitlines()
+        if line.startswith(("| llm f=5 |", "| baseline |"))
+    }
+    assert cells == {"llm f=5": "50", "baseline": "–"}

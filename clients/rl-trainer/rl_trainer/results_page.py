@@ -202,6 +202,17 @@ def _followed(group: Group) -> str:
     return f"{100 * np.mean(values):.0f}" if values else "–"
 
 
+def _matched(group: Group) -> str:
+    """The share of shown hints that were the bot's action, over seeds: what a hint is worth
+    (the oracle's are all, the noisy oracle's about 1 − q, the untuned model's far fewer)."""
+    values = [
+        float(s["hint_quality"]["matched_oracle"])
+        for s in group.summaries
+        if (s.get("hint_quality") or {}).get("matched_oracle") is not None
+    ]
+    return f"{100 * np.mean(values):.0f}" if values else "–"
+
+
 def _budgets(group: Group) -> str:
     """The runs' frames; seeds of different budgets (a sweep half rerun) show each, marked."""
     budgets = sorted({int(s["frames"]) for s in group.summaries})
@@ -221,8 +232,8 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
     lines = [
         f"| method | frames | seeds | final success % (last {WINDOW}) | (last {THESIS_WINDOW:,})"
         f" | {budget} | {heads} | to 50% / 75% (last {THESIS_WINDOW:,})"
-        " | thesis frames to 50% / 75% | hint followed % |",
-        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|---:|",
+        " | thesis frames to 50% / 75% | hint = bot % | hint followed % |",
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|---:|---:|",
     ]
     for g in sorted(groups, key=lambda g: _method_order(g.method)):
         finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
@@ -245,7 +256,8 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
             f"| {_pct(finals) if finals else '–'} | {_pct(wide) if wide else '–'} "
             f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
             + " | ".join(cells)
-            + f" | {wide_frames} | {frames_text if their_frames else '–'} | {_followed(g)} |"
+            + f" | {wide_frames} | {frames_text if their_frames else '–'} | {_matched(g)} "
+            f"| {_followed(g)} |"
         )
     return "\n".join(lines)
 
