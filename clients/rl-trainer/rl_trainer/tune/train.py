@@ -371,7 +371,7 @@ def train(args: TuneArgs) -> dict[str, Any]:
         loss.backward()  # type: ignore[no-untyped-call]
         optimizer.step()
         progress.step += 1
-        recent = [*recent[-19:], float(loss)]
+        recent = [*recent[-19:], loss.item()]
         bar.update(1)
         bar.set_postfix(loss=f"{sum(recent) / len(recent):.3f}")
         progress.seconds = resumed_seconds + time.perf_counter() - loop_started
