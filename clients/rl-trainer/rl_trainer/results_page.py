@@ -147,6 +147,11 @@ ours for orientation. Where they differ, these are the known reasons:
   nor a misleading one hurt: the oracle's large margins in the thesis come after millions
   of frames. Where it is below chance for a misleading source, the policy has learnt to
   avoid the hint, the thesis's discounting in its strongest form.
+- **What the hints are worth** (the column before it: the share of shown hints that were
+  the bot's action). The oracle's are all of them by construction and the noisy oracle's
+  about 1 − q; for the LLM rows it is the model's measured quality on the states the agent
+  really visited, and its bar is the best constant answer on the same states (each run's
+  `summary.json`, `hint_quality.best_constant`).
 - Success is the env's `is_success`, which for BabyAI is the thesis's "return > 0".
 - **Speed.** Our GoToObj baseline reaches 50% in tens of thousands of frames where the
   thesis's needed about a million (Table 5.5). The settings above differ in many ways at once
