@@ -136,6 +136,12 @@ ours for orientation. Where they differ, these are the known reasons:
 - **The LLM.** The embedded Gemma 3 270M (4-bit) on the CPU, at a tiny budget; the thesis
   called Llama-3.3-70B through an API. Our LLM rows show that the path works and how good
   the hints are, not what a strong model does.
+- **At 2,048 frames the success columns say nothing about the hints.** With the same seed,
+  the hinted runs' first 2,048 frames are the same episodes, one for one, whatever the hint
+  source: the oracle, the noisy oracle at q = 1.0, the untuned and the tuned model. At
+  most a few late episodes differ. PPO's first policy is nearly uniform (SB3 initialises
+  its action head with gain 0.01), and the hint cannot move it before the agent has learnt
+  to read it. Compare the LLM rows by their hint columns; their success is the seed's.
 - **Its two bugs are not reproduced.** An unparsable answer is the neutral hint (counted
   `invalid_output`), not an available `done`; a failed call is the neutral hint (counted),
   never a silent switch to the oracle.
