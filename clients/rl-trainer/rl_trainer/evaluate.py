@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import httpx
 import numpy as np
@@ -30,7 +30,7 @@ import tyro
 from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.domains.minigrid import ACTIONS
 from rl_trainer.domains.base import EnvSettings
-from rl_trainer.domains.minigrid import MinigridOptions, env_factory, hint_request
+from rl_trainer.domains.minigrid import MinigridOptions, Observation, env_factory, hint_request
 from rl_trainer.local_server import local_hint_server, local_server_args
 
 DEFAULT_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0")
@@ -54,7 +54,7 @@ class EvalArgs:
     it on others."""
     max_states: int = 8
     """States per episode at most (the first ones the bot visits)."""
-    observation: Literal["view", "full"] = "view"
+    observation: Observation = "view"
     """Minigrid: the state each prompt shows, the agent's 7×7 view or the full grid (what
     the thesis's LLM saw); the bot, and so the states and its actions, are the same."""
     history: int = 4
@@ -259,7 +259,7 @@ def bot_visits(
     seeds: Iterable[int],
     max_states: int,
     history: int,
-    observation: Literal["view", "full"] = "view",
+    observation: Observation = "view",
 ) -> list[Visit]:
     options = MinigridOptions(observation=observation)
     env = env_factory(EnvSettings(env_id, oracle=True, options=options))

@@ -207,21 +207,21 @@ def _to_threshold(values: Sequence[int | None]) -> str:
     return f"{_frames(mean)} [{_frames(low)}, {_frames(high)}]"
 
 
+def _mean_pct(values: Sequence[float | None]) -> str:
+    """A per-seed share's mean over the seeds that have it, in %."""
+    known = [float(v) for v in values if v is not None]
+    return f"{100 * np.mean(known):.0f}" if known else "–"
+
+
 def _followed(group: Group) -> str:
     """The share of hinted steps whose action was the hint's, over seeds (chance: 1/7)."""
-    values = [float(s["hint_followed"]) for s in group.summaries if s.get("hint_followed")]
-    return f"{100 * np.mean(values):.0f}" if values else "–"
+    return _mean_pct([s.get("hint_followed") for s in group.summaries])
 
 
 def _matched(group: Group) -> str:
     """The share of shown hints that were the bot's action, over seeds: what a hint is worth
-    (the oracle's are all, the noisy oracle's about 1 − q, the untuned model's far fewer)."""
-    values = [
-        float(s["hint_quality"]["matched_oracle"])
-        for s in group.summaries
-        if (s.get("hint_quality") or {}).get("matched_oracle") is not None
-    ]
-    return f"{100 * np.mean(values):.0f}" if values else "–"
+    (the oracle's are all, the noisy oracle's about 1 − q)."""
+    return _mean_pct([(s.get("hint_quality") or {}).get("matched_oracle") for s in group.summaries])
 
 
 def _budgets(group: Group) -> str:

@@ -19,6 +19,7 @@ from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer import threads
 from rl_trainer.client import HintClient
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
+from rl_trainer.domains.minigrid import Observation
 from rl_trainer.hint_sources import (
     HintProvider,
     NoisyOracleHints,
@@ -105,7 +106,7 @@ class TrainArgs:
     BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
-    observation: Literal["view", "full"] = "view"
+    observation: Observation = "view"
     """Minigrid: view (the 7×7 egocentric view) or full (the whole grid, FullyObsWrapper's
     raw integers, the thesis's); the hint server reads either."""
     hint_input: Literal["flat", "embedding"] = "flat"

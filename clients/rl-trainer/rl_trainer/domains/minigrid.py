@@ -94,13 +94,17 @@ class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
         return out
 
 
+Observation = Literal["view", "full"]
+"""What a Minigrid state shows: the agent's 7×7 view, or the full grid."""
+
+
 @dataclass(frozen=True)
 class MinigridOptions:
     """The env options a run may set (``TrainArgs`` fields of the same names)."""
 
     mission_tokens: bool = False
     """The mission as word ids in the observation (the thesis's "+Text")."""
-    observation: Literal["view", "full"] = "view"
+    observation: Observation = "view"
     """view: Minigrid's 7×7 egocentric view; full: the whole grid (``FullyObsWrapper``, raw
     integers, the agent's cell [10, colour, direction]), the thesis's observation."""
 
