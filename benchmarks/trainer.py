@@ -320,7 +320,11 @@ def near_warm_only(base: TrainArgs) -> None:
 
 
 def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> None:
-    """The embedded model at f=5 for each history length, both caches cold at the start."""
+    """The embedded model at f=5 for each history length, both caches cold at the start.
+
+    Each row takes about an hour on 2 cores, so the section is rewritten after every row:
+    a run stopped part way leaves the rows it finished, marked as such.
+    """
     loads = [load()]
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     fps_none, _ = timed(replace(base, frames=frames, name="none"), None)
@@ -331,7 +335,7 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         f"| no hints | {frames:,} | {none_s:,.0f} | 1.00 | – | – | – | – | – | – |",
     ]
-    for p in histories:
+    for done, p in enumerate(histories, start=1):
         # The server's own default backend (the embedded model) on the other core.
         with local_hint_server(["--torch-threads", "1"]) as url:
             args = replace(base, frames=frames, hints="llm", hint_every=5, history=p)
@@ -347,7 +351,23 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
             f"{reasons or '–'} |"
         )
         print(lines[-1], flush=True)
-    loads.append(load())
+        write_embedded(base, frames, histories, [*loads, load()], lines, histories[done:])
+
+
+def write_embedded(
+    base: TrainArgs,
+    frames: int,
+    histories: Sequence[int],
+    loads: Sequence[str],
+    lines: Sequence[str],
+    pending: Sequence[int],
+) -> None:
+    """Write the embedded section with the rows finished so far."""
+    status = (
+        f"Still running when this was written: history p = {', '.join(map(str, pending))}."
+        if pending
+        else ""
+    )
     body = "\n\n".join(
         [
             machine(),
@@ -358,7 +378,7 @@ def embedded_only(base: TrainArgs, frames: int, histories: Sequence[int]) -> Non
             "section, with `hint-server --torch-threads 1` (its default backend, the embedded "
             f"Gemma 3 270M, on the other core), a fresh server per row, a deadline of "
             f"{base.deadline_ms} ms per hint request (a hint later than that is shown neutral, and "
-            "the server still finishes it into its cache).",
+            f"the server still finishes it into its cache). {status}",
             "\n".join(lines),
         ]
     )
