@@ -13,8 +13,8 @@ from rl_trainer.domains.minigrid_bot import ViewMemo, fast_bot_class
 
 
 def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str | bytes]:
-    """The bot's action and the agent's view at every step of a run that follows the bot
-    half the time (and resets twice in a row now and then)."""
+    """The bot's action, its search counters and the agent's view at every step of a run
+    that follows the bot half the time (and resets twice in a row now and then)."""
     from minigrid.utils.baby_ai_bot import BabyAIBot
 
     env = make_env(env_id)
@@ -35,6 +35,7 @@ def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str |
             action = int(rng.integers(7))
         else:
             chosen.append(action)
+        chosen.append(f"{bot.bfs_counter} {bot.bfs_step_counter}")
         taken = action if rng.random() < 0.5 else int(rng.integers(7))
         obs, _, terminated, truncated, _ = env.step(taken)
         chosen.append(obs["image"].tobytes())
@@ -49,7 +50,14 @@ def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str |
 
 
 @pytest.mark.parametrize(
-    "env_id", ["BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0"]
+    "env_id",
+    [
+        "BabyAI-GoToObj-v0",
+        "BabyAI-OpenDoor-v0",
+        "BabyAI-PickupLoc-v0",
+        # Several rooms, and a ball blocking the door: the searches that ignore blockers.
+        "BabyAI-BlockedUnlockPickup-v0",
+    ],
 )
 def test_the_fast_bot_chooses_the_original_bots_actions_and_the_views_agree(env_id: str) -> None:
     assert _actions(env_id, True, 1500, seed=3) == _actions(env_id, False, 1500, seed=3)

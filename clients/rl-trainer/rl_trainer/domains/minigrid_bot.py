@@ -6,12 +6,18 @@ most of that is not planning: its ``_process_obs`` asks the env for the agent's 
 just computed for its own observation, then marks the visible cells in a Python loop over
 the 7×7 view. Here the env keeps its last view for as long as the agent's state is the one
 it was computed for (``ViewMemo``), and the bot marks the cells with one numpy assignment.
-Nothing else of the bot changes: ``tests/trainer/test_minigrid_bot.py`` checks that it
-chooses exactly the original's actions, step for step.
+Most of what is left is its breadth-first search, twice per step: the original pops its
+queue with ``queue = queue[1:]`` (a copy of the whole queue per visited cell), reads each
+cell through ``Grid.get`` and the visibility through numpy scalar indexing. Here the same
+search, in the same order, pops a deque and reads plain lists. Nothing else of the bot
+changes: ``tests/trainer/test_minigrid_bot.py`` checks that it chooses exactly the
+original's actions, step for step.
 """
 
 from __future__ import annotations
 
+from collections import deque
+from collections.abc import Callable
 from functools import cache
 from typing import Any
 
@@ -72,5 +78,56 @@ def fast_bot_class() -> type[Any]:
                 & (cells[:, 1] < height)
             )
             self.vis_mask[cells[inside, 0], cells[inside, 1]] = True
+
+        def _breadth_first_search(
+            self,
+            initial_states: list[tuple[int, int, int, int]],
+            accept_fn: Callable[[tuple[int, int], Any], bool],
+            ignore_blockers: bool,
+        ) -> tuple[Any, Any, dict[tuple[int, int], Any]]:
+            self.bfs_counter += 1
+            grid = self.mission.unwrapped.grid
+            width, height, cells = grid.width, grid.height, grid.grid
+            seen = self.vis_mask.tolist()
+            queue: deque[tuple[tuple[int, int, int, int], tuple[int, int] | None]] = deque(
+                (state, None) for state in initial_states
+            )
+            previous_pos: dict[tuple[int, int], Any] = {}
+            steps = 0
+            try:
+                while queue:
+                    (i, j, di, dj), prev_pos = queue.popleft()
+                    if (i, j) in previous_pos:
+                        continue
+                    steps += 1
+                    if not (0 <= i < width and 0 <= j < height):
+                        raise AssertionError  # what Grid.get raises there
+                    cell = cells[j * width + i]
+                    previous_pos[(i, j)] = prev_pos
+                    if accept_fn((i, j), cell):
+                        path = []
+                        pos = (i, j)
+                        while pos:
+                            path.append(pos)
+                            pos = previous_pos[pos]
+                        return path, (i, j), previous_pos
+                    if not seen[i][j]:
+                        continue
+                    if cell:
+                        if cell.type == "wall":
+                            continue
+                        if cell.type == "door":
+                            if not cell.is_open:
+                                continue
+                        elif not ignore_blockers:
+                            continue
+                    # Straight on first: the original's preference for not turning. A cell
+                    # already visited would be skipped when popped, so it is not queued.
+                    for k, step in ((di, dj), (dj, di), (-dj, -di), (-di, -dj)):
+                        if (i + k, j + step) not in previous_pos:
+                            queue.append(((i + k, j + step, k, step), (i, j)))
+                return None, None, previous_pos
+            finally:
+                self.bfs_step_counter += steps
 
     return FastBabyAIBot
