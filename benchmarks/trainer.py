@@ -6,8 +6,11 @@ spreads the drift over every case alike; each row is the case's median run):
 
 - no hints (the reference), and no hints with SubprocVecEnv (the reference of the oracle
   over subprocesses);
-- the oracle at f=1 (the BabyAI bot in every env, every step), in one process and with
-  ``--vec subproc`` (the bot then plans in the workers);
+- the oracle at f=1 (the BabyAI bot in every env, every step), in one process, in one
+  process with BabyAI's own breadth-first search instead of ours (the same actions), and
+  with ``--vec subproc`` (the bot then plans in the workers);
+- random hints at f=1 and f=5, drawn in process: hints that cost nothing to make, so what
+  the hint keys in the observation cost by themselves;
 - hints from a hint server (mock backend, its own process) with a warm cache: each case's
   client trains once untimed with the same seed against the same server, so its near cache
   and the server's cache hold the run's states, then once per round: at f=1 and f=5 with
@@ -364,7 +367,7 @@ def write_embedded(
 ) -> None:
     """Write the embedded section with the rows finished so far."""
     status = (
-        f"Still running when this was written: history p = {', '.join(map(str, pending))}."
+        f" Still running when this was written: history p = {', '.join(map(str, pending))}."
         if pending
         else ""
     )
@@ -378,7 +381,7 @@ def write_embedded(
             "section, with `hint-server --torch-threads 1` (its default backend, the embedded "
             f"Gemma 3 270M, on the other core), a fresh server per row, a deadline of "
             f"{base.deadline_ms} ms per hint request (a hint later than that is shown neutral, and "
-            f"the server still finishes it into its cache). {status}",
+            f"the server still finishes it into its cache).{status}",
             "\n".join(lines),
         ]
     )
@@ -438,6 +441,25 @@ def plain(label: str, args: TrainArgs) -> Callable[[], Case]:
     return measure
 
 
+def with_babyai_search(label: str, args: TrainArgs) -> Callable[[], Case]:
+    """The oracle with BabyAI's own breadth-first search in the bot instead of ours
+    (``rl_trainer.domains.minigrid_bot``; the same actions): what that search is worth, in
+    the same rounds."""
+
+    def measure() -> Case:
+        from rl_trainer.domains.minigrid_bot import fast_bot_class
+
+        bot = fast_bot_class()
+        ours = vars(bot)["_breadth_first_search"]
+        del bot._breadth_first_search
+        try:
+            return plain(label, args)()
+        finally:
+            bot._breadth_first_search = ours
+
+    return measure
+
+
 def round_cases(base: TrainArgs, mock_url: str, slow_url: str) -> list[Callable[[], Case]]:
     """The cases measured in rounds: no hints, the oracle, and the mock server's."""
     llm = replace(base, hints="llm", deadline_ms=1000)
@@ -445,9 +467,19 @@ def round_cases(base: TrainArgs, mock_url: str, slow_url: str) -> list[Callable[
         plain("no hints", replace(base, name="none")),
         plain("no hints, --vec subproc", replace(base, name="none-subproc", vec="subproc")),
         plain("oracle f=1", replace(base, hints="oracle", name="oracle")),
+        with_babyai_search(
+            "oracle f=1, BabyAI's own search", replace(base, hints="oracle", name="oracle-bfs")
+        ),
         plain(
             "oracle f=1, --vec subproc",
             replace(base, hints="oracle", name="oracle-sub", vec="subproc"),
+        ),
+        # Hints that cost nothing to make: what the hint keys in the observation (and the
+        # other episodes they lead to) cost by themselves, the floor of any hint source.
+        plain("random f=1 (in process)", replace(base, hints="random", name="random1")),
+        plain(
+            "random f=5 (in process)",
+            replace(base, hints="random", hint_every=5, name="random5"),
         ),
     ]
     for label, changes in (
