@@ -6,10 +6,11 @@ most of that is not planning: its ``_process_obs`` asks the env for the agent's 
 just computed for its own observation, then marks the visible cells in a Python loop over
 the 7×7 view. Here the env keeps its last view for as long as the agent's state is the one
 it was computed for (``ViewMemo``), and the bot marks the cells with one numpy assignment.
-Most of what is left is its breadth-first search, twice per step: the original pops its
-queue with ``queue = queue[1:]`` (a copy of the whole queue per visited cell), reads each
-cell through ``Grid.get`` and the visibility through numpy scalar indexing. Here the same
-search, in the same order, pops a deque and reads plain lists. Nothing else of the bot
+Its breadth-first search runs twice per step: the original pops its queue with
+``queue = queue[1:]`` (a copy of the whole queue per visited cell), reads each cell through
+``Grid.get`` and the visibility through numpy scalar indexing. Here the same search, in the
+same order, pops a deque and reads plain lists: about a quarter less bot time per step, but
+0 to 8% of a training run's frames/s (BENCHMARKS.md, Trainer). Nothing else of the bot
 changes: ``tests/trainer/test_minigrid_bot.py`` checks that it chooses exactly the
 original's actions, step for step.
 """
