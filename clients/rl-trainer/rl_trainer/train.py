@@ -27,6 +27,7 @@ from rl_trainer.hint_sources import (
     RandomHints,
     ServerHints,
 )
+from rl_trainer.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
 from rl_trainer.ledger import ledger
 from rl_trainer.local_server import local_hint_server, local_server_args
 from rl_trainer.runlog import EpisodeLog, summarize
@@ -46,6 +47,8 @@ ServerURLs = str | tuple[str, ...] | None
 POLICY_FILE = "policy.pt"
 """The masked DQN's greedy policy, in its run's folder (``GreedyPolicy.load``)."""
 Hints = Literal["none", "oracle", "random", "noisy", "llm"]
+WITHHELD_SEED_OFFSET = 100_000
+"""The withheld-hint evaluation's envs are seeded at the run's seed plus this."""
 
 
 @dataclass
@@ -97,6 +100,29 @@ class TrainArgs:
     the domain's hint encoders."""
     hint_mode: Literal["neutral", "hold"] = "neutral"
     """Between queries: the neutral hint (the thesis), or hold the last one."""
+    hint_use: HintUse = "observation"
+    """How the agent takes a hint (rl_trainer.hint_use): observation (the thesis's: in the
+    observation only), prior (also a learned trust g(s) added to the hinted action's logit)
+    or kickstart (also a decaying cross-entropy towards the hinted action); prior and
+    kickstart for ppo and a2c (MaskablePPO too), with the onehot or index encoding."""
+    prior_follow: float = 0.5
+    """prior: the probability with which the first, uniform policy takes an available hint."""
+    prior_speed: float = 50.0
+    """prior: the trust is g0 + speed·w, so that Adam moves it speed times faster than one
+    ordinary weight and a bad source can be unlearnt within a short budget."""
+    prior_gate: Gate = "scalar"
+    """prior: scalar (one trust for every state) or state (plus a linear gate on the actor's
+    latent)."""
+    kickstart_weight: float = 1.0
+    """kickstart: the cross-entropy's weight λ0 at the first update."""
+    kickstart_decay: float = 0.5
+    """kickstart: the share of --frames over which the weight decays linearly to 0."""
+    withheld_eval_every: int | None = None
+    """Hinted runs: every this many frames, and at the end, the greedy policy plays
+    --withheld-episodes with the hints withheld (summary.json's withheld); unset: a fifth of
+    --frames; 0: at the end only. ppo, a2c and dqn."""
+    withheld_episodes: int = 100
+    """Episodes per withheld-hint evaluation (0: none)."""
     noise: float = 0.2
     """q for --hints noisy."""
     hint_quality: bool = True
@@ -203,6 +229,7 @@ def resolved(args: TrainArgs) -> TrainArgs:
             f"domain {domain.name} has no hint encoding {args.hint_encoding!r} (known: {known})"
         )
     check_prompt_options(args, domain.name)
+    check_hint_use(args.hint_use, args.algo, args.hint_encoding, args.hints)
     return replace(args, domain=domain.name, env=args.env or domain.default_env)
 
 
@@ -242,6 +269,8 @@ def method_label(args: TrainArgs) -> str:
         label += f" q={args.noise}"
     if args.hints != "none" and args.hint_encoding != "onehot":
         label += f" {args.hint_encoding}"
+    if args.hints != "none" and args.hint_use != "observation":
+        label += f" {args.hint_use}"
     return label + (" +text" if args.mission_tokens else "")
 
 
@@ -332,6 +361,7 @@ def prompt_options(args: TrainArgs) -> dict[str, str]:
 
 def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     from stable_baselines3 import A2C, DQN, PPO
+    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
     from rl_trainer.reinforce import Reinforce
 
@@ -356,8 +386,9 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
     common["device"] = "cpu"
     if args.algo == "ppo":
-        return PPO(
-            "MultiInputPolicy",
+        algo, policy, extra = with_hint_use(args, PPO, MultiInputActorCriticPolicy, policy_kwargs)
+        return algo(
+            policy,
             venv,
             n_steps=args.ppo_steps,
             batch_size=256,
@@ -367,16 +398,19 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
             clip_range=0.2,
             gae_lambda=0.95,
             policy_kwargs=policy_kwargs,
+            **extra,
             **common,
         )
     if args.algo == "a2c":
-        return A2C(
-            "MultiInputPolicy",
+        algo, policy, extra = with_hint_use(args, A2C, MultiInputActorCriticPolicy, policy_kwargs)
+        return algo(
+            policy,
             venv,
             n_steps=8,
             learning_rate=args.learning_rate or 7e-4,
             ent_coef=args.ent_coef,
             policy_kwargs=policy_kwargs,
+            **extra,
             **common,
         )
     return DQN(
@@ -390,6 +424,32 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         learning_rate=args.learning_rate or 2.5e-4,
         policy_kwargs=policy_kwargs,
         **common,
+    )
+
+
+def with_hint_use(
+    args: TrainArgs, algo: type[Any], policy: type[Any], policy_kwargs: dict[str, Any]
+) -> tuple[type[Any], Any, dict[str, Any]]:
+    """The algorithm class, the policy and the algorithm's extra arguments for
+    ``--hint-use``; a prior's settings go into ``policy_kwargs``."""
+    from rl_trainer.hint_use import kickstart_class, prior_policy_class
+
+    n_actions = len(domain_of(args).actions)
+    if args.hints == "none" or args.hint_use == "observation":
+        return algo, "MultiInputPolicy", {}
+    if args.hint_use == "prior":
+        policy_kwargs |= {
+            "n_actions": n_actions,
+            "follow": args.prior_follow,
+            "speed": args.prior_speed,
+            "gate": args.prior_gate,
+        }
+        return algo, prior_policy_class(policy), {}
+    schedule = KickstartSchedule(weight=args.kickstart_weight, decay=args.kickstart_decay)
+    return (
+        kickstart_class(algo),
+        "MultiInputPolicy",
+        {"kickstart": schedule, "n_hint_actions": n_actions},
     )
 
 
@@ -408,12 +468,16 @@ def build_masked_model(
         return MaskedDQN(venv, seed=seed, config=config)
     if args.algo == "ppo":
         from sb3_contrib import MaskablePPO
+        from sb3_contrib.common.maskable.policies import MaskableMultiInputActorCriticPolicy
 
         policy_kwargs: dict[str, Any] = {"features_extractor_class": features}
         if args.net_arch is not None:
             policy_kwargs["net_arch"] = list(args.net_arch)
-        return MaskablePPO(
-            "MultiInputPolicy",
+        algo, policy, extra = with_hint_use(
+            args, MaskablePPO, MaskableMultiInputActorCriticPolicy, policy_kwargs
+        )
+        return algo(
+            policy,
             venv,
             n_steps=128,
             batch_size=256,
@@ -421,6 +485,7 @@ def build_masked_model(
             learning_rate=args.learning_rate or 2.5e-4,
             ent_coef=args.ent_coef,
             policy_kwargs=policy_kwargs,
+            **extra,
             seed=seed,
             verbose=0,
             tensorboard_log=str(tb_dir),
@@ -506,7 +571,8 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         model = build_model(args, venv, seed, run_dir / "tb")
         if hinted is not None and schedule.needs_policy:
             schedule.set_policy(sb3_policy_entropy(model))
-        _learn(model, args, episodes, run_dir)
+        withheld = withheld_eval_for(args, seed, model) if hinted is not None else None
+        _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld])
         from rl_trainer.masked_dqn import MaskedDQN
 
         if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
@@ -521,6 +587,11 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes, args.metrics_window)
+    if args.hints != "none":
+        summary["hint_use"] = args.hint_use
+        summary |= {"hint_prior": trust} if (trust := hint_modules(model.policy)) else {}
+    if withheld is not None:
+        summary["withheld"] = withheld.summary()
     if hinted is not None:
         summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
         summary["schedule"] = schedule.summary()
@@ -558,7 +629,34 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     return RunResult(run_dir, summary)
 
 
-def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> None:
+def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
+    """The withheld-hint evaluation of an SB3 model (None for our REINFORCE and masked
+    DQN, or with --withheld-episodes 0), on envs seeded apart from the training envs'."""
+    from rl_trainer.masked_dqn import MaskedDQN
+    from rl_trainer.reinforce import Reinforce
+    from rl_trainer.withheld_eval import WithheldHintEval, WithheldHints
+
+    if isinstance(model, Reinforce | MaskedDQN) or args.withheld_episodes <= 0:
+        return None
+    domain = domain_of(args)
+    every = args.frames // 5 if args.withheld_eval_every is None else args.withheld_eval_every
+
+    def make_venv() -> Any:
+        venv = make_vec_env(args, seed + WITHHELD_SEED_OFFSET, oracle=False)
+        return WithheldHints(venv, domain.hint_encoder(args.hint_encoding))
+
+    return WithheldHintEval(
+        make_venv, every, args.withheld_episodes, masked=domain.has_action_masks
+    )
+
+
+def _learn(
+    model: Any,
+    args: TrainArgs,
+    episodes: EpisodeLog,
+    run_dir: Path,
+    extra_callbacks: list[Any] | None = None,
+) -> None:
     from rl_trainer.masked_dqn import MaskedDQN
     from rl_trainer.reinforce import Reinforce
     from rl_trainer.self_play import SelfPlayCallback, SelfPlayRefresh
@@ -589,7 +687,7 @@ def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> 
         return
     from rl_trainer.callbacks import EpisodeLogCallback
 
-    callbacks: list[Any] = [EpisodeLogCallback(episodes)]
+    callbacks: list[Any] = [EpisodeLogCallback(episodes), *(extra_callbacks or [])]
     if self_play:
         callbacks.append(SelfPlayCallback(args.self_play_every))
     model.learn(
