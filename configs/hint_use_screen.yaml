@@ -1,12 +1,13 @@
-# Issue 26's screening of --hint-use (rl_trainer/hint_use.py; docs/results.md, "How the
-# agent takes a hint"): prior and kickstart on PickupLoc (100,000 frames, the committed
-# Minigrid grid's budget, whose observation rows are the thesis's method at the same
-# settings) with the oracle at f=1 and f=5, the always-wrong noisy oracle (q=1.0) and random
-# hints, and on GoToObj (50,000 frames, where the baseline passes 90%) with the bad sources,
-# which a prior must learn to distrust. 2 seeds; the baseline and observation rows are in
-# results/minigrid (configs/results_minigrid.yaml), same settings.
+# Issue 26's screening of --hint-use (rl_trainer/hint_use.py; docs/hint-use.md): prior and
+# kickstart with the oracle at f=1 on PickupLoc (100,000 frames, the committed Minigrid
+# grid's budget, whose baseline and observation rows are the thesis's method at the same
+# settings: results/minigrid, configs/results_minigrid.yaml), the always-wrong noisy oracle
+# (q=1.0) and random hints on GoToObj (50,000 frames, where the baseline passes 90%: a bad
+# source costs something there), which the agent must learn to ignore, and the prior at f=5
+# on PickupLoc. 2 seeds. Cut to what a shared 2-core machine ran in an hour beside other
+# work; the hint quality is off (the oracle's figure is 1 by construction).
 #   rl-trainer sweep configs/hint_use_screen.yaml
-#   rl-trainer report results/hint_use
+#   python -m rl_trainer.hint_use_report
 out: results/hint_use
 algo: ppo
 n_envs: 8
@@ -21,12 +22,9 @@ envs:
 methods:
   - {name: oracle f=1 prior, hints: oracle, hint_every: 1, hint_use: prior, envs: [BabyAI-PickupLoc-v0]}
   - {name: oracle f=1 kickstart, hints: oracle, hint_every: 1, hint_use: kickstart, envs: [BabyAI-PickupLoc-v0]}
-  - {name: noisy q=1.0 prior, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior}
-  - {name: noisy q=1.0 kickstart, hints: noisy, noise: 1.0, hint_every: 1, hint_use: kickstart}
-  - {name: random prior, hints: random, hint_every: 1, hint_use: prior}
-  - {name: random kickstart, hints: random, hint_every: 1, hint_use: kickstart}
+  - {name: noisy q=1.0 prior, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, envs: [BabyAI-GoToObj-v0]}
+  - {name: random prior, hints: random, hint_every: 1, hint_use: prior, envs: [BabyAI-GoToObj-v0]}
+  - {name: noisy q=1.0 kickstart, hints: noisy, noise: 1.0, hint_every: 1, hint_use: kickstart, envs: [BabyAI-GoToObj-v0]}
+  - {name: random kickstart, hints: random, hint_every: 1, hint_use: kickstart, envs: [BabyAI-GoToObj-v0]}
   - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior, envs: [BabyAI-PickupLoc-v0]}
   - {name: oracle f=5 kickstart, hints: oracle, hint_every: 5, hint_use: kickstart, envs: [BabyAI-PickupLoc-v0]}
-  # a trust that depends on the state, where a scalar cannot tell good hints from bad
-  - {name: noisy q=1.0 prior state, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, prior_gate: state}
-  - {name: oracle f=1 prior state, hints: oracle, hint_every: 1, hint_use: prior, prior_gate: state, envs: [BabyAI-PickupLoc-v0]}

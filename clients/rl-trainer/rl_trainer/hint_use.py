@@ -12,11 +12,15 @@
   distrust a bad source within a CPU budget (issue 26's feasibility check). ``gate="state"``
   adds a linear function of the actor's latent to ``w``, a trust that depends on the state.
   Masks apply after the prior (MaskablePPO), since they act on the distribution.
-- ``kickstart`` (Schmitt et al. 2018): after each update, one pass of an auxiliary
-  cross-entropy ``λ_t · −log π(hint | s)`` over the rollout's hinted steps, with ``λ_t``
-  decaying linearly from ``λ0`` to 0 over a share of the budget, so that the student can
-  outgrow a wrong teacher. A pass of its own, after SB3's ``train()``, so that SB3's loss is
-  untouched (no fork of its update).
+- ``kickstart`` (Schmitt et al. 2018): after each update, an auxiliary cross-entropy
+  ``λ_t · −log π(hint | s)`` over the rollout's hinted steps, in the algorithm's own
+  minibatches and epochs, with ``λ_t`` decaying linearly from ``λ0`` to 0 over a share of
+  the budget, so that the student can outgrow a wrong teacher. The policy in that loss sees
+  the state with the hint withheld (the neutral hint): with the hint in view, copying it is
+  the cheapest way to lower the loss, and the student learns nothing of the task (oracle
+  f=1 on PickupLoc at 100,000 frames: 100% hinted success, 3% with the hints withheld). A
+  pass of its own, after SB3's ``train()``, so that SB3's loss is untouched (no fork of its
+  update).
 
 Both read the hint from the observation's ``hint`` key (the onehot or index encoding), so
 where no hint is available neither changes the policy.
@@ -47,7 +51,7 @@ def initial_trust(follow: float, n_actions: int) -> float:
 
     >>> round(initial_trust(0.5, 7), 4)  # log 6
     1.7918
-    >>> initial_trust(1 / 7, 7)  # chance: no bonus
+    >>> abs(initial_trust(1 / 7, 7))  # chance: no bonus
     0.0
     """
     if not 0 < follow < 1:
@@ -270,10 +274,23 @@ def kickstart_class(base: type[Any]) -> type[Any]:
     return Kickstarted
 
 
+def withheld(observations: dict[str, th.Tensor], n_actions: int) -> dict[str, th.Tensor]:
+    """Raw observations with the neutral hint instead of the shown one (an index hint reads
+    ``n_actions``, a one-hot zeros)."""
+    import torch as th
+
+    out = dict(observations)
+    hint = observations["hint"]
+    raw_index = hint.dim() == 1 or hint.shape[-1] == 1
+    out["hint"] = th.full_like(hint, n_actions) if raw_index else th.zeros_like(hint)
+    out["hint_available"] = th.zeros_like(observations["hint_available"])
+    return out
+
+
 def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
-    """``weight · −log π(hint | s)`` over the rollout buffer's hinted steps, in the model's
-    minibatches and epochs (PPO's; A2C's one batch); the mean cross-entropy, or None when no
-    step was hinted."""
+    """``weight · −log π(hint | s without the hint)`` over the rollout buffer's hinted steps,
+    in the model's minibatches and epochs (PPO's; A2C's one batch); the mean cross-entropy,
+    or None when no step was hinted."""
     import torch as th
 
     policy = model.policy
@@ -287,7 +304,7 @@ def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
         hinted = hint.sum(dim=1) > 0
         if not bool(hinted.any()):
             continue
-        observations = {key: value[hinted] for key, value in batch.observations.items()}
+        observations = withheld({k: v[hinted] for k, v in batch.observations.items()}, n_actions)
         actions = hint[hinted].argmax(dim=1)
         extra = {"action_masks": batch.action_masks[hinted]} if masked else {}
         _, log_prob, _ = policy.evaluate_actions(observations, actions, **extra)

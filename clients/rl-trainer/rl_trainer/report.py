@@ -71,18 +71,35 @@ def _mean_std(values: Sequence[float | None], scale: float = 1.0, digits: int = 
     return text + (f" ({missing} never)" if missing else "")
 
 
+def hint_use(summary: dict[str, Any]) -> str:
+    """How the run's agent took its hints (``--hint-use``); runs from before the modes
+    took them as observations, and a baseline has none."""
+    if summary.get("hint_available") is None:
+        return "–"
+    return str(summary.get("hint_use", "observation"))
+
+
+def withheld_success(summary: dict[str, Any]) -> float | None:
+    """The greedy success with the hints withheld at the run's end, where it was measured."""
+    withheld = summary.get("withheld") or {}
+    value = withheld.get("final_success")
+    return None if value is None else float(value)
+
+
 def success_table(groups: Sequence[Group]) -> str:
     lines = [
-        "| env | algo | method | seeds | final success % | hint available % | followed % |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "| env | algo | method | hint use | seeds | final success % | hint available % "
+        "| followed % | withheld success % |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for g in groups:
         s = g.summaries
         lines.append(
-            f"| {g.env} | {g.algo} | {g.method} | {len(s)} "
+            f"| {g.env} | {g.algo} | {g.method} | {hint_use(s[0])} | {len(s)} "
             f"| {_mean_std([x['final_success'] for x in s], 100)} "
             f"| {_mean_std([x['hint_available'] for x in s], 100)} "
-            f"| {_mean_std([x['hint_followed'] for x in s], 100)} |"
+            f"| {_mean_std([x['hint_followed'] for x in s], 100)} "
+            f"| {_mean_std([withheld_success(x) for x in s], 100)} |"
         )
     return "\n".join(lines)
 

@@ -1,0 +1,222 @@
+"""The hint-use results page: how the agent takes a hint, against the baseline.
+
+    python -m rl_trainer.hint_use_report [--runs results/hint_use] [--reference results/minigrid]
+
+Reads the runs of ``configs/hint_use_screen.yaml`` (``--runs``) and, for the baseline and the
+observation mode (the thesis's method), the committed Minigrid grid's runs at the same
+settings (``--reference``), on the seeds both have. Writes a table per env (mean ± sample
+standard deviation over seeds), the issue's targets with a verdict each, and one plot of
+learning curves per env into ``docs/hint-use.md``'s results section.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rl_trainer.report import Group, hint_use, load_groups, plot_learning_curves, withheld_success
+
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+SOURCES = ("baseline", "oracle f=1", "oracle f=5", "noisy q=1.0", "random")
+"""The reference grid's methods that the screen compares with."""
+
+
+@dataclass(frozen=True)
+class Row:
+    env: str
+    source: str
+    """The hint source and cadence (the reference grid's method label)."""
+    mode: str
+    group: Group
+
+    @property
+    def label(self) -> str:
+        return self.source if self.source == "baseline" else f"{self.source}, {self.mode}"
+
+    def values(self, key: str) -> list[Any]:
+        return [s.get(key) for s in self.group.summaries]
+
+    @property
+    def success(self) -> list[float]:
+        return [float(v or 0.0) for v in self.values("final_success")]
+
+    @property
+    def frames_to_50(self) -> list[int | None]:
+        return [s["frames_to_success"]["50"] for s in self.group.summaries]
+
+    @property
+    def withheld(self) -> list[float | None]:
+        return [withheld_success(s) for s in self.group.summaries]
+
+
+def _seed(run: Path) -> int:
+    return int(run.name.removeprefix("seed"))
+
+
+def _only_seeds(group: Group, seeds: set[int]) -> Group | None:
+    kept = [(r, s) for r, s in zip(group.runs, group.summaries, strict=True) if _seed(r) in seeds]
+    if not kept:
+        return None
+    return replace(group, runs=tuple(r for r, _ in kept), summaries=tuple(s for _, s in kept))
+
+
+def load(runs_dir: Path, reference_dir: Path) -> list[Row]:
+    screened = load_groups(runs_dir)
+    rows: list[Row] = []
+    for group in screened:
+        mode = hint_use(group.summaries[0])
+        source = group.method.removesuffix(" state").removesuffix(f" {mode}")
+        label = mode + (" (state gate)" if group.method.endswith(" state") else "")
+        rows.append(Row(group.env, source, label, group))
+    envs = {row.env for row in rows}
+    seeds = {_seed(r) for row in rows for r in row.group.runs}
+    for group in load_groups(reference_dir):
+        if group.env not in envs or group.method not in SOURCES:
+            continue
+        if group.method != "baseline" and not any(
+            r.env == group.env and r.source == group.method for r in rows
+        ):
+            continue
+        kept = _only_seeds(group, seeds)
+        if kept is not None:
+            mode = hint_use(kept.summaries[0])
+            rows.append(Row(group.env, group.method, mode, kept))
+    order = {source: i for i, source in enumerate(SOURCES)}
+    return sorted(rows, key=lambda r: (r.env, order.get(r.source, 99), r.mode != "observation"))
+
+
+def spread(values: list[float]) -> float:
+    """The sample standard deviation (0 for a single value)."""
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
+def _cell(values: list[Any], scale: float = 1.0, digits: int = 1) -> str:
+    known = [float(v) * scale for v in values if v is not None]
+    if not known:
+        return "–" if all(v is None for v in values) else f"never ({len(values)})"
+    text = f"{np.mean(known):,.{digits}f} ± {spread(known):,.{digits}f}"
+    missing = len(values) - len(known)
+    return text + (f" ({missing} never)" if missing else "")
+
+
+def table(rows: list[Row], env: str) -> str:
+    lines = [
+        "| hints | hint use | seeds | final success % | frames to 50% | followed % "
+        "| withheld success % |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in (r for r in rows if r.env == env):
+        lines.append(
+            f"| {r.source} | {r.mode} | {len(r.group.runs)} | {_cell(r.success, 100)} "
+            f"| {_cell(r.frames_to_50, 1, 0)} | {_cell(r.values('hint_followed'), 100)} "
+            f"| {_cell(r.withheld, 100)} |"
+        )
+    return "\n".join(lines)
+
+
+def _find(rows: list[Row], env: str, source: str, mode: str | None = None) -> list[Row]:
+    return [
+        r
+        for r in rows
+        if r.env.startswith(env) and r.source == source and (mode is None or r.mode == mode)
+    ]
+
+
+def targets(rows: list[Row]) -> list[str]:
+    """Issue 26's targets, each with what the runs say."""
+    out: list[str] = []
+    baseline = {r.env: r for r in rows if r.source == "baseline"}
+    for r in _find(rows, "BabyAI-PickupLoc", "oracle f=1"):
+        mean = np.mean(r.success)
+        out.append(
+            f"- Oracle f=1 on PickupLoc, {r.mode}: {mean:.0%} final success at "
+            f"{r.group.summaries[0]['frames']:,} frames "
+            f"({'met' if mean >= 0.9 else 'not met'}: ≥ 90% within 500,000)."
+        )
+    for r in _find(rows, "BabyAI-PickupLoc", "oracle f=5"):
+        base = baseline.get(r.env)
+        budget = int(r.group.summaries[0]["frames"])
+        reached: list[float] = [f for f in r.frames_to_50 if f is not None]
+        base_reached = [] if base is None else [f for f in base.frames_to_50 if f is not None]
+        if len(reached) < len(r.frames_to_50):
+            verdict = f"not met: 50% not reached by every seed in {budget:,} frames"
+        elif base_reached and len(base_reached) == len(base.frames_to_50):  # type: ignore[union-attr]
+            ratio = np.mean(reached) / np.mean(base_reached)
+            verdict = f"{'met' if ratio <= 0.2 else 'not met'}: {ratio:.2f} of the baseline's"
+        else:
+            verdict = (
+                f"the baseline never reached 50% in {budget:,} frames, so the ratio is below "
+                f"{np.mean(reached) / budget:.2f}"
+            )
+        out.append(
+            f"- Oracle f=5 on PickupLoc, {r.mode}: 50% at {np.mean(reached or [np.nan]):,.0f} "
+            f"frames ({verdict}; target ≤ 1/5 of the baseline's)."
+        )
+    for r in _find(rows, "BabyAI-GoToObj", "noisy q=1.0"):
+        base = baseline.get(r.env)
+        if base is None:
+            continue
+        cost = (np.mean(base.success) - np.mean(r.success)) * 100
+        out.append(
+            f"- Always-wrong hints (noisy q=1.0) on GoToObj, {r.mode}: {cost:+.1f} points "
+            f"against the baseline ({'met' if cost < 10 else 'not met'}: < 10)."
+        )
+    for r in _find(rows, "BabyAI-GoToObj", "random"):
+        base = baseline.get(r.env)
+        if base is None:
+            continue
+        gap = abs(np.mean(base.success) - np.mean(r.success))
+        allowed = max(spread(base.success), spread(r.success))
+        out.append(
+            f"- Random hints on GoToObj, {r.mode}: {np.mean(r.success):.0%} against the "
+            f"baseline's {np.mean(base.success):.0%} ("
+            f"{'met' if gap <= allowed else 'not met'}: within the seeds' spread, "
+            f"{allowed * 100:.1f} points)."
+        )
+    for r in _find(rows, "BabyAI-PickupLoc", "oracle f=5"):
+        base = baseline.get(r.env)
+        withheld = [w for w in r.withheld if w is not None]
+        if base is None or not withheld:
+            continue
+        good = np.mean(withheld) >= np.mean(base.success)
+        out.append(
+            f"- Oracle f=5 on PickupLoc, {r.mode}, with the hints withheld: "
+            f"{np.mean(withheld):.0%} greedy success against the baseline's "
+            f"{np.mean(base.success):.0%} rolling ({'met' if good else 'not met'}: at least "
+            "as good)."
+        )
+    return out
+
+
+def write(runs_dir: Path, reference_dir: Path, doc: Path) -> str:
+    rows = load(runs_dir, reference_dir)
+    if not rows:
+        raise FileNotFoundError(f"no runs under {runs_dir}")
+    parts: list[str] = []
+    for env in sorted({r.env for r in rows}):
+        short = env.removeprefix("BabyAI-").removesuffix("-v0")
+        groups = [replace(r.group, method=r.label) for r in rows if r.env == env]
+        image = plot_learning_curves(groups, doc.parent / f"hint-use-{short}.png", short)
+        parts.append(f"### {short}\n\n{table(rows, env)}\n\n![{short}]({image.name})")
+    body = "\n\n".join([*parts, "### Targets", "\n".join(targets(rows))])
+    text = doc.read_text() if doc.exists() else f"# How the agent takes a hint\n\n{BEGIN}\n{END}\n"
+    head, rest = text.split(BEGIN, 1)
+    doc.write_text(f"{head}{BEGIN}\n{body}\n{END}{rest.split(END, 1)[1]}")
+    return body
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    parser.add_argument("--runs", type=Path, default=Path("results/hint_use"))
+    parser.add_argument("--reference", type=Path, default=Path("results/minigrid"))
+    parser.add_argument("--doc", type=Path, default=Path("docs/hint-use.md"))
+    args = parser.parse_args()
+    print(write(args.runs, args.reference, args.doc))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,295 @@
+"""--hint-use prior and kickstart (rl_trainer.hint_use) over toy envs whose observations
+already carry a hint, and the withheld-hint evaluation (rl_trainer.withheld_eval)."""
+
+from __future__ import annotations
+
+import doctest
+import functools
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3 import A2C, PPO
+from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+from stable_baselines3.common.torch_layers import CombinedExtractor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import rl_trainer.hint_use
+from rl_trainer.domains.base import OneHotHints
+from rl_trainer.hint_use import (
+    KickstartSchedule,
+    check_hint_use,
+    hint_onehot,
+    kickstart_class,
+    kickstart_pass,
+    prior_policy_class,
+    withheld,
+)
+from rl_trainer.withheld_eval import WithheldHints, greedy_success
+
+K = 5
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+class HintedToy(gym.Env[Any, Any]):
+    """Ten-step episodes over a random vector; the observation shows ``hint`` (one-hot) when
+    ``hinted``, and action ``legal`` masks the last action out."""
+
+    def __init__(self, hint: int | None = 2, *, masked: bool = False) -> None:
+        self.hint = hint
+        self.masked = masked
+        self.observation_space: spaces.Dict = spaces.Dict(
+            {
+                "x": spaces.Box(0.0, 1.0, (3,), dtype=np.float32),
+                "hint": spaces.Box(0.0, 1.0, (K,), dtype=np.float32),
+                "hint_available": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
+            }
+        )
+        self.action_space: spaces.Discrete = spaces.Discrete(K)
+        self._t = 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        onehot = np.zeros(K, dtype=np.float32)
+        if self.hint is not None:
+            onehot[self.hint] = 1.0
+        available = np.array([float(self.hint is not None)], dtype=np.float32)
+        x = self.np_random.random(3).astype(np.float32)
+        return {"x": x, "hint": onehot, "hint_available": available}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        self._t = 0
+        return self._obs(), {}
+
+    def step(self, action: int) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        self._t += 1
+        done = self._t >= 10
+        return self._obs(), float(action == 0), done, False, {"is_success": action == 0}
+
+    def action_masks(self) -> np.ndarray:
+        mask = np.ones(K, dtype=bool)
+        if self.masked:
+            mask[K - 1] = False
+        return mask
+
+
+def batch(hint: int | None, n: int = 16) -> dict[str, torch.Tensor]:
+    onehot = torch.zeros((n, K))
+    if hint is not None:
+        onehot[:, hint] = 1.0
+    available = torch.full((n, 1), float(hint is not None))
+    return {"x": torch.rand((n, 3)), "hint": onehot, "hint_available": available}
+
+
+def prior_ppo(follow: float = 0.5, env: gym.Env[Any, Any] | None = None, **kw: Any) -> Any:
+    venv = DummyVecEnv([lambda: env or HintedToy()])
+    policy_kwargs = {"features_extractor_class": CombinedExtractor, "n_actions": K}
+    policy_kwargs |= {"follow": follow, **kw}
+    policy = prior_policy_class(MultiInputActorCriticPolicy)
+    return PPO(policy, venv, n_steps=32, batch_size=32, policy_kwargs=policy_kwargs, seed=0)
+
+
+def probs(model: Any, obs: dict[str, torch.Tensor], **kw: Any) -> torch.Tensor:
+    with torch.no_grad():
+        p: torch.Tensor = model.policy.get_distribution(obs, **kw).distribution.probs
+    return p
+
+
+def test_docstring_examples() -> None:
+    assert doctest.testmod(rl_trainer.hint_use).failed == 0
+
+
+@pytest.mark.parametrize("follow", [0.3, 0.5, 0.8])
+def test_prior_follows_an_available_hint_with_the_initialised_probability(follow: float) -> None:
+    model = prior_ppo(follow)
+    p = probs(model, batch(hint=2))
+    assert p[:, 2].mean().item() == pytest.approx(follow, abs=0.02)
+    # the other actions share the rest about evenly: the prior adds to the hint alone
+    others = p[:, [0, 1, 3, 4]]
+    assert others.mean().item() == pytest.approx((1 - follow) / (K - 1), abs=0.02)
+
+
+def test_prior_leaves_the_policy_unchanged_where_no_hint_is_available() -> None:
+    model = prior_ppo()
+    obs = batch(hint=None)
+    before = probs(model, obs)
+    with torch.no_grad():
+        model.policy.action_net.w.fill_(3.0)  # a much larger trust
+    assert torch.equal(probs(model, obs), before)
+    assert probs(model, batch(hint=1))[:, 1].mean() > 0.99  # where there is a hint, it acts
+
+
+def test_prior_trust_is_learnt_and_can_fall_below_its_start() -> None:
+    """A hint that leads nowhere (the toy's reward is for action 0, the hint says 2): PPO
+    lowers the trust, since it is a parameter like any other (and moves fast)."""
+    model = prior_ppo()
+    trust0 = model.policy.hint_trust(batch(hint=2)).mean().item()
+    model.learn(1_024)
+    assert model.policy.hint_trust(batch(hint=2)).mean().item() < trust0
+
+
+def test_state_gate_starts_at_the_scalar_trust() -> None:
+    model = prior_ppo(gate="state")
+    assert model.policy.action_net.gate is not None
+    assert probs(model, batch(hint=2))[:, 2].mean().item() == pytest.approx(0.5, abs=0.02)
+
+
+def test_prior_respects_action_masks() -> None:
+    from sb3_contrib import MaskablePPO
+    from sb3_contrib.common.maskable.policies import MaskableMultiInputActorCriticPolicy
+
+    venv = DummyVecEnv([lambda: HintedToy(hint=K - 1, masked=True)])
+    policy = prior_policy_class(MaskableMultiInputActorCriticPolicy)
+    policy_kwargs = {"features_extractor_class": CombinedExtractor, "n_actions": K}
+    model = MaskablePPO(policy, venv, n_steps=32, batch_size=32, policy_kwargs=policy_kwargs)
+    masks = np.ones((16, K), dtype=bool)
+    masks[:, K - 1] = False
+    p = probs(model, batch(hint=K - 1), action_masks=masks)
+    assert torch.all(p[:, K - 1] == 0)  # the hinted action is illegal: never taken
+    assert torch.allclose(p.sum(dim=1), torch.ones(16))
+    model.learn(64)  # rollouts and updates run with the masks
+
+
+def test_kickstart_weight_follows_its_schedule() -> None:
+    schedule = KickstartSchedule(weight=4.0, decay=2.0)  # half-way down at the end
+    algo = kickstart_class(PPO)
+    model = algo(
+        "MultiInputPolicy",
+        DummyVecEnv([HintedToy]),
+        n_steps=32,
+        batch_size=32,
+        kickstart=schedule,
+        n_hint_actions=K,
+        seed=0,
+    )
+    assert model.kickstart_weight == 4.0
+    model.learn(128)  # updates at 32, 64, 96 and 128 frames
+    assert model.kickstart_weight == pytest.approx(schedule.at(1.0)) == pytest.approx(2.0)
+    assert KickstartSchedule(weight=3.0, decay=0.0).at(0.0) == 0.0
+
+
+def rollout(model: Any) -> None:
+    """Fills the model's rollout buffer (what ``learn`` does before ``train``)."""
+    _, callback = model._setup_learn(model.n_steps, None)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+
+
+def test_kickstart_moves_the_policy_to_the_hint_and_only_on_hinted_steps() -> None:
+    for hint, moves in ((3, True), (None, False)):
+        venv = DummyVecEnv([functools.partial(HintedToy, hint=hint)])
+        model = A2C("MultiInputPolicy", venv, n_steps=32)
+        rollout(model)
+        obs = batch(hint=None)  # the teacher's loss is on the state with the hint withheld
+        before_p = probs(model, obs)[:, 3].mean().item()
+        before = [p.detach().clone() for p in model.policy.parameters()]
+        losses = [kickstart_pass(model, 1.0, K) for _ in range(20)]
+        after = list(model.policy.parameters())
+        if moves:
+            assert probs(model, obs)[:, 3].mean().item() > before_p + 0.1
+            assert losses[-1] is not None
+            assert losses[0] is not None
+            assert losses[-1] < losses[0]
+        else:
+            assert losses == [None] * 20
+            assert all(torch.equal(a, b) for a, b in zip(before, after, strict=True))
+
+
+def test_withheld_observations_show_the_neutral_hint_in_either_encoding() -> None:
+    onehot = withheld(batch(hint=2, n=3), K)
+    assert not onehot["hint"].any()
+    assert not onehot["hint_available"].any()
+    raw_index = {"hint": torch.tensor([[1.0], [2.0]]), "hint_available": torch.ones((2, 1))}
+    assert withheld(raw_index, K)["hint"].tolist() == [[K], [K]]
+
+
+def test_hint_onehot_reads_both_encodings() -> None:
+    onehot = batch(hint=2, n=3)
+    assert hint_onehot(onehot, K).argmax(dim=1).tolist() == [2, 2, 2]
+    raw_index = {
+        "hint": torch.tensor([[1.0], [float(K)]]),
+        "hint_available": torch.tensor([[1.0], [0.0]]),
+    }
+    assert hint_onehot(raw_index, K).tolist() == [[0, 1, 0, 0, 0], [0, 0, 0, 0, 0]]
+
+
+@pytest.mark.parametrize(
+    ("algo", "encoding", "error"),
+    [
+        ("dqn", "onehot", "ppo and a2c"),
+        ("reinforce", "onehot", "ppo and a2c"),
+        ("ppo", "structured", "onehot or index"),
+    ],
+)
+def test_modes_refuse_what_cannot_take_them(algo: str, encoding: str, error: str) -> None:
+    with pytest.raises(ValueError, match=error):
+        check_hint_use("prior", algo, encoding, "oracle")
+    check_hint_use("observation", algo, encoding, "oracle")  # today's method takes any
+    check_hint_use("prior", algo, encoding, "none")  # a baseline has no hint to use
+
+
+class Fixed:
+    """A policy that always plays ``action``."""
+
+    def __init__(self, action: int) -> None:
+        self.action = action
+        self.seen: list[dict[str, np.ndarray]] = []
+
+    def predict(self, obs: dict[str, np.ndarray], **_: Any) -> tuple[np.ndarray, None]:
+        self.seen.append(obs)
+        return np.full(len(obs["x"]), self.action), None
+
+
+@pytest.mark.parametrize(("action", "expected"), [(0, 1.0), (1, 0.0)])
+def test_withheld_eval_plays_the_episodes_with_the_neutral_hint(
+    action: int, expected: float
+) -> None:
+    venv = WithheldHints(DummyVecEnv([HintedToy] * 3), OneHotHints(["a"] * K))
+    policy = Fixed(action)
+    assert greedy_success(policy, venv, episodes=10, masked=False) == expected
+    assert policy.seen
+    assert all(not obs["hint"].any() for obs in policy.seen)
+    assert all(not obs["hint_available"].any() for obs in policy.seen)
+    # 10 episodes over 3 envs: 3, 3 and 4 of 10 steps each (the longest env's share)
+    assert len(policy.seen) == 40
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("env", "hint_use"),
+    [
+        ("BabyAI-GoToObj-v0", "prior"),
+        ("BabyAI-GoToObj-v0", "kickstart"),
+        ("tictactoe_v3", "prior"),  # MaskablePPO
+        ("tictactoe_v3", "kickstart"),
+    ],
+)
+def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
+    tmp_path: Any, env: str, hint_use: str
+) -> None:
+    from rl_trainer.train import TrainArgs, run_one
+
+    args = TrainArgs(
+        env=env,
+        hints="oracle",
+        hint_use=hint_use,  # type: ignore[arg-type]
+        frames=512,
+        n_envs=2,
+        ppo_steps=128,
+        withheld_eval_every=256,
+        withheld_episodes=4,
+        out=tmp_path,
+        progress=False,
+        plot=False,
+        torch_threads=1,
+    )
+    summary = run_one(args, 0, None).summary
+    assert summary["hint_use"] == hint_use
+    assert summary["method"] == f"oracle f=1 {hint_use}"
+    assert [frames for frames, _ in summary["withheld"]["curve"]] == [256, 512]
+    assert 0.0 <= summary["withheld"]["final_success"] <= 1.0
+    assert ("hint_prior" in summary) == (hint_use == "prior")
