@@ -293,3 +293,24 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     assert [frames for frames, _ in summary["withheld"]["curve"]] == [256, 512]
     assert 0.0 <= summary["withheld"]["final_success"] <= 1.0
     assert ("hint_prior" in summary) == (hint_use == "prior")
+    # the run's settings travel in its summary (results/ keeps summaries and episodes only)
+    assert summary["config"]["hint_use"] == hint_use
+    assert summary["config"]["env"] == env
+
+
+def test_the_results_page_reads_a_runs_noise_from_its_settings_not_its_label() -> None:
+    from pathlib import Path
+
+    from rl_trainer.report import Group
+    from rl_trainer.results_page import noise_of
+
+    def group(method: str, **config: Any) -> Group:
+        summary = {"method": method, "config": config} if config else {"method": method}
+        return Group("BabyAI-GoToObj-v0", "ppo", method, (Path("seed0"),), (summary,))
+
+    settings = {"hint_every": 1, "hint_use": "observation"}
+    assert noise_of(group("my label", hints="noisy", noise=0.75, **settings)) == 0.75
+    assert noise_of(group("my oracle", hints="oracle", noise=0.2, **settings)) == 0.0
+    prior = {**settings, "hint_use": "prior"}  # another method: not the robustness sweep's
+    assert noise_of(group("noisy q=0.5 prior", hints="noisy", noise=0.5, **prior)) is None
+    assert noise_of(group("noisy q=0.5")) == 0.5  # a run that predates its settings

@@ -105,16 +105,22 @@ def test_the_history_holds_the_last_p_actions_and_restarts_with_each_episode() -
     assert histories == [(), ("left",), ("left", "right"), ("right", "pickup"), ()]
 
 
-def test_the_terminal_observation_has_the_same_keys_and_the_neutral_hint() -> None:
-    venv = HintObservation(toy_venv(n=1, length=2), OracleHints(ACTIONS))
+@pytest.mark.parametrize(("every", "available"), [(1, 1.0), (2, 0.0)])
+def test_the_terminal_observation_shows_the_hint_of_the_last_step(
+    every: int, available: float
+) -> None:
+    """PPO bootstraps a truncated episode from it: at f=1 it must not be the neutral hint,
+    an input the network never sees at any other step."""
+    venv = HintObservation(toy_venv(n=1, length=2), Recorder(), hint_every=every)
     venv.reset()
-    step(venv)
+    step(venv)  # at f=2 the second step is not hinted: its terminal state shows no hint
     _, _, dones, infos = step(venv)
     assert dones[0]
     terminal = infos[0]["terminal_observation"]
     assert set(terminal) == {"image", "direction", "hint", "hint_available"}
     assert terminal["hint"].shape == (len(ACTIONS),)
-    assert terminal["hint_available"].tolist() == [0.0]
+    assert terminal["hint_available"].tolist() == [available]
+    assert terminal["hint"].tolist() == ([1.0] + [0.0] * 6 if available else [0.0] * 7)
     assert venv.observation_space.contains(terminal)
 
 

@@ -343,7 +343,13 @@ def plot_banded_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
 
 
 def noise_of(group: Group) -> float | None:
-    """The hint noise q of a group in the robustness sweep; the oracle f=1 is q = 0."""
+    """The hint noise q of a group in the robustness sweep; the oracle f=1 is q = 0. Read
+    from the runs' settings, or from the method's label for runs that predate them."""
+    config = group.summaries[0].get("config")
+    if config is not None:
+        if config["hint_every"] != 1 or config.get("hint_use", "observation") != "observation":
+            return None
+        return {"oracle": 0.0, "noisy": float(config["noise"])}.get(config["hints"])
     if group.method == "oracle f=1":
         return 0.0
     if group.method.startswith("noisy q="):

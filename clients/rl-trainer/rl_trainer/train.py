@@ -581,6 +581,9 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         episodes.close()
         venv.close()
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
+    # The run's full settings, so that a committed summary says how it was made (results/
+    # keeps summaries and episodes only) and a report need not parse method labels.
+    summary["config"] = json.loads(json.dumps(config, default=str))
     summary["domain"] = args.domain
     if has_opponent(args):
         summary["opponent"] = args.opponent

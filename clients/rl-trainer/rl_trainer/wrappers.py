@@ -6,7 +6,8 @@ decide instead: an aligned cadence, a cadence that lengthens with success, the p
 uncertainty, a hint probability. In between, an env shows the neutral hint (all zeros,
 ``hint_available=0``), as in the thesis; ``hold`` mode repeats the last hint instead. Any
 failure of the source is the neutral hint. The terminal observation in ``infos`` gets the
-same keys, with the neutral hint (no hint is asked for a state that ends the episode).
+same keys, with the hint shown at the episode's last step (no hint is asked for a state that
+ends the episode, and PPO bootstraps a truncated one's value from it).
 
 Each step's info says whether the action was taken under a hint and whether it followed it;
 the info of an episode's last step carries the episode's shares in ``hint_episode``.
@@ -128,7 +129,9 @@ class HintObservation(VecEnvWrapper):
                     "followed": n_followed / hinted if hinted else None,
                 }
                 if "terminal_observation" in info:
-                    info["terminal_observation"] = self._neutral_one(info["terminal_observation"])
+                    info["terminal_observation"] = self._terminal_one(
+                        info["terminal_observation"], shown, self._last_confidence[i]
+                    )
                 self._steps[i] = 0
                 self._history[i].clear()
                 self._last[i] = None
@@ -211,8 +214,14 @@ class HintObservation(VecEnvWrapper):
         out["hint_available"] = np.zeros((self.num_envs, 1), dtype=np.float32)
         return out
 
-    def _neutral_one(self, observation: dict[str, Any]) -> dict[str, Any]:
+    def _terminal_one(
+        self, observation: dict[str, Any], shown: int | None, confidence: float | None
+    ) -> dict[str, Any]:
+        # PPO bootstraps a truncated episode's value from this observation. No hint is asked
+        # for a state that ends the episode (the oracle has no answer there either), so it
+        # shows the hint of the step that led to it: with the neutral hint instead, at f=1
+        # the value would be read from an input the network never sees anywhere else.
         out = dict(observation)
-        out["hint"] = self.encoder.neutral()
-        out["hint_available"] = np.zeros(1, dtype=np.float32)
+        out["hint"] = encode_hints(self.encoder, [shown], [confidence])[0]
+        out["hint_available"] = np.array([0.0 if shown is None else 1.0], dtype=np.float32)
         return out
