@@ -16,6 +16,18 @@ def test_a_sweep_runs_every_first_seed_before_any_second() -> None:
     assert [(a.name, s) for a, s in seeds_first(runs)] == [("a", 0), ("b", 0), ("a", 1), ("b", 1)]
 
 
+def test_a_resumed_sweep_still_runs_the_first_seed_first(tmp_path: Path) -> None:
+    """With a's first seed done, b's first seed still comes before a's second (ranking
+    what was left put seed 1 first: it was the first seed left)."""
+    from rl_trainer.sweep import run_order
+
+    runs = [(TrainArgs(name=m, out=tmp_path), s) for m in ("a", "b") for s in (0, 1)]
+    done = run_dir_for(runs[0][0], 0)
+    done.mkdir(parents=True)
+    (done / "summary.json").write_text(json.dumps({"frames": runs[0][0].frames}))
+    assert [(a.name, s) for a, s in run_order(runs)] == [("b", 0), ("a", 1), ("b", 1)]
+
+
 def test_a_method_may_belong_to_some_envs_only(tmp_path: Path) -> None:
     config = tmp_path / "grid.yaml"
     config.write_text(

@@ -160,6 +160,13 @@ def seeds_first(runs: list[Run]) -> list[Run]:
     return sorted(runs, key=lambda run: rank[run[1]])  # stable: grid order within a seed
 
 
+def run_order(runs: list[Run]) -> list[Run]:
+    """What is left to run, in ``seeds_first`` order ranked over the whole grid: ranking
+    only what is left would run a later seed first when the first seed of the grid's first
+    method is done."""
+    return pending(seeds_first(runs))
+
+
 def server_args_for(todo: list[Run]) -> TrainArgs:
     """The settings a shared hint server is started or named with: the first LLM run's."""
     needs_server = [a for a, _ in todo if a.hints == "llm"]
@@ -178,7 +185,7 @@ def sweep(
     ``ray``: each run is a Ray task (on the cluster at ``ray_address``, or a local Ray).
     """
     runs, processes = load_runs(path, **overrides)
-    todo = seeds_first(pending(runs))
+    todo = run_order(runs)
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
     if ray:
         from rl_trainer.ray_sweep import run_on_ray
