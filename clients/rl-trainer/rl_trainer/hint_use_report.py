@@ -1,12 +1,14 @@
 """The hint-use results page: how the agent takes a hint, against the baseline.
 
     python -m rl_trainer.hint_use_report [--runs results/hint_use] [--reference results/minigrid]
+        [--llm results/hint_use_llm]
 
 Reads the runs of ``configs/hint_use_screen.yaml`` (``--runs``) and, for the baseline and the
 observation mode (the thesis's method), the committed Minigrid grid's runs at the same
 settings (``--reference``), on the seeds both have. Writes a table per env (mean ± sample
-standard deviation over seeds), the issue's targets with a verdict each, and one plot of
-learning curves per env into ``docs/hint-use.md``'s results section.
+standard deviation over seeds), the LLM runs (``--llm``) with what their hints were worth,
+the issue's targets with a verdict each, and one plot of learning curves per env into
+``docs/hint-use.md``'s results section.
 """
 
 from __future__ import annotations
@@ -94,13 +96,15 @@ def spread(values: list[float]) -> float:
     return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
 
 
-def _cell(values: list[Any], scale: float = 1.0, digits: int = 1) -> str:
+def _cell(values: list[Any], scale: float = 1.0, digits: int = 1, *, frames: bool = False) -> str:
+    """Mean ± spread of the known values; for frames to a threshold, a None is a seed that
+    never reached it, elsewhere a figure the run did not measure."""
     known = [float(v) * scale for v in values if v is not None]
-    if not known:
-        return "–" if all(v is None for v in values) else f"never ({len(values)})"
-    text = f"{np.mean(known):,.{digits}f} ± {spread(known):,.{digits}f}"
     missing = len(values) - len(known)
-    return text + (f" ({missing} never)" if missing else "")
+    if not known:
+        return "never" if frames else "–"
+    text = f"{np.mean(known):,.{digits}f} ± {spread(known):,.{digits}f}"
+    return text + (f" ({missing} never)" if missing and frames else "")
 
 
 def table(rows: list[Row], env: str) -> str:
@@ -112,7 +116,7 @@ def table(rows: list[Row], env: str) -> str:
     for r in (r for r in rows if r.env == env):
         lines.append(
             f"| {r.source} | {r.mode} | {len(r.group.runs)} | {_cell(r.success, 100)} "
-            f"| {_cell(r.frames_to_50, 1, 0)} | {_cell(r.values('hint_followed'), 100)} "
+            f"| {_cell(r.frames_to_50, 1, 0, frames=True)} | {_cell(r.values('hint_followed'), 100)} "
             f"| {_cell(r.withheld, 100)} |"
         )
     return "\n".join(lines)
@@ -192,7 +196,32 @@ def targets(rows: list[Row]) -> list[str]:
     return out
 
 
-def write(runs_dir: Path, reference_dir: Path, doc: Path) -> str:
+def llm_table(groups: list[Group]) -> str:
+    """The LLM runs beside their baseline: success, and what the shown hints were worth on
+    the states the agent visited (the share that matched the oracle, and the share the
+    oracle's most common action would have matched)."""
+    lines = [
+        "| env | method | seeds | frames | final success % | frames to 50% | followed % "
+        "| hints shown | hint = bot % | best constant % |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for g in groups:
+        s = g.summaries
+        quality = [x.get("hint_quality") or {} for x in s]
+        shown = [q.get("shown") for q in quality]
+        matched = [q.get("matched_oracle") for q in quality]
+        constant = [(q.get("best_constant") or {}).get("share") for q in quality]
+        lines.append(
+            f"| {g.env.removeprefix('BabyAI-').removesuffix('-v0')} | {g.method} | {len(s)} "
+            f"| {s[0]['frames']:,} | {_cell([x['final_success'] for x in s], 100)} "
+            f"| {_cell([x['frames_to_success']['50'] for x in s], 1, 0, frames=True)} "
+            f"| {_cell([x.get('hint_followed') for x in s], 100)} | {_cell(shown, 1, 0)} "
+            f"| {_cell(matched, 100)} | {_cell(constant, 100)} |"
+        )
+    return "\n".join(lines)
+
+
+def write(runs_dir: Path, reference_dir: Path, doc: Path, llm_dir: Path | None = None) -> str:
     rows = load(runs_dir, reference_dir)
     if not rows:
         raise FileNotFoundError(f"no runs under {runs_dir}")
@@ -202,6 +231,9 @@ def write(runs_dir: Path, reference_dir: Path, doc: Path) -> str:
         groups = [replace(r.group, method=r.label) for r in rows if r.env == env]
         image = plot_learning_curves(groups, doc.parent / f"hint-use-{short}.png", short)
         parts.append(f"### {short}\n\n{table(rows, env)}\n\n![{short}]({image.name})")
+    llm = load_groups(llm_dir) if llm_dir is not None and llm_dir.exists() else []
+    if llm:
+        parts.append(f"### The embedded LLM with the prior\n\n{llm_table(llm)}")
     body = "\n\n".join([*parts, "### Targets", "\n".join(targets(rows))])
     text = doc.read_text() if doc.exists() else f"# How the agent takes a hint\n\n{BEGIN}\n{END}\n"
     head, rest = text.split(BEGIN, 1)
@@ -213,9 +245,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument("--runs", type=Path, default=Path("results/hint_use"))
     parser.add_argument("--reference", type=Path, default=Path("results/minigrid"))
+    parser.add_argument("--llm", type=Path, default=Path("results/hint_use_llm"))
     parser.add_argument("--doc", type=Path, default=Path("docs/hint-use.md"))
     args = parser.parse_args()
-    print(write(args.runs, args.reference, args.doc))
+    print(write(args.runs, args.reference, args.doc, args.llm))
 
 
 if __name__ == "__main__":
