@@ -116,7 +116,8 @@ def table(rows: list[Row], env: str) -> str:
     for r in (r for r in rows if r.env == env):
         lines.append(
             f"| {r.source} | {r.mode} | {len(r.group.runs)} | {_cell(r.success, 100)} "
-            f"| {_cell(r.frames_to_50, 1, 0, frames=True)} | {_cell(r.values('hint_followed'), 100)} "
+            f"| {_cell(r.frames_to_50, 1, 0, frames=True)} "
+            f"| {_cell(r.values('hint_followed'), 100)} "
             f"| {_cell(r.withheld, 100)} |"
         )
     return "\n".join(lines)
