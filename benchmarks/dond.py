@@ -32,8 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from rl_trainer.dond_env import DondEnv  # noqa: E402
-from rl_trainer.dond_partners import PartnerName  # noqa: E402
+from rl_trainer.domains.dond.env import DondEnv  # noqa: E402
+from rl_trainer.domains.dond.partners import PartnerName  # noqa: E402
 
 TARGET = 0.95
 
@@ -112,9 +112,14 @@ def train(method: Method, seed: int, frames: int) -> Run:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
 
+    from rl_trainer.core.hint_sources import (
+        HintProvider,
+        NoisyOracleHints,
+        OracleHints,
+        RandomHints,
+    )
+    from rl_trainer.core.wrappers import HintObservation
     from rl_trainer.domains import get_domain
-    from rl_trainer.hint_sources import HintProvider, NoisyOracleHints, OracleHints, RandomHints
-    from rl_trainer.wrappers import HintObservation
 
     torch.set_num_threads(1)
     domain = get_domain("dond")

@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST  # noqa: E402
-from rl_trainer.client import HintClient  # noqa: E402
-from rl_trainer.local_server import local_hint_server_process  # noqa: E402
+from rl_trainer.core.client import HintClient  # noqa: E402
+from rl_trainer.core.local_server import local_hint_server_process  # noqa: E402
 
 COLORS = range(6)
 OBJECTS = (5, 6, 7)  # key, ball, box

@@ -22,8 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from rl_trainer import threads  # noqa: E402
-from rl_trainer.sweep import sweep  # noqa: E402
+from rl_trainer.running import threads  # noqa: E402
+from rl_trainer.running.sweep import sweep  # noqa: E402
 
 PROCESSES = 2
 METHODS = (

@@ -27,9 +27,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from rl_trainer.masked_dqn import GreedyPolicy  # noqa: E402
-from rl_trainer.runlog import read_episodes  # noqa: E402
-from rl_trainer.tictactoe_env import CELLS, TicTacToeEnv  # noqa: E402
+from rl_trainer.algos.masked_dqn import GreedyPolicy  # noqa: E402
+from rl_trainer.domains.tictactoe.env import CELLS, TicTacToeEnv  # noqa: E402
+from rl_trainer.running.runlog import read_episodes  # noqa: E402
 from rl_trainer.train import POLICY_FILE, TrainArgs, run_one  # noqa: E402
 
 TARGET = 0.8

@@ -65,9 +65,9 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from hintrl_schemas import DOMAINS, Hint, UnavailableReason  # noqa: E402
 from hintrl_schemas.domains.minigrid import MinigridAbstraction  # noqa: E402
-from rl_trainer.client import HTTPTransport  # noqa: E402
-from rl_trainer.hint_sources import HintQuery  # noqa: E402
-from rl_trainer.local_server import free_port, local_hint_server  # noqa: E402
+from rl_trainer.core.client import HTTPTransport  # noqa: E402
+from rl_trainer.core.hint_sources import HintQuery  # noqa: E402
+from rl_trainer.core.local_server import free_port, local_hint_server  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
 
 TARGETS = (
@@ -244,7 +244,7 @@ class WarmServer:
         self._warm = False
 
     def _one_client(self, *a: Any, **kw: Any) -> Any:
-        from rl_trainer.client import ClientStats, HintClient
+        from rl_trainer.core.client import ClientStats, HintClient
 
         if self._client is None:
             self._client = HintClient(*a, **kw)
@@ -443,11 +443,11 @@ def plain(label: str, args: TrainArgs) -> Callable[[], Case]:
 
 def with_babyai_search(label: str, args: TrainArgs) -> Callable[[], Case]:
     """The oracle with BabyAI's own breadth-first search in the bot instead of ours
-    (``rl_trainer.domains.minigrid_bot``; the same actions): what that search is worth, in
+    (``rl_trainer.domains.minigrid.bot``; the same actions): what that search is worth, in
     the same rounds."""
 
     def measure() -> Case:
-        from rl_trainer.domains.minigrid_bot import fast_bot_class
+        from rl_trainer.domains.minigrid.bot import fast_bot_class
 
         bot = fast_bot_class()
         ours = vars(bot)["_breadth_first_search"]

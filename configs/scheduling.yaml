@@ -5,7 +5,7 @@
 # threshold skips almost nothing (0.5: no hint skipped; 0.95: 73-99% of f=1's hints still
 # asked, docs/scheduling.md); the budgeted variant asks for the most uncertain 40% of the
 # due hints whatever the entropy's level.
-#   rl-trainer sweep configs/scheduling.yaml && python -m rl_trainer.schedule_report results/scheduling
+#   rl-trainer sweep configs/scheduling.yaml && python -m rl_trainer.reporting.schedule_report results/scheduling
 out: results/scheduling
 algo: ppo
 frames: 20000

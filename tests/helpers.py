@@ -9,7 +9,7 @@ from typing import Any
 
 from hint_server.backends import BackendAnswer, BackendRequest, MockBackend
 from hintrl_schemas.domains.minigrid import EXAMPLE_REQUEST
-from rl_trainer.local_server import free_port
+from rl_trainer.core.local_server import free_port
 
 PINNED_OPTIONS = {"encoding": "ascii", "prompting": "zero_shot", "abstraction": "primitive"}
 

@@ -20,7 +20,7 @@ import yaml
 
 from hint_server.settings import Settings
 from rl_trainer.cli import SweepArgs
-from rl_trainer.sweep import load_runs
+from rl_trainer.running.sweep import load_runs
 from tests.compose_file import ROOT, environment, load_compose, raw_compose, variables_used
 
 DOCKERFILE = ROOT / "docker" / "Dockerfile"

@@ -13,11 +13,11 @@ from pydantic import TypeAdapter
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
 
 from hintrl_schemas import DOMAINS, HintRequest
+from rl_trainer.core.hint_sources import OracleHints
+from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import TrainerDomain, domain_for_env, domain_names, get_domain
 from rl_trainer.domains.base import wire_request
-from rl_trainer.hint_sources import OracleHints
-from rl_trainer.runlog import EpisodeLog
-from rl_trainer.wrappers import HintObservation
+from rl_trainer.running.runlog import EpisodeLog
 
 REQUESTS: TypeAdapter[Any] = TypeAdapter(HintRequest)
 

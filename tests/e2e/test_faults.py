@@ -19,7 +19,7 @@ import pytest
 
 from hintrl_schemas import Hint
 from rl_trainer import train as train_module
-from rl_trainer.client import HintClient
+from rl_trainer.core.client import HintClient
 from rl_trainer.train import RunResult, TrainArgs, run_one
 from tests.helpers import distinct_requests
 from tests.processes import RedisProcess, ServerProcess, wait_until
@@ -203,9 +203,9 @@ def test_a_backend_ten_times_slower_than_the_deadline(
 def test_half_the_answers_malformed(tmp_path: Path, recording: type[RecordingClient]) -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from rl_trainer.core.hint_sources import ServerHints
+    from rl_trainer.core.wrappers import HintObservation
     from rl_trainer.domains.minigrid import make_env
-    from rl_trainer.hint_sources import ServerHints
-    from rl_trainer.wrappers import HintObservation
 
     server = ServerProcess("--mock-malformed-rate", "0.5", "--mock-seed", "3")
     client = RecordingClient(server.url, timeout_s=2)

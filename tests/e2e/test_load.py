@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from benchmarks.load import run_load
-from rl_trainer.local_server import local_hint_server_process
+from rl_trainer.core.local_server import local_hint_server_process
 from tests.processes import RedisProcess
 
 pytestmark = pytest.mark.slow

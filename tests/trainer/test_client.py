@@ -8,7 +8,7 @@ from typing import Any
 import orjson
 
 from hintrl_schemas import Hint, UnavailableReason
-from rl_trainer.client import KEY_HEADER, HintClient, Response
+from rl_trainer.core.client import KEY_HEADER, HintClient, Response
 from tests.helpers import free_port, minigrid_request
 
 Handler = Callable[[str, str, bytes | None, Mapping[str, str]], Response]

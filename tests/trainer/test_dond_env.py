@@ -15,10 +15,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hintrl_schemas.domains.dond
-import rl_trainer.dond_dataset
-import rl_trainer.dond_env
-import rl_trainer.dond_partners
-import rl_trainer.dond_scenarios
+import rl_trainer.domains.dond.dataset
+import rl_trainer.domains.dond.env
+import rl_trainer.domains.dond.partners
+import rl_trainer.domains.dond.scenarios
 from hintrl_schemas.domains.dond import (
     ACTIONS,
     N_ACTIONS,
@@ -30,16 +30,16 @@ from hintrl_schemas.domains.dond import (
     remainder,
     worth,
 )
-from rl_trainer import dond_dataset
-from rl_trainer.dond_env import DondEnv, observe
-from rl_trainer.dond_partners import (
+from rl_trainer.domains.dond import dataset as dond_dataset
+from rl_trainer.domains.dond.env import DondEnv, observe
+from rl_trainer.domains.dond.partners import (
     BargainerPartner,
     HeuristicPartner,
     PartnerView,
     RandomPartner,
     expert_action,
 )
-from rl_trainer.dond_scenarios import (
+from rl_trainer.domains.dond.scenarios import (
     Scenario,
     check_scenario,
     format_scenario,
@@ -70,10 +70,10 @@ def env_on(
     "module",
     [
         hintrl_schemas.domains.dond,
-        rl_trainer.dond_scenarios,
-        rl_trainer.dond_partners,
-        rl_trainer.dond_env,
-        rl_trainer.dond_dataset,
+        rl_trainer.domains.dond.scenarios,
+        rl_trainer.domains.dond.partners,
+        rl_trainer.domains.dond.env,
+        rl_trainer.domains.dond.dataset,
     ],
     ids=lambda m: m.__name__,
 )

@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 
 from hint_server.app import create_app
 from hint_server.settings import Settings
-from rl_trainer.evaluate import (
+from rl_trainer.evaluation.cli import (
     Answer,
     EvalArgs,
     VariantResult,

@@ -16,9 +16,8 @@ from fastapi.testclient import TestClient
 from hint_server.app import create_app
 from hint_server.settings import Settings
 from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
-from rl_trainer.dond_dataset import DatasetArgs, agreement, build
-from rl_trainer.evaluate import EvalArgs
-from rl_trainer.evaluate_dond import (
+from rl_trainer.domains.dond.dataset import DatasetArgs, agreement, build
+from rl_trainer.domains.dond.evaluate import (
     Scores,
     constant_act,
     run_dond,
@@ -26,6 +25,7 @@ from rl_trainer.evaluate_dond import (
     uniform_act,
     uniform_action,
 )
+from rl_trainer.evaluation.cli import EvalArgs
 
 # The partner offered one of each; no offer of mine yet: 2·3·4 = 24 proposals within the
 # counts, then AGREE, DISAGREE and END (27 legal actions, 4 legal act types).

@@ -14,8 +14,16 @@ from fastapi.testclient import TestClient
 
 from hint_server.app import create_app
 from hint_server.settings import Settings
-from rl_trainer.evaluate import EvalArgs
-from rl_trainer.evaluate_tictactoe import (
+from rl_trainer.domains.tictactoe.env import (
+    EMPTY,
+    O,
+    X,
+    is_terminal,
+    legal_moves,
+    oracle_move,
+    solve,
+)
+from rl_trainer.domains.tictactoe.evaluate import (
     SYMMETRIES,
     Minimax,
     Position,
@@ -29,7 +37,7 @@ from rl_trainer.evaluate_tictactoe import (
     summary,
     transform,
 )
-from rl_trainer.tictactoe_env import EMPTY, O, X, is_terminal, legal_moves, oracle_move, solve
+from rl_trainer.evaluation.cli import EvalArgs
 
 EMPTY_BOARD = (EMPTY,) * 9
 

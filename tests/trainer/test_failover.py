@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from hintrl_schemas import Hint
-from rl_trainer.client import HintClient, HTTPTransport, Response
+from rl_trainer.core.client import HintClient, HTTPTransport, Response
 from tests.helpers import distinct_requests
 from tests.processes import ServerProcess
 

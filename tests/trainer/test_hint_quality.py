@@ -9,11 +9,11 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from hintrl_schemas.domains.minigrid import ACTIONS
-from rl_trainer.hint_quality import HintQuality
-from rl_trainer.hint_sources import OracleHints
-from rl_trainer.local_server import local_hint_server
+from rl_trainer.core.hint_quality import HintQuality
+from rl_trainer.core.hint_sources import OracleHints
+from rl_trainer.core.local_server import local_hint_server
+from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.train import TrainArgs, run_one
-from rl_trainer.wrappers import HintObservation
 from tests.trainer.test_wrapper import Recorder, step
 from tests.trainer.toy_env import ToyGrid
 

@@ -7,11 +7,11 @@ from pathlib import Path
 import httpx
 import pytest
 
-from rl_trainer.client import ClientStats
-from rl_trainer.ledger import ledger
-from rl_trainer.local_server import local_hint_server
-from rl_trainer.report import report
-from rl_trainer.schedule import HintSchedule, ScheduleConfig
+from rl_trainer.core.client import ClientStats
+from rl_trainer.core.ledger import ledger
+from rl_trainer.core.local_server import local_hint_server
+from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
+from rl_trainer.reporting.report import report
 from rl_trainer.train import TrainArgs, run_one
 
 

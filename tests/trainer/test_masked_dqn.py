@@ -11,8 +11,8 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from rl_trainer.masked_dqn import DQNConfig, Flattener, GreedyPolicy, MaskedDQN
-from rl_trainer.tictactoe_env import TicTacToeEnv, board_of, legal_moves
+from rl_trainer.algos.masked_dqn import DQNConfig, Flattener, GreedyPolicy, MaskedDQN
+from rl_trainer.domains.tictactoe.env import TicTacToeEnv, board_of, legal_moves
 
 # These networks are tiny (tests/trainer/conftest.py).
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

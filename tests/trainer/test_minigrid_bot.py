@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rl_trainer.domains.minigrid import make_env
-from rl_trainer.domains.minigrid_bot import ViewMemo, fast_bot_class
+from rl_trainer.domains.minigrid.bot import ViewMemo, fast_bot_class
 
 
 def _actions(env_id: str, fast: bool, steps: int, seed: int) -> list[int | str | bytes]:

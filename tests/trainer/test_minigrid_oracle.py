@@ -8,9 +8,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from hintrl_schemas import UnavailableReason
 from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.core.hint_sources import NoisyOracleHints, OracleHints
+from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains.minigrid import make_env
-from rl_trainer.hint_sources import NoisyOracleHints, OracleHints
-from rl_trainer.wrappers import HintObservation
 
 
 @pytest.fixture

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from rl_trainer.cli import _bare_ray_flag
-from rl_trainer.ray_sweep import cpus_for
-from rl_trainer.sweep import SweepFailed, sweep
+from rl_trainer.running.ray_sweep import cpus_for
+from rl_trainer.running.sweep import SweepFailed, sweep
 from rl_trainer.train import TrainArgs
 
 ray = pytest.importorskip(

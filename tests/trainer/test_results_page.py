@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.results_page import bootstrap_mean, results_page
-from rl_trainer.runlog import FIELDS, Episode
+from rl_trainer.reporting.results_page import bootstrap_mean, results_page
+from rl_trainer.running.runlog import FIELDS, Episode
 
 ENV = "BabyAI-GoToObj-v0"
 

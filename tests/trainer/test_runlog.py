@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.runlog import Episode, EpisodeLog, read_episodes, summarize
+from rl_trainer.running.runlog import Episode, EpisodeLog, read_episodes, summarize
 
 
 def episodes(successes: list[bool]) -> list[Episode]:

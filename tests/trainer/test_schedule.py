@@ -11,9 +11,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from hintrl_schemas import Hint
 from hintrl_schemas.domains.minigrid import ACTIONS
-from rl_trainer.hint_sources import HintQuery
-from rl_trainer.schedule import HintSchedule, ScheduleConfig, sb3_policy_entropy
-from rl_trainer.wrappers import HintObservation
+from rl_trainer.core.hint_sources import HintQuery
+from rl_trainer.core.schedule import HintSchedule, ScheduleConfig, sb3_policy_entropy
+from rl_trainer.core.wrappers import HintObservation
 from tests.trainer.toy_env import ToyGrid
 
 FORWARD = ACTIONS.index("forward")

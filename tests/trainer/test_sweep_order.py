@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.sweep import SweepConfigError, load_runs, pending, seeds_first
+from rl_trainer.running.sweep import SweepConfigError, load_runs, pending, seeds_first
 from rl_trainer.train import TrainArgs, run_dir_for
 
 
@@ -42,7 +42,7 @@ def test_the_cli_hands_the_ray_choice_to_the_sweep(
 ) -> None:
     import sys
 
-    import rl_trainer.sweep
+    import rl_trainer.running.sweep
     from rl_trainer import cli
 
     seen: dict[str, object] = {}
@@ -51,7 +51,7 @@ def test_the_cli_hands_the_ray_choice_to_the_sweep(
         seen.update(kwargs, path=path)
         return []
 
-    monkeypatch.setattr(rl_trainer.sweep, "sweep", fake_sweep)
+    monkeypatch.setattr(rl_trainer.running.sweep, "sweep", fake_sweep)
     monkeypatch.setattr(sys, "argv", ["rl-trainer", "sweep", "grid.yaml", *flags])
     cli.main()
     assert seen == {"path": Path("grid.yaml"), "ray": ray, "ray_address": address}

@@ -22,7 +22,7 @@ from hintrl_schemas.domains.minigrid import (
 )
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import AVAILABLE_DIM, HINT_DIM, MinigridOptions, env_factory
-from rl_trainer.runlog import Episode, summarize
+from rl_trainer.running.runlog import Episode, summarize
 from rl_trainer.train import TrainArgs, build_model, make_vec_env
 
 WALL, EMPTY, AGENT, BALL = (2, 5, 0), (1, 0, 0), 10, 6
@@ -175,9 +175,9 @@ def model_and_obs(args: TrainArgs, tmp_path: Path) -> tuple[Any, dict[str, Any]]
     """A model on hinted envs, and its first observation as the policy's tensors."""
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from rl_trainer.hint_sources import OracleHints
+    from rl_trainer.core.hint_sources import OracleHints
+    from rl_trainer.core.wrappers import HintObservation
     from rl_trainer.train import domain_of
-    from rl_trainer.wrappers import HintObservation
 
     venv = HintObservation(
         make_vec_env(args, 0, oracle=True),

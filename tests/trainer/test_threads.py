@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer import threads
-from rl_trainer.local_server import local_server_args
-from rl_trainer.sweep import sweep
+from rl_trainer.core.local_server import local_server_args
+from rl_trainer.running import threads
+from rl_trainer.running.sweep import sweep
 from rl_trainer.train import TrainArgs, run_one
 
 CORES = threads.available_cores()

@@ -8,7 +8,7 @@ from collections import deque
 import numpy as np
 import pytest
 
-from rl_trainer.tictactoe_env import (
+from rl_trainer.domains.tictactoe.env import (
     EMPTY,
     EMPTY_BOARD,
     Board,

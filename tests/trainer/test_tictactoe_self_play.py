@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
-from rl_trainer.masked_dqn import DQNConfig, GreedyPolicy, MaskedDQN
-from rl_trainer.self_play import FrozenSB3Policy, SelfPlayRefresh, frozen_copy
-from rl_trainer.tictactoe_env import SelfPlayOpponent, TicTacToeEnv
+from rl_trainer.algos.masked_dqn import DQNConfig, GreedyPolicy, MaskedDQN
+from rl_trainer.algos.self_play import FrozenSB3Policy, SelfPlayRefresh, frozen_copy
+from rl_trainer.domains.tictactoe.env import SelfPlayOpponent, TicTacToeEnv
 
 # These networks are tiny (tests/trainer/conftest.py).
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.local_server import local_hint_server
-from rl_trainer.masked_dqn import GreedyPolicy
-from rl_trainer.report import report
-from rl_trainer.sweep import load_runs
-from rl_trainer.tictactoe_env import TicTacToeEnv
+from rl_trainer.algos.masked_dqn import GreedyPolicy
+from rl_trainer.core.local_server import local_hint_server
+from rl_trainer.domains.tictactoe.env import TicTacToeEnv
+from rl_trainer.reporting.report import report
+from rl_trainer.running.sweep import load_runs
 from rl_trainer.train import POLICY_FILE, TrainArgs, run_one, train
 
 CONFIG = Path(__file__).parents[2] / "configs" / "tictactoe.yaml"

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.local_server import local_hint_server
-from rl_trainer.report import report
-from rl_trainer.sweep import SweepConfigError, load_runs, sweep
+from rl_trainer.core.local_server import local_hint_server
+from rl_trainer.reporting.report import report
+from rl_trainer.running.sweep import SweepConfigError, load_runs, sweep
 from rl_trainer.train import TrainArgs, run_one, train
 
 pytestmark = pytest.mark.slow

@@ -12,9 +12,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hintrl_schemas import Hint
 from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.core.hint_sources import HintQuery, OracleHints
+from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains.minigrid import make_env
-from rl_trainer.hint_sources import HintQuery, OracleHints
-from rl_trainer.wrappers import HintObservation
 from tests.trainer.toy_env import ToyGrid
 
 FORWARD = ACTIONS.index("forward")

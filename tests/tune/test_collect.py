@@ -6,9 +6,9 @@ import json
 from pathlib import Path
 
 from hint_server.hint_log import HintLog
-from rl_trainer.tune.collect import CollectArgs, collect, from_logs
-from rl_trainer.tune.data import Example, read_examples, split_by_seed
-from rl_trainer.tune.train import TuneArgs, answer_for, request_with_options
+from hint_tune.collect import CollectArgs, collect, from_logs
+from hint_tune.data import Example, read_examples, split_by_seed
+from hint_tune.train import TuneArgs, answer_for, request_with_options
 from tests.helpers import minigrid_request
 
 GOTO = ("BabyAI-GoToObj-v0",)
@@ -98,7 +98,7 @@ def test_a_hint_log_is_a_tuning_set(tmp_path: Path) -> None:
 
 
 def test_the_ceilings_inputs_are_the_view_direction_mission_and_history() -> None:
-    from rl_trainer.tune.ceiling import features
+    from hint_tune.ceiling import features
 
     request = minigrid_request(history=["left", "forward"])
     x = features([request])

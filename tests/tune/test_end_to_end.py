@@ -13,12 +13,12 @@ from pathlib import Path
 import httpx
 import pytest
 
+from hint_tune.collect import CollectArgs, collect
+from hint_tune.data import read_examples
+from hint_tune.train import TuneArgs, train
 from hintrl_schemas import Prompting
-from rl_trainer.evaluate import EvalArgs, bot_visits, evaluate_and_write
-from rl_trainer.local_server import local_hint_server
-from rl_trainer.tune.collect import CollectArgs, collect
-from rl_trainer.tune.data import read_examples
-from rl_trainer.tune.train import TuneArgs, train
+from rl_trainer.core.local_server import local_hint_server
+from rl_trainer.evaluation.cli import EvalArgs, bot_visits, evaluate_and_write
 
 pytestmark = pytest.mark.slow
 ENV = "BabyAI-GoToObj-v0"

@@ -12,11 +12,11 @@ import hint_server.domains.minigrid
 import hint_server.domains.tictactoe
 import hintrl_schemas.domains.minigrid
 import hintrl_schemas.domains.tictactoe
+import rl_trainer.core.hint_quality
 import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
 import rl_trainer.domains.tictactoe
-import rl_trainer.hint_quality
-import rl_trainer.tictactoe_env
+import rl_trainer.domains.tictactoe.env
 
 
 @pytest.mark.parametrize(
@@ -30,8 +30,8 @@ import rl_trainer.tictactoe_env
         rl_trainer.domains.base,
         rl_trainer.domains.minigrid,
         rl_trainer.domains.tictactoe,
-        rl_trainer.hint_quality,
-        rl_trainer.tictactoe_env,
+        rl_trainer.core.hint_quality,
+        rl_trainer.domains.tictactoe.env,
     ],
     ids=lambda m: m.__name__,
 )

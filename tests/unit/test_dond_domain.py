@@ -33,8 +33,8 @@ from hintrl_schemas.domains.dond import (
     legal_actions,
 )
 from rl_trainer.domains.dond import StructuredHints, features_extractor, make_env, state_of
-from rl_trainer.dond_dataset import state_json
-from rl_trainer.dond_scenarios import value_vectors
+from rl_trainer.domains.dond.dataset import state_json
+from rl_trainer.domains.dond.scenarios import value_vectors
 
 SPEC = DOMAINS["dond"]
 

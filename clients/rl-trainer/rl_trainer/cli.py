@@ -11,7 +11,7 @@ from typing import Annotated
 
 import tyro
 
-from rl_trainer.hint_quality import describe
+from rl_trainer.core.hint_quality import describe
 from rl_trainer.train import TrainArgs, train
 
 
@@ -82,8 +82,8 @@ def main() -> None:
             if plot.exists():
                 print(f"plot: {plot}")
     elif isinstance(command, SweepArgs):
-        from rl_trainer.report import report
-        from rl_trainer.sweep import sweep
+        from rl_trainer.reporting.report import report
+        from rl_trainer.running.sweep import sweep
 
         address = None if command.ray in (None, LOCAL_RAY) else command.ray
         runs = sweep(
@@ -94,11 +94,11 @@ def main() -> None:
         )
         print(report(runs[0].parents[2]) if runs else "no runs")
     else:
-        from rl_trainer.report import report
+        from rl_trainer.reporting.report import report
 
         print(report(command.runs_dir))
         if command.markdown is not None:
-            from rl_trainer.results_page import results_page
+            from rl_trainer.reporting.results_page import results_page
 
             results_page(
                 command.runs_dir,

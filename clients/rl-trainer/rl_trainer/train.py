@@ -16,27 +16,27 @@ import numpy as np
 import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
-from rl_trainer import threads
-from rl_trainer.client import HintClient
-from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
-from rl_trainer.domains.minigrid import Observation
-from rl_trainer.hint_sources import (
+from rl_trainer.core.client import HintClient
+from rl_trainer.core.hint_sources import (
     HintProvider,
     NoisyOracleHints,
     OracleHints,
     RandomHints,
     ServerHints,
 )
-from rl_trainer.ledger import ledger
-from rl_trainer.local_server import local_hint_server, local_server_args
-from rl_trainer.runlog import EpisodeLog, summarize
-from rl_trainer.schedule import (
+from rl_trainer.core.ledger import ledger
+from rl_trainer.core.local_server import local_hint_server, local_server_args
+from rl_trainer.core.schedule import (
     Cadence,
     HintSchedule,
     ScheduleConfig,
     ScheduleKind,
     sb3_policy_entropy,
 )
+from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
+from rl_trainer.domains.minigrid import Observation
+from rl_trainer.running import threads
+from rl_trainer.running.runlog import EpisodeLog, summarize
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +62,7 @@ class TrainArgs:
     algo: Algo = "ppo"
     """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline).
     For a domain with action masks (tictactoe), dqn is our masked DQN
-    (rl_trainer.masked_dqn), ppo is sb3-contrib's MaskablePPO and reinforce samples legal
+    (rl_trainer.algos.masked_dqn), ppo is sb3-contrib's MaskablePPO and reinforce samples legal
     actions only; a2c does not mask, so it is refused there."""
     hints: Hints = "none"
     """none (the baseline), oracle (the domain's expert: the BabyAI bot for minigrid),
@@ -333,7 +333,7 @@ def prompt_options(args: TrainArgs) -> dict[str, str]:
 def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     from stable_baselines3 import A2C, DQN, PPO
 
-    from rl_trainer.reinforce import Reinforce
+    from rl_trainer.algos.reinforce import Reinforce
 
     domain = domain_of(args)
     features = domain.features_extractor()
@@ -398,7 +398,7 @@ def build_masked_model(
 ) -> Any:
     """The algorithms that never choose a masked action: our DQN, MaskablePPO, REINFORCE."""
     if args.algo == "dqn":
-        from rl_trainer.masked_dqn import DQNConfig, MaskedDQN
+        from rl_trainer.algos.masked_dqn import DQNConfig, MaskedDQN
 
         config = DQNConfig(
             hidden=tuple(args.dqn_hidden),
@@ -427,7 +427,7 @@ def build_masked_model(
             device="cpu",
         )
     if args.algo == "reinforce":
-        from rl_trainer.reinforce import Reinforce
+        from rl_trainer.algos.reinforce import Reinforce
 
         return Reinforce(venv, seed=seed, features_extractor=features, masked=True)
     raise ValueError(
@@ -468,7 +468,7 @@ def train(args: TrainArgs) -> list[RunResult]:
 def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from rl_trainer.wrappers import HintObservation
+    from rl_trainer.core.wrappers import HintObservation
 
     args = resolved(args)
     torch_threads = threads.share(1) if args.torch_threads is None else args.torch_threads
@@ -507,7 +507,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         if hinted is not None and schedule.needs_policy:
             schedule.set_policy(sb3_policy_entropy(model))
         _learn(model, args, episodes, run_dir)
-        from rl_trainer.masked_dqn import MaskedDQN
+        from rl_trainer.algos.masked_dqn import MaskedDQN
 
         if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
             model.save(run_dir / POLICY_FILE)
@@ -552,16 +552,16 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
-        from rl_trainer.report import plot_run
+        from rl_trainer.reporting.report import plot_run
 
         plot_run(run_dir)
     return RunResult(run_dir, summary)
 
 
 def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> None:
-    from rl_trainer.masked_dqn import MaskedDQN
-    from rl_trainer.reinforce import Reinforce
-    from rl_trainer.self_play import SelfPlayCallback, SelfPlayRefresh
+    from rl_trainer.algos.masked_dqn import MaskedDQN
+    from rl_trainer.algos.reinforce import Reinforce
+    from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
 
     self_play = has_opponent(args) and args.opponent == "self"
     if isinstance(model, Reinforce | MaskedDQN):
@@ -587,7 +587,7 @@ def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> 
             model.learn(args.frames, on_step=on_step, on_update=on_update)
         writer.close()
         return
-    from rl_trainer.callbacks import EpisodeLogCallback
+    from rl_trainer.algos.callbacks import EpisodeLogCallback
 
     callbacks: list[Any] = [EpisodeLogCallback(episodes)]
     if self_play:

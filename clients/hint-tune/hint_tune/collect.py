@@ -23,9 +23,9 @@ import httpx
 import numpy as np
 import orjson
 
+from hint_tune.data import Example, deduplicated, write_examples
 from rl_trainer.domains import domain_for_env
 from rl_trainer.domains.base import TrainerDomain, wire_request
-from rl_trainer.tune.data import Example, deduplicated, write_examples
 
 Teacher = Literal["oracle", "server", "log"]
 

@@ -191,18 +191,18 @@ class BotOracle:
     when the agent did not follow it. When it cannot plan even afresh (BabyAI's bot gives
     up on some states the agent led it into), it has no action: None, never a guess. The
     bot is BabyAI's own, reading the view the env already computed
-    (``rl_trainer.domains.minigrid_bot``): the same actions at half the cost.
+    (``rl_trainer.domains.minigrid.bot``): the same actions at half the cost.
     """
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
-        from rl_trainer.domains.minigrid_bot import ViewMemo
+        from rl_trainer.domains.minigrid.bot import ViewMemo
 
         self.env = env
         self._bot: Any = None
         self._views = ViewMemo(env.unwrapped)
 
     def _new_bot(self) -> Any:
-        from rl_trainer.domains.minigrid_bot import fast_bot_class
+        from rl_trainer.domains.minigrid.bot import fast_bot_class
 
         return fast_bot_class()(self.env.unwrapped)
 

@@ -1,6 +1,6 @@
 """The scheduling results page: hints asked against final success, per env and hint source.
 
-    python -m rl_trainer.schedule_report results/scheduling [--doc docs/scheduling.md]
+    python -m rl_trainer.reporting.schedule_report results/scheduling [--doc docs/scheduling.md]
 
 Reads every ``summary.json`` under the folder (a sweep of ``configs/scheduling.yaml``),
 groups the runs by env and method, and writes a table (mean ± standard deviation over

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hint_tune.data import deduplicated, read_examples
 from hintrl_schemas.domains.minigrid import ACTIONS
 from rl_trainer.domains.minigrid import MISSION_TOKENS, features_extractor, word_id
-from rl_trainer.threads import use_threads
-from rl_trainer.tune.data import deduplicated, read_examples
+from rl_trainer.running.threads import use_threads
 
 if TYPE_CHECKING:
     import torch
@@ -91,7 +91,7 @@ def ceiling(args: CeilingArgs) -> dict[str, float]:
     """Agreement with the bot per env (and ``all``) on the held-out states."""
     import torch
 
-    from rl_trainer.evaluate import bot_visits
+    from rl_trainer.evaluation.cli import bot_visits
 
     use_threads(args.threads)
     torch.manual_seed(args.seed)

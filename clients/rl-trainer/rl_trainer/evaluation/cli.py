@@ -7,8 +7,8 @@ states: always the most common bot action, and a uniform choice among the allowe
 Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 ``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
 ``--out`` and prints the tables. Without ``--server`` it starts a local hint server.
-``--domain tictactoe`` evaluates TicTacToe instead (``rl_trainer.evaluate_tictactoe``),
-``--domain dond`` Deal-or-No-Deal on its curated dataset (``rl_trainer.evaluate_dond``).
+``--domain tictactoe`` evaluates TicTacToe instead (``rl_trainer.domains.tictactoe.evaluate``),
+``--domain dond`` Deal-or-No-Deal on its curated dataset (``rl_trainer.domains.dond.evaluate``).
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.domains.minigrid import ACTIONS
+from rl_trainer.core.local_server import local_hint_server, local_server_args
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import MinigridOptions, Observation, env_factory, hint_request
-from rl_trainer.local_server import local_hint_server, local_server_args
 
 DEFAULT_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-OpenDoor-v0", "BabyAI-PickupLoc-v0")
 Z95 = 1.959963984540054
@@ -496,13 +496,13 @@ def _run_minigrid(client: httpx.Client, args: EvalArgs) -> str:
 
 
 def _run_tictactoe(client: httpx.Client, args: EvalArgs) -> str:
-    from rl_trainer.evaluate_tictactoe import run_tictactoe
+    from rl_trainer.domains.tictactoe.evaluate import run_tictactoe
 
     return run_tictactoe(client, args)
 
 
 def _run_dond(client: httpx.Client, args: EvalArgs) -> str:
-    from rl_trainer.evaluate_dond import run_dond
+    from rl_trainer.domains.dond.evaluate import run_dond
 
     return run_dond(client, args)
 

@@ -7,7 +7,7 @@ of env ids, or a mapping of env id to the settings of that env alone (a budget o
 per env, say); a method's own settings come last. A run whose ``summary.json`` exists for
 the same budget of frames is skipped, so a stopped sweep goes on where it stopped, and a
 changed budget reruns what it changed. Runs go to
-several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.ray_sweep``); the
+several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.running.ray_sweep``); the
 LLM runs share one hint server (the config's ``server``, or a local one started for the
 sweep). Every env and method runs its first seed before any runs its second. A run that
 fails is reported and does not stop the others: the sweep raises ``SweepFailed`` once the
@@ -26,7 +26,7 @@ from typing import Any
 
 import yaml
 
-from rl_trainer import threads
+from rl_trainer.running import threads
 from rl_trainer.train import (
     ServerURLs,
     TrainArgs,
@@ -181,7 +181,7 @@ def sweep(
     todo = seeds_first(pending(runs))
     print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
     if ray:
-        from rl_trainer.ray_sweep import run_on_ray
+        from rl_trainer.running.ray_sweep import run_on_ray
 
         failures = run_on_ray(todo, address=ray_address)
     else:

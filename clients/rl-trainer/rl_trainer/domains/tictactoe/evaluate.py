@@ -29,8 +29,7 @@ from typing import Any, Protocol
 import httpx
 import numpy as np
 
-from rl_trainer.evaluate import ask, median_latency, rate_columns, write_csv
-from rl_trainer.tictactoe_env import (
+from rl_trainer.domains.tictactoe.env import (
     CELLS,
     Board,
     TicTacToeEnv,
@@ -42,6 +41,7 @@ from rl_trainer.tictactoe_env import (
     solve,
     to_move,
 )
+from rl_trainer.evaluation.cli import ask, median_latency, rate_columns, write_csv
 
 OPPONENTS = ("random", "heuristic")
 DQN_TIE = 0.01
@@ -124,7 +124,8 @@ class Minimax:
 
 
 class TrainedDQN:
-    """A frozen masked DQN (``rl_trainer.masked_dqn.GreedyPolicy``) playing the side to move."""
+    """A frozen masked DQN (``rl_trainer.algos.masked_dqn.GreedyPolicy``) playing the side to
+    move."""
 
     name = "dqn"
 
@@ -150,7 +151,7 @@ def trained_dqn(path: Path | None, frames: int, seed: int, save_to: Path) -> Tra
     (fixed seed) and saved to ``save_to`` so that a later run can load the same one."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from rl_trainer.masked_dqn import GreedyPolicy, MaskedDQN
+    from rl_trainer.algos.masked_dqn import GreedyPolicy, MaskedDQN
 
     if path is not None:
         return TrainedDQN(GreedyPolicy.load(path))
@@ -362,7 +363,7 @@ def tictactoe_request(
 
 
 def run_tictactoe(client: httpx.Client, args: Any) -> str:
-    """``hint-eval --domain tictactoe`` (``args`` is ``rl_trainer.evaluate.EvalArgs``)."""
+    """``hint-eval --domain tictactoe`` (``args`` is ``rl_trainer.evaluation.cli.EvalArgs``)."""
     positions = game_positions(args.opponents, args.env_seeds())
     dqn = trained_dqn(args.dqn_path, args.dqn_frames, args.dqn_seed, args.out / "dqn.pt")
     references: list[Reference] = [Minimax(), dqn]

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from hintrl_schemas import Hint, HintSource, UnavailableReason
-from rl_trainer.client import HintClient
+from rl_trainer.core.client import HintClient
 from rl_trainer.domains.base import wire_request
 
 

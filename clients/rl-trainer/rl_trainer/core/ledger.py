@@ -16,8 +16,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rl_trainer.client import ClientStats
-from rl_trainer.schedule import HintSchedule
+from rl_trainer.core.client import ClientStats
+from rl_trainer.core.schedule import HintSchedule
 
 _MODEL_SOURCES = ("model", "mock")
 

@@ -45,9 +45,9 @@ from hintrl_schemas.domains.dond import (
     decode_action,
     table_allocation,
 )
-from rl_trainer.dond_env import DondEnv
-from rl_trainer.dond_partners import PartnerName
-from rl_trainer.dond_scenarios import Scenario
+from rl_trainer.domains.dond.env import DondEnv
+from rl_trainer.domains.dond.partners import PartnerName
+from rl_trainer.domains.dond.scenarios import Scenario
 
 MAX_DRAWS = 100_000
 """Episodes tried at most before the quotas are declared unreachable."""

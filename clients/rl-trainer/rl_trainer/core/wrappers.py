@@ -1,7 +1,7 @@
 """The hint wrapper: o'_t = {o_t, h_t, h_avail} for every env of a VecEnv (thesis 4.4).
 
 At every k-th step of an episode (``hint_every``) an env is due; one batched call asks the
-hint source for all envs that are due. A ``HintSchedule`` (``rl_trainer.schedule``) may
+hint source for all envs that are due. A ``HintSchedule`` (``rl_trainer.core.schedule``) may
 decide instead: an aligned cadence, a cadence that lengthens with success, the policy's
 uncertainty, a hint probability. In between, an env shows the neutral hint (all zeros,
 ``hint_available=0``), as in the thesis; ``hold`` mode repeats the last hint instead. Any
@@ -25,11 +25,11 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from hintrl_schemas import Hint, UnavailableReason
+from rl_trainer.core.hint_quality import HintQuality
+from rl_trainer.core.hint_sources import HintProvider, HintQuery
+from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
 from rl_trainer.domains.base import encode_hints, is_success
-from rl_trainer.hint_quality import HintQuality
-from rl_trainer.hint_sources import HintProvider, HintQuery
-from rl_trainer.schedule import HintSchedule, ScheduleConfig
 
 log = logging.getLogger(__name__)
 

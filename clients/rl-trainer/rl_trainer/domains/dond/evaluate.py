@@ -1,7 +1,7 @@
 """``hint-eval --domain dond``: Deal-or-No-Deal hint quality on the curated dataset (the
 thesis's Table 5.9: 100 contexts, 85% agreement for Llama3-70B).
 
-The contexts are ``dond-dataset``'s (``rl_trainer.dond_dataset``): built on its defaults, or
+The contexts are ``dond-dataset``'s (``rl_trainer.domains.dond.dataset``): built on its defaults, or
 read from ``--dond-dataset``. Each prompt variant is asked for a hint in every context, and
 the hint is compared with the context's expert act (``dond_dataset.agreement``):
 
@@ -35,8 +35,8 @@ from hintrl_schemas.domains.dond import (
     legal_actions,
     legal_acts,
 )
-from rl_trainer.dond_dataset import DatasetArgs, agreement, build, load
-from rl_trainer.evaluate import ask, median_latency, rate_columns, write_csv
+from rl_trainer.domains.dond.dataset import DatasetArgs, agreement, build, load
+from rl_trainer.evaluation.cli import ask, median_latency, rate_columns, write_csv
 
 METRICS = ("valid", "act", "exact")
 Context = Mapping[str, Any]
@@ -216,7 +216,7 @@ def dond_contexts(path: Path | None, limit: int | None) -> list[dict[str, Any]]:
 
 
 def run_dond(client: httpx.Client, args: Any) -> str:
-    """``hint-eval --domain dond`` (``args`` is ``rl_trainer.evaluate.EvalArgs``)."""
+    """``hint-eval --domain dond`` (``args`` is ``rl_trainer.evaluation.cli.EvalArgs``)."""
     from rl_trainer.domains.base import wire_request
 
     contexts = dond_contexts(args.dond_dataset, args.dond_contexts)

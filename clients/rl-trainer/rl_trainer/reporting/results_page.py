@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from rl_trainer.report import (
+from rl_trainer.reporting.report import (
     OUTCOME_GAMES,
     Group,
     graded,
@@ -31,7 +31,7 @@ from rl_trainer.report import (
     return_table,
     success_table,
 )
-from rl_trainer.runlog import (
+from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
     read_episodes,
@@ -426,7 +426,7 @@ def robustness_text(data: dict[str, dict[str, Any]]) -> str:
 
 
 def pending_text(configs: Sequence[Path]) -> str:
-    from rl_trainer.sweep import load_runs, pending
+    from rl_trainer.running.sweep import load_runs, pending
     from rl_trainer.train import env_label, method_label
 
     lines = []

@@ -12,9 +12,9 @@ from typing import Annotated
 
 import tyro
 
-from rl_trainer.tune.ceiling import CeilingArgs
-from rl_trainer.tune.collect import CollectArgs, collect
-from rl_trainer.tune.train import TuneArgs
+from hint_tune.ceiling import CeilingArgs
+from hint_tune.collect import CollectArgs, collect
+from hint_tune.train import TuneArgs
 
 
 def main() -> None:
@@ -28,12 +28,12 @@ def main() -> None:
         path, n = collect(command)
         print(f"{n} examples in {path}")
     elif isinstance(command, CeilingArgs):
-        from rl_trainer.tune.ceiling import ceiling
+        from hint_tune.ceiling import ceiling
 
         for env, agree in ceiling(command).items():
             print(f"{env}: {agree}% agreement with the bot")
     else:
-        from rl_trainer.tune.train import train
+        from hint_tune.train import train
 
         manifest = train(command)
         shown = {k: v for k, v in manifest.items() if k != "history"}

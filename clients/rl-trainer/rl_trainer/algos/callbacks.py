@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from rl_trainer.runlog import EpisodeLog
+from rl_trainer.running.runlog import EpisodeLog
 
 
 class EpisodeLogCallback(BaseCallback):

@@ -14,7 +14,7 @@ Partners:
 A partner lives for one episode. The expert knows the scenario (the partner's values too)
 and the partner's acceptance rule.
 
->>> from rl_trainer.dond_scenarios import Scenario
+>>> from rl_trainer.domains.dond.scenarios import Scenario
 >>> s = Scenario(counts=(1, 2, 3), my_values=(4, 0, 2), partner_values=(0, 2, 2))
 >>> partner = make_partner("heuristic", s)
 >>> partner.accepts((0, 2, 1), insisted=False, turns_remaining=9)  # worth 6 of 10 to it
@@ -43,7 +43,7 @@ from hintrl_schemas.domains.dond import (
     remainder,
     worth,
 )
-from rl_trainer.dond_scenarios import Scenario
+from rl_trainer.domains.dond.scenarios import Scenario
 
 PartnerName = Literal["heuristic", "bargainer", "random"]
 PARTNERS: tuple[PartnerName, ...] = ("heuristic", "bargainer", "random")

@@ -51,14 +51,14 @@ from hintrl_schemas.domains.dond import (
     legal_actions,
     worth,
 )
-from rl_trainer.dond_partners import (
+from rl_trainer.domains.dond.partners import (
     Partner,
     PartnerName,
     PartnerView,
     expert_action,
     make_partner,
 )
-from rl_trainer.dond_scenarios import Scenario, check_scenario, sample_scenario
+from rl_trainer.domains.dond.scenarios import Scenario, check_scenario, sample_scenario
 
 OBSERVATION_SIZE = 18
 

@@ -1,5 +1,5 @@
 """TicTacToe on the trainer's side: one seat of PettingZoo's ``tictactoe_v3`` against a chosen
-opponent (``rl_trainer.tictactoe_env``), its perfect oracle, the wire state of an
+opponent (``rl_trainer.domains.tictactoe.env``), its perfect oracle, the wire state of an
 observation, and the policy's features. Actions are the cells "0".."8" in PettingZoo's
 order (``squares[k]``), and so is the board on the wire.
 
@@ -23,7 +23,7 @@ import numpy as np
 
 from hintrl_schemas.domains.tictactoe import ACTIONS
 from rl_trainer.domains.base import EnvSettings, TrainerDomain
-from rl_trainer.tictactoe_env import (
+from rl_trainer.domains.tictactoe.env import (
     EMPTY,
     OpponentName,
     Seat,

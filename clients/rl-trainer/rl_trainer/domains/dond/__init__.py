@@ -11,7 +11,7 @@ proposal beyond the counts as no hint at all. The one-hot over the 129 actions a
 serve too.
 
 >>> from hintrl_schemas.domains.dond import Act, action_index, legal_actions
->>> from rl_trainer.dond_dataset import state_json
+>>> from rl_trainer.domains.dond.dataset import state_json
 >>> env = make_env("DoND-heuristic-v0", oracle=True)
 >>> obs, info = env.reset(seed=0)
 >>> sorted(obs), obs["negotiation"].shape, info["oracle_action"] in legal_actions(info["state"])
@@ -47,8 +47,8 @@ from rl_trainer.domains.base import (
     HintEncoderFactory,
     TrainerDomain,
 )
-from rl_trainer.dond_env import DondEnv
-from rl_trainer.dond_partners import PARTNERS, PartnerName
+from rl_trainer.domains.dond.env import DondEnv
+from rl_trainer.domains.dond.partners import PARTNERS, PartnerName
 
 if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor

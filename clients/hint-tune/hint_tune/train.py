@@ -33,10 +33,10 @@ from hint_server.backends.model_store import converted_folder, resolve
 from hint_server.domains import server_domain
 from hint_server.parsing import parse_answer
 from hint_server.prompts import render
+from hint_tune.data import Example, deduplicated, read_examples, split_by_seed
 from hintrl_schemas import DOMAINS
 from hintrl_schemas.base import HintRequestBase
-from rl_trainer.threads import use_threads
-from rl_trainer.tune.data import Example, deduplicated, read_examples, split_by_seed
+from rl_trainer.running.threads import use_threads
 
 if TYPE_CHECKING:
     import torch

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from rl_trainer.ledger import ledger_table
-from rl_trainer.runlog import (
+from rl_trainer.core.ledger import ledger_table
+from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
     Episode,
@@ -260,7 +260,7 @@ def report(runs_dir: Path) -> str:
         frames_table(groups),
     ]
     costs = ledger_table([(g.env, g.algo, g.method, g.summaries) for g in groups])
-    if costs:  # calls, who answered, tokens, model time and cost (rl_trainer.ledger)
+    if costs:  # calls, who answered, tokens, model time and cost (rl_trainer.core.ledger)
         parts += ["", "## Cost ledger (mean per run)", "", costs]
     outcomes = outcome_table(groups)
     if outcomes:

@@ -159,7 +159,7 @@ def heuristic_move(board: Board) -> int:
 
 Policy = Callable[[dict[str, np.ndarray], np.ndarray], int]
 """A frozen agent: from what it sees (``{"board": observe(...)}``, without hint keys) and
-the legal moves' mask to a cell (``GreedyPolicy.act``, ``rl_trainer.self_play``)."""
+the legal moves' mask to a cell (``GreedyPolicy.act``, ``rl_trainer.algos.self_play``)."""
 
 
 class Opponent(Protocol):

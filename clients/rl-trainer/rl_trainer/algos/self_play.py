@@ -77,8 +77,8 @@ class FrozenReinforce:
 def frozen_copy(model: Any) -> FrozenPolicy:
     """The agent's frozen copy: our masked DQN's greedy policy, our REINFORCE policy, or an
     SB3 model's."""
-    from rl_trainer.masked_dqn import MaskedDQN
-    from rl_trainer.reinforce import Reinforce
+    from rl_trainer.algos.masked_dqn import MaskedDQN
+    from rl_trainer.algos.reinforce import Reinforce
 
     if isinstance(model, MaskedDQN):
         return model.frozen_policy().act

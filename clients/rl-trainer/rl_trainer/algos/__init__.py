@@ -1,0 +1,1 @@
+"""The learning algorithms beside SB3's: masked DQN, REINFORCE, self-play and callbacks."""

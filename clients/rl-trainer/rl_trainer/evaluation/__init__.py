@@ -1,0 +1,1 @@
+"""hint-eval: how good a hint source's hints are, offline, for any domain."""

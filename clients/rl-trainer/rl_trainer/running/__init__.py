@@ -1,0 +1,2 @@
+"""Running trainings: one run's episode log and thread share, many runs as a sweep (in
+processes or on Ray)."""
