@@ -5,7 +5,7 @@
 # 1,000 frames at history 4: BENCHMARKS.md); the hint quality is on, so the page can say
 # what the hints were worth on the states the agent visited.
 #   rl-trainer sweep configs/hint_use_llm.yaml
-#   python -m rl_trainer.hint_use_report
+#   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use_llm
 algo: ppo
 n_envs: 8

@@ -7,7 +7,7 @@
 # on PickupLoc. 2 seeds. Cut to what a shared 2-core machine ran in an hour beside other
 # work; the hint quality is off (the oracle's figure is 1 by construction).
 #   rl-trainer sweep configs/hint_use_screen.yaml
-#   python -m rl_trainer.hint_use_report
+#   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use
 algo: ppo
 n_envs: 8

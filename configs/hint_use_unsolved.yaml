@@ -3,7 +3,7 @@
 # solves it in 15-20 steps, the episode ends after 72), the baseline against the oracle at
 # f=5 with the prior, 2 seeds.
 #   rl-trainer sweep configs/hint_use_unsolved.yaml
-#   python -m rl_trainer.hint_use_report
+#   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use
 algo: ppo
 n_envs: 8

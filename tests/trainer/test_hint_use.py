@@ -1,5 +1,5 @@
-"""--hint-use prior and kickstart (rl_trainer.hint_use) over toy envs whose observations
-already carry a hint, and the withheld-hint evaluation (rl_trainer.withheld_eval)."""
+"""--hint-use prior and kickstart (rl_trainer.algos.hint_use) over toy envs whose observations
+already carry a hint, and the withheld-hint evaluation (rl_trainer.algos.withheld_eval)."""
 
 from __future__ import annotations
 
@@ -17,9 +17,8 @@ from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-import rl_trainer.hint_use
-from rl_trainer.domains.base import OneHotHints
-from rl_trainer.hint_use import (
+import rl_trainer.algos.hint_use
+from rl_trainer.algos.hint_use import (
     KickstartSchedule,
     check_hint_use,
     hint_onehot,
@@ -28,7 +27,8 @@ from rl_trainer.hint_use import (
     prior_policy_class,
     withheld,
 )
-from rl_trainer.withheld_eval import WithheldHints, greedy_success
+from rl_trainer.algos.withheld_eval import WithheldHints, greedy_success
+from rl_trainer.domains.base import OneHotHints
 
 K = 5
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -101,7 +101,7 @@ def probs(model: Any, obs: dict[str, torch.Tensor], **kw: Any) -> torch.Tensor:
 
 
 def test_docstring_examples() -> None:
-    assert doctest.testmod(rl_trainer.hint_use).failed == 0
+    assert doctest.testmod(rl_trainer.algos.hint_use).failed == 0
 
 
 @pytest.mark.parametrize("follow", [0.3, 0.5, 0.8])
@@ -301,8 +301,8 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
 def test_the_results_page_reads_a_runs_noise_from_its_settings_not_its_label() -> None:
     from pathlib import Path
 
-    from rl_trainer.report import Group
-    from rl_trainer.results_page import noise_of
+    from rl_trainer.reporting.report import Group
+    from rl_trainer.reporting.results_page import noise_of
 
     def group(method: str, **config: Any) -> Group:
         summary = {"method": method, "config": config} if config else {"method": method}

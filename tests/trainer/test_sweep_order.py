@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.sweep import SweepConfigError, load_runs, pending, seeds_first
+from rl_trainer.running.sweep import SweepConfigError, load_runs, pending, seeds_first
 from rl_trainer.train import TrainArgs, run_dir_for
 
 
@@ -19,7 +19,7 @@ def test_a_sweep_runs_every_first_seed_before_any_second() -> None:
 def test_a_resumed_sweep_still_runs_the_first_seed_first(tmp_path: Path) -> None:
     """With a's first seed done, b's first seed still comes before a's second (ranking
     what was left put seed 1 first: it was the first seed left)."""
-    from rl_trainer.sweep import run_order
+    from rl_trainer.running.sweep import run_order
 
     runs = [(TrainArgs(name=m, out=tmp_path), s) for m in ("a", "b") for s in (0, 1)]
     done = run_dir_for(runs[0][0], 0)
@@ -54,7 +54,7 @@ def test_the_cli_hands_the_ray_choice_to_the_sweep(
 ) -> None:
     import sys
 
-    import rl_trainer.sweep
+    import rl_trainer.running.sweep
     from rl_trainer import cli
 
     seen: dict[str, object] = {}
@@ -63,7 +63,7 @@ def test_the_cli_hands_the_ray_choice_to_the_sweep(
         seen.update(kwargs, path=path)
         return []
 
-    monkeypatch.setattr(rl_trainer.sweep, "sweep", fake_sweep)
+    monkeypatch.setattr(rl_trainer.running.sweep, "sweep", fake_sweep)
     monkeypatch.setattr(sys, "argv", ["rl-trainer", "sweep", "grid.yaml", *flags])
     cli.main()
     assert seen == {"path": Path("grid.yaml"), "ray": ray, "ray_address": address}

@@ -16,28 +16,28 @@ import numpy as np
 import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
-from rl_trainer import threads
-from rl_trainer.client import HintClient
-from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
-from rl_trainer.domains.minigrid import Observation
-from rl_trainer.hint_sources import (
+from rl_trainer.algos.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
+from rl_trainer.core.client import HintClient
+from rl_trainer.core.hint_sources import (
     HintProvider,
     NoisyOracleHints,
     OracleHints,
     RandomHints,
     ServerHints,
 )
-from rl_trainer.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
-from rl_trainer.ledger import ledger
-from rl_trainer.local_server import local_hint_server, local_server_args
-from rl_trainer.runlog import EpisodeLog, summarize
-from rl_trainer.schedule import (
+from rl_trainer.core.ledger import ledger
+from rl_trainer.core.local_server import local_hint_server, local_server_args
+from rl_trainer.core.schedule import (
     Cadence,
     HintSchedule,
     ScheduleConfig,
     ScheduleKind,
     sb3_policy_entropy,
 )
+from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
+from rl_trainer.domains.minigrid import Observation
+from rl_trainer.running import threads
+from rl_trainer.running.runlog import EpisodeLog, summarize
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,7 @@ class TrainArgs:
     algo: Algo = "ppo"
     """ppo, a2c or dqn (stable-baselines3), or reinforce (ours, with a learned baseline).
     For a domain with action masks (tictactoe), dqn is our masked DQN
-    (rl_trainer.masked_dqn), ppo is sb3-contrib's MaskablePPO and reinforce samples legal
+    (rl_trainer.algos.masked_dqn), ppo is sb3-contrib's MaskablePPO and reinforce samples legal
     actions only; a2c does not mask, so it is refused there."""
     hints: Hints = "none"
     """none (the baseline), oracle (the domain's expert: the BabyAI bot for minigrid),
@@ -101,7 +101,7 @@ class TrainArgs:
     hint_mode: Literal["neutral", "hold"] = "neutral"
     """Between queries: the neutral hint (the thesis), or hold the last one."""
     hint_use: HintUse = "observation"
-    """How the agent takes a hint (rl_trainer.hint_use): observation (the thesis's: in the
+    """How the agent takes a hint (rl_trainer.algos.hint_use): observation (the thesis's: in the
     observation only), prior (also a learned trust g(s) added to the hinted action's logit)
     or kickstart (also a decaying cross-entropy towards the hinted action); prior and
     kickstart for ppo and a2c (MaskablePPO too), with the onehot or index encoding."""
@@ -363,7 +363,7 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     from stable_baselines3 import A2C, DQN, PPO
     from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
-    from rl_trainer.reinforce import Reinforce
+    from rl_trainer.algos.reinforce import Reinforce
 
     domain = domain_of(args)
     features = domain.features_extractor()
@@ -432,7 +432,7 @@ def with_hint_use(
 ) -> tuple[type[Any], Any, dict[str, Any]]:
     """The algorithm class, the policy and the algorithm's extra arguments for
     ``--hint-use``; a prior's settings go into ``policy_kwargs``."""
-    from rl_trainer.hint_use import kickstart_class, prior_policy_class
+    from rl_trainer.algos.hint_use import kickstart_class, prior_policy_class
 
     n_actions = len(domain_of(args).actions)
     if args.hints == "none" or args.hint_use == "observation":
@@ -458,7 +458,7 @@ def build_masked_model(
 ) -> Any:
     """The algorithms that never choose a masked action: our DQN, MaskablePPO, REINFORCE."""
     if args.algo == "dqn":
-        from rl_trainer.masked_dqn import DQNConfig, MaskedDQN
+        from rl_trainer.algos.masked_dqn import DQNConfig, MaskedDQN
 
         config = DQNConfig(
             hidden=tuple(args.dqn_hidden),
@@ -492,7 +492,7 @@ def build_masked_model(
             device="cpu",
         )
     if args.algo == "reinforce":
-        from rl_trainer.reinforce import Reinforce
+        from rl_trainer.algos.reinforce import Reinforce
 
         return Reinforce(venv, seed=seed, features_extractor=features, masked=True)
     raise ValueError(
@@ -533,7 +533,7 @@ def train(args: TrainArgs) -> list[RunResult]:
 def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from rl_trainer.wrappers import HintObservation
+    from rl_trainer.core.wrappers import HintObservation
 
     args = resolved(args)
     torch_threads = threads.share(1) if args.torch_threads is None else args.torch_threads
@@ -573,7 +573,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
             schedule.set_policy(sb3_policy_entropy(model))
         withheld = withheld_eval_for(args, seed, model) if hinted is not None else None
         _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld])
-        from rl_trainer.masked_dqn import MaskedDQN
+        from rl_trainer.algos.masked_dqn import MaskedDQN
 
         if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
             model.save(run_dir / POLICY_FILE)
@@ -626,7 +626,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
-        from rl_trainer.report import plot_run
+        from rl_trainer.reporting.report import plot_run
 
         plot_run(run_dir)
     return RunResult(run_dir, summary)
@@ -635,9 +635,9 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
 def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
     """The withheld-hint evaluation of an SB3 model (None for our REINFORCE and masked
     DQN, or with --withheld-episodes 0), on envs seeded apart from the training envs'."""
-    from rl_trainer.masked_dqn import MaskedDQN
-    from rl_trainer.reinforce import Reinforce
-    from rl_trainer.withheld_eval import WithheldHintEval, WithheldHints
+    from rl_trainer.algos.masked_dqn import MaskedDQN
+    from rl_trainer.algos.reinforce import Reinforce
+    from rl_trainer.algos.withheld_eval import WithheldHintEval, WithheldHints
 
     if isinstance(model, Reinforce | MaskedDQN) or args.withheld_episodes <= 0:
         return None
@@ -660,9 +660,9 @@ def _learn(
     run_dir: Path,
     extra_callbacks: list[Any] | None = None,
 ) -> None:
-    from rl_trainer.masked_dqn import MaskedDQN
-    from rl_trainer.reinforce import Reinforce
-    from rl_trainer.self_play import SelfPlayCallback, SelfPlayRefresh
+    from rl_trainer.algos.masked_dqn import MaskedDQN
+    from rl_trainer.algos.reinforce import Reinforce
+    from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
 
     self_play = has_opponent(args) and args.opponent == "self"
     if isinstance(model, Reinforce | MaskedDQN):
@@ -688,7 +688,7 @@ def _learn(
             model.learn(args.frames, on_step=on_step, on_update=on_update)
         writer.close()
         return
-    from rl_trainer.callbacks import EpisodeLogCallback
+    from rl_trainer.algos.callbacks import EpisodeLogCallback
 
     callbacks: list[Any] = [EpisodeLogCallback(episodes), *(extra_callbacks or [])]
     if self_play:
