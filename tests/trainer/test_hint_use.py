@@ -264,6 +264,7 @@ def test_withheld_eval_plays_the_episodes_with_the_neutral_hint(
     [
         ("BabyAI-GoToObj-v0", "prior"),
         ("BabyAI-GoToObj-v0", "kickstart"),
+        ("BabyAI-GoToObj-v0", "prior+kickstart"),
         ("tictactoe_v3", "prior"),  # MaskablePPO
         ("tictactoe_v3", "kickstart"),
     ],
@@ -292,10 +293,25 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     assert summary["method"] == f"oracle f=1 {hint_use}"
     assert [frames for frames, _ in summary["withheld"]["curve"]] == [256, 512]
     assert 0.0 <= summary["withheld"]["final_success"] <= 1.0
-    assert ("hint_prior" in summary) == (hint_use == "prior")
+    assert ("hint_prior" in summary) == hint_use.startswith("prior")
     # the run's settings travel in its summary (results/ keeps summaries and episodes only)
     assert summary["config"]["hint_use"] == hint_use
     assert summary["config"]["env"] == env
+
+
+@pytest.mark.slow
+def test_a_baseline_gets_the_same_greedy_evaluation_without_hints(tmp_path: Any) -> None:
+    """The figure a hinted agent's withheld success compares with: a greedy policy can loop
+    where the sampled one escapes, so the baseline's training success is not it."""
+    from rl_trainer.train import TrainArgs, run_one
+
+    args = TrainArgs(
+        frames=256, n_envs=2, withheld_episodes=4, out=tmp_path, progress=False, plot=False
+    )
+    summary = run_one(args, 0, None).summary
+    assert "hint_use" not in summary
+    assert summary["withheld"]["episodes"] == 4
+    assert [frames for frames, _ in summary["withheld"]["curve"]][-1] == 256
 
 
 def test_the_results_page_reads_a_runs_noise_from_its_settings_not_its_label() -> None:

@@ -103,8 +103,9 @@ class TrainArgs:
     hint_use: HintUse = "observation"
     """How the agent takes a hint (rl_trainer.algos.hint_use): observation (the thesis's: in the
     observation only), prior (also a learned trust g(s) added to the hinted action's logit)
-    or kickstart (also a decaying cross-entropy towards the hinted action); prior and
-    kickstart for ppo and a2c (MaskablePPO too), with the onehot or index encoding."""
+    or kickstart (also a decaying cross-entropy towards the hinted action, on the state with
+    the hint withheld), or prior+kickstart (both); all but observation for ppo and a2c
+    (MaskablePPO too), with the onehot or index encoding."""
     prior_follow: float = 0.5
     """prior: the probability with which the first, uniform policy takes an available hint."""
     prior_speed: float = 50.0
@@ -118,9 +119,9 @@ class TrainArgs:
     kickstart_decay: float = 0.5
     """kickstart: the share of --frames over which the weight decays linearly to 0."""
     withheld_eval_every: int | None = None
-    """Hinted runs: every this many frames, and at the end, the greedy policy plays
-    --withheld-episodes with the hints withheld (summary.json's withheld); unset: a fifth of
-    --frames; 0: at the end only. ppo, a2c and dqn."""
+    """Every this many frames, and at the end, the greedy policy plays --withheld-episodes
+    with the hints withheld (summary.json's withheld; a baseline's plays without hints, for
+    comparison); unset: a fifth of --frames; 0: at the end only. ppo, a2c and dqn."""
     withheld_episodes: int = 100
     """Episodes per withheld-hint evaluation (0: none)."""
     noise: float = 0.2
@@ -437,20 +438,20 @@ def with_hint_use(
     n_actions = len(domain_of(args).actions)
     if args.hints == "none" or args.hint_use == "observation":
         return algo, "MultiInputPolicy", {}
-    if args.hint_use == "prior":
+    extra: dict[str, Any] = {}
+    if args.hint_use in ("kickstart", "prior+kickstart"):
+        algo = kickstart_class(algo)
+        schedule = KickstartSchedule(weight=args.kickstart_weight, decay=args.kickstart_decay)
+        extra = {"kickstart": schedule, "n_hint_actions": n_actions}
+    if args.hint_use in ("prior", "prior+kickstart"):
         policy_kwargs |= {
             "n_actions": n_actions,
             "follow": args.prior_follow,
             "speed": args.prior_speed,
             "gate": args.prior_gate,
         }
-        return algo, prior_policy_class(policy), {}
-    schedule = KickstartSchedule(weight=args.kickstart_weight, decay=args.kickstart_decay)
-    return (
-        kickstart_class(algo),
-        "MultiInputPolicy",
-        {"kickstart": schedule, "n_hint_actions": n_actions},
-    )
+        return algo, prior_policy_class(policy), extra
+    return algo, "MultiInputPolicy", extra
 
 
 def build_masked_model(
@@ -571,7 +572,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         model = build_model(args, venv, seed, run_dir / "tb")
         if hinted is not None and schedule.needs_policy:
             schedule.set_policy(sb3_policy_entropy(model))
-        withheld = withheld_eval_for(args, seed, model) if hinted is not None else None
+        withheld = withheld_eval_for(args, seed, model)
         _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld])
         from rl_trainer.algos.masked_dqn import MaskedDQN
 
@@ -633,8 +634,11 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
 
 
 def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
-    """The withheld-hint evaluation of an SB3 model (None for our REINFORCE and masked
-    DQN, or with --withheld-episodes 0), on envs seeded apart from the training envs'."""
+    """The greedy evaluation with the hints withheld of an SB3 model (None for our REINFORCE
+    and masked DQN, or with --withheld-episodes 0), on envs seeded apart from the training
+    envs'. A baseline gets it too, without hints: its greedy success is the figure a hinted
+    agent's is compared with (a greedy policy can loop where the sampled one escapes, so the
+    baseline's training success is not that figure)."""
     from rl_trainer.algos.masked_dqn import MaskedDQN
     from rl_trainer.algos.reinforce import Reinforce
     from rl_trainer.algos.withheld_eval import WithheldHintEval, WithheldHints
@@ -646,6 +650,8 @@ def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
 
     def make_venv() -> Any:
         venv = make_vec_env(args, seed + WITHHELD_SEED_OFFSET, oracle=False)
+        if args.hints == "none":
+            return venv
         return WithheldHints(venv, domain.hint_encoder(args.hint_encoding))
 
     return WithheldHintEval(

@@ -22,8 +22,11 @@
   pass of its own, after SB3's ``train()``, so that SB3's loss is untouched (no fork of its
   update).
 
-Both read the hint from the observation's ``hint`` key (the onehot or index encoding), so
-where no hint is available neither changes the policy.
+- ``prior+kickstart``: both; the prior acts on the hint at once, the teacher's loss teaches
+  the hint-free policy (the one that acts wherever no hint is shown) what the hints know.
+
+All read the hint from the observation's ``hint`` key (the onehot or index encoding), so
+where no hint is available none changes the policy.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ if TYPE_CHECKING:
     import torch as th
     from torch import nn
 
-HintUse = Literal["observation", "prior", "kickstart"]
+HintUse = Literal["observation", "prior", "kickstart", "prior+kickstart"]
 Gate = Literal["scalar", "state"]
 PRIOR_ENCODINGS = ("onehot", "index")
 """The hint encodings a prior and a teacher can read the hinted action from."""

@@ -82,9 +82,12 @@ def load(runs_dir: Path, reference_dir: Path) -> list[Row]:
         rows.append(Row(group.env, source, label, group))
     envs = {row.env for row in rows}
     seeds = {_seed(r) for row in rows for r in row.group.runs}
+    own = {(row.env, row.source, row.mode) for row in rows}
     for group in load_groups(reference_dir):
         if group.env not in envs or group.method not in SOURCES:
             continue
+        if (group.env, group.method, hint_use(group.summaries[0])) in own:
+            continue  # the screen's own runs of it (a baseline with its greedy evaluation)
         if group.method != "baseline" and not any(
             r.env == group.env and r.source == group.method for r in rows
         ):
@@ -116,7 +119,7 @@ def _cell(values: list[Any], scale: float = 1.0, digits: int = 1, *, frames: boo
 def table(rows: list[Row], env: str) -> str:
     lines = [
         "| hints | hint use | seeds | final success % | frames to 50% | followed % "
-        "| withheld success % |",
+        "| greedy, hints withheld % |",
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in (r for r in rows if r.env == env):
@@ -193,11 +196,13 @@ def targets(rows: list[Row]) -> list[str]:
         withheld = [w for w in r.withheld if w is not None]
         if base is None or not withheld:
             continue
-        good = np.mean(withheld) >= np.mean(base.success)
+        greedy = [w for w in base.withheld if w is not None]
+        reference, kind = (greedy, "greedy") if greedy else (base.success, "rolling")
+        good = np.mean(withheld) >= np.mean(reference)
         out.append(
             f"- Oracle f=5 on PickupLoc, {r.mode}, with the hints withheld: "
             f"{np.mean(withheld):.0%} greedy success against the baseline's "
-            f"{np.mean(base.success):.0%} rolling ({'met' if good else 'not met'}: at least "
+            f"{np.mean(reference):.0%} {kind} ({'met' if good else 'not met'}: at least "
             "as good)."
         )
     return out
