@@ -1,9 +1,10 @@
 # Issue 26: the embedded LLM's hints with the prior (docs/hint-use.md): the tuned Gemma 3
 # 270M (models/minigrid-relative, served merged by a local hint server the sweep starts) at
 # f=5 on GoToObj, against the baseline at the same budget and seed. The budget is what one
-# CPU core of the model answers in about half an hour (about 3 hints/s, 210 model calls per
-# 1,000 frames at history 4: BENCHMARKS.md); the hint quality is on, so the page can say
-# what the hints were worth on the states the agent visited.
+# CPU core of the model answers in under half an hour on a shared machine (about 3 hints/s
+# idle; at history 0 the same view under the same mission recurs, so about 127 model calls
+# per 1,000 frames against 210 at history 4: BENCHMARKS.md); the hint quality is on, so the
+# page can say what the hints were worth on the states the agent visited.
 #   rl-trainer sweep configs/hint_use_llm.yaml
 #   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use_llm
@@ -12,8 +13,8 @@ n_envs: 8
 processes: 1
 seeds: [0]
 envs:
-  BabyAI-GoToObj-v0: {frames: 16_384}
-history: 4
+  BabyAI-GoToObj-v0: {frames: 8_192}
+history: 0
 deadline_ms: 10000
 plot: false
 adapter: models/minigrid-relative
