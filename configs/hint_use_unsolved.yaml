@@ -1,19 +1,19 @@
 # Issue 26: a level the baseline does not solve at a CPU budget (docs/hint-use.md):
 # BabyAI-UnlockPickup (get the key, open the door, pick up the box behind it; the BabyAI bot
 # solves it in 15-20 steps, the episode ends after 72), the baseline against the oracle at
-# f=5 with the prior, 2 seeds.
+# f=5 with the prior; one seed at 100,000 frames, what a shared 2-core machine had room for.
 #   rl-trainer sweep configs/hint_use_unsolved.yaml
 #   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use
 algo: ppo
 n_envs: 8
-processes: 2
-seeds: [0, 1]
+processes: 1
+seeds: [0]
 history: 4
 plot: false
 hint_quality: false
 envs:
-  BabyAI-UnlockPickup-v0: {frames: 150_000}
+  BabyAI-UnlockPickup-v0: {frames: 100_000}
 methods:
   - {name: baseline, hints: none}
   - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior}

@@ -60,3 +60,15 @@ def test_every_registered_domain_has_an_evaluated_default() -> None:
 def test_the_trainer_sends_no_options_of_its_own_by_default() -> None:
     # So a trainer's hints use the server's (the recorded) defaults unless the user sets one.
     assert prompt_options(TrainArgs()) == {}
+
+
+HINT_USE_DOC = DOC.with_name("hint-use.md")
+HINT_USE_RECORD = re.compile(r"<!-- default-hint-use: ([\w+]+) -->")
+
+
+def test_the_default_hint_use_is_the_recorded_choice() -> None:
+    """docs/hint-use.md records the --hint-use default that its runs chose; changing
+    TrainArgs' default without new runs (and a new record) fails here."""
+    choices = HINT_USE_RECORD.findall(HINT_USE_DOC.read_text())
+    assert len(choices) == 1, f"{HINT_USE_DOC.name} must record one default-hint-use line"
+    assert TrainArgs().hint_use == choices[0]
