@@ -288,6 +288,28 @@ async def test_a_full_queue_answers_503_with_retry_after(make_client: Any) -> No
     assert all(h["available"] for h in accepted.json()["hints"])
 
 
+async def test_a_full_queue_still_answers_a_batch_s_hits(make_client: Any) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    warm, *misses = distinct_requests(7)[4:]
+    async with make_client(Settings(max_queue=4), backend=backend) as client:
+        gate.set()
+        assert (await client.post("/v1/hint", json=warm)).json()["source"] == "mock"
+        gate.clear()
+        backend.started.clear()
+        first = asyncio.ensure_future(
+            client.post("/v1/hints", json={"requests": distinct_requests(4)})
+        )
+        await backend.started.wait()
+        mixed = await client.post("/v1/hints", json={"requests": [warm, *misses]})
+        gate.set()
+        await first
+    assert mixed.status_code == 200, mixed.text
+    hit, *shed = mixed.json()["hints"]
+    assert hit["source"] == "cache"
+    assert [h["reason"] for h in shed] == ["overloaded", "overloaded"]
+
+
 async def test_openapi_documents_the_bodies_with_examples(make_client: Any) -> None:
     async with make_client() as client:
         spec = (await client.get("/openapi.json")).json()

@@ -316,3 +316,23 @@ def test_while_every_server_rests_the_near_cache_still_answers_what_it_knows() -
     assert known.available
     assert unseen.reason is UnavailableReason.unreachable
     assert client.stats.failures == {"ConnectionRefusedError": 1, "breaker_open": 1}
+
+
+def test_a_batch_answered_with_hits_and_overloaded_misses_is_no_breaker_failure() -> None:
+    # The server's answer to a batch whose misses its queue could not take: the hit, and
+    # the neutral `overloaded` hint for the miss (a batch with no hit is a 503, a failure).
+    overloaded = Hint.neutral(UnavailableReason.overloaded).model_dump(mode="json")
+
+    def answer(*_: Any) -> Response:
+        return json_response({"hints": [hint(source="cache"), overloaded]})
+
+    with HintClient("http://busy", transport=fake(answer), breaker_failures=2) as client:
+        for _ in range(5):
+            hit, miss = client.hints([minigrid_request(), minigrid_request()])
+            assert hit.available
+            assert miss.reason is UnavailableReason.overloaded
+    assert client.breaker.current_state == "closed"
+    assert client.breaker.fail_counter == 0
+    assert client.stats.failures == {}
+    assert client.stats.sent == 5  # never rested: every call reached the server
+    assert client.stats.fallbacks["overloaded"] == 5

@@ -1,14 +1,14 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Mapping
 from dataclasses import replace
 
 import pytest
 from pydantic import TypeAdapter
 
 from hint_server.app import service_config
-from hint_server.cache import MemoryCache
+from hint_server.cache import HintCache, MemoryCache
 from hint_server.metrics import Metrics
 from hint_server.service import HintService, InvalidRequest, Overloaded
 from hint_server.settings import Settings
@@ -32,11 +32,15 @@ async def make_service() -> AsyncIterator[object]:
     services: list[HintService] = []
 
     async def factory(
-        backend: RecordingBackend, *, wait_ready: bool = True, **config: float
+        backend: RecordingBackend,
+        *,
+        wait_ready: bool = True,
+        cache: HintCache | None = None,
+        **config: float,
     ) -> HintService:
         service = HintService(
             backend,
-            MemoryCache(1000),
+            cache or MemoryCache(1000),
             Metrics(),
             replace(service_config(Settings()), **{"max_wait_s": 0.01, **config}),  # type: ignore[arg-type]
         )
@@ -154,6 +158,70 @@ async def test_a_full_queue_refuses_at_once_and_takes_nothing(make_service: obje
     gate.set()
     assert all(h.available for h in await first)
     assert backend.prompts == 4
+
+
+async def test_under_overload_the_hits_are_answered_and_only_the_misses_are_overloaded(
+    make_service: object,
+) -> None:
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    service: HintService = await make_service(backend, max_queue=4)  # type: ignore[operator]
+    states = models(distinct_requests(8))
+    warm, running, new = states[7], states[0], states[4:6]
+    await service.cache.set_many(
+        {service.key_for(warm): (b'{"a":0,"n":"left","d":null,"c":null}', 60.0)}
+    )
+    first = asyncio.ensure_future(service.hints(states[:4]))
+    await backend.started.wait()
+    mixed = asyncio.ensure_future(service.hints([warm, *new, running]))
+    await asyncio.sleep(0)
+    gate.set()
+    hit, *shed, joined = await mixed
+    assert (hit.source, hit.action_name) == (HintSource.cache, "left")
+    assert [h.reason for h in shed] == [UnavailableReason.overloaded] * 2
+    assert all(h.action is None and not h.available for h in shed)
+    assert joined.source is HintSource.mock  # already in flight: it took no queue space
+    assert all(h.available for h in await first)
+    assert backend.prompts == 4  # the overloaded misses left nothing queued
+    assert counter(service, "hintrl_shed_requests_total") == 1
+    assert counter(service, "hintrl_fallbacks_total", reason="overloaded") == 2
+
+
+class SlowCache(MemoryCache):
+    """An in-process cache whose writes wait at a gate, like a Redis near its timeout."""
+
+    def __init__(self) -> None:
+        super().__init__(1000)
+        self.gate = asyncio.Event()
+        self.written = asyncio.Event()
+
+    async def set_many(self, entries: Mapping[str, tuple[bytes, float]]) -> None:
+        await self.gate.wait()
+        await super().set_many(entries)
+        self.written.set()
+
+
+async def test_a_computed_hint_is_answered_before_its_cache_write_finishes(
+    make_service: object,
+) -> None:
+    cache = SlowCache()
+    backend = RecordingBackend()
+    service: HintService = await make_service(backend, cache=cache)  # type: ignore[operator]
+    state = models([minigrid_request(deadline_ms=2000)])
+    (computed,) = await service.hints(state)
+    assert computed.source is HintSource.mock, computed.reason
+    assert not cache.written.is_set()
+    # While the write waits, the state is a hit from memory, not a second prompt.
+    (again,) = await service.hints(state)
+    assert again.source is HintSource.cache
+    assert backend.prompts == 1
+    cache.gate.set()
+    await cache.written.wait()
+    (stored,) = await MemoryCache.get_many(cache, [service.key_for(state[0])])
+    assert stored is not None
+    (hit,) = await service.hints(state)
+    assert hit.source is HintSource.cache
+    assert backend.prompts == 1
 
 
 async def test_an_invalid_state_is_found_when_it_misses(make_service: object) -> None:

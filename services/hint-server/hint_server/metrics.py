@@ -105,7 +105,7 @@ class Metrics:
         )
         self.shed = Counter(
             "hintrl_shed_requests",
-            "Requests refused with 503 because the queue was full.",
+            "Requests whose misses the full queue refused (a 503, or overloaded hints).",
             registry=r,
         )
         self.client_hints = Counter(
@@ -128,7 +128,7 @@ class Metrics:
         )
         self.client_shed = Counter(
             "hintrl_client_shed_requests",
-            "Requests refused with 503, by client: the queue or the client's share was full.",
+            "Requests whose misses were refused, by client: the queue or its share was full.",
             ["client"],
             registry=r,
         )

@@ -4,7 +4,13 @@ A hint's path: the whole batch's keys are looked up at once (MGET); each missing
 validated in full, then joins a computation already in flight for its key or starts one in
 the micro-batcher; each request waits until its own deadline. A computation that outlives
 its waiters still finishes and fills the cache, so the next visit of that state is a hit.
-Only valid proposals are cached; fallbacks and errors never are.
+Only valid proposals are cached; fallbacks and errors never are. The cache write runs after
+the batch's waiters are answered (a slow Redis must not delay a computed hint); until it has
+finished, lookups read the written entries from memory, so no state is computed twice.
+
+When the queue cannot take a batch's new states, the batch is still answered: its hits (and
+its states already in flight) as usual, its other misses with the neutral ``overloaded``
+hint. Only a batch with nothing to answer is refused whole (``Overloaded``, a 503).
 """
 
 from __future__ import annotations
@@ -168,6 +174,9 @@ class HintService:
             on_depth=metrics.queue_depth.set,
         )
         self._inflight: dict[str, asyncio.Future[Outcome]] = {}
+        # Entries computed and not yet in the cache: lookups read them while the write runs.
+        self._unwritten: dict[str, bytes] = {}
+        self._writes: set[asyncio.Task[None]] = set()
         self._rng = random.Random()
         self._backend_start: asyncio.Task[None] | None = None
         self._backend_failed: BaseException | None = None
@@ -195,7 +204,11 @@ class HintService:
 
     async def stop(self, drain_timeout_s: float) -> None:
         """Answer everything accepted (within the timeout), then release the backend."""
+        started = time.monotonic()
         await self._batcher.stop(drain_timeout_s)
+        if self._writes:
+            remaining = max(0.0, drain_timeout_s - (time.monotonic() - started))
+            await asyncio.wait(list(self._writes), timeout=remaining)
         if self._backend_start is not None and not self._backend_start.done():
             self._backend_start.cancel()
         await self.backend.close()
@@ -258,7 +271,8 @@ class HintService:
         ``client`` names the caller: its misses queue in its own lane, served in turn with
         the other clients' and capped at ``max_queue_per_client``. Raises ``InvalidRequest``
         when a state that missed the cache fails validation, and ``Overloaded`` when the
-        queue (or the client's share of it) cannot take the misses; neither leaves work
+        queue (or the client's share of it) cannot take the misses and the batch has no hit
+        to answer (with hits, the misses are answered ``overloaded``); neither leaves work
         behind.
         """
         hints, _ = await self.hints_with_usage(requests, client)
@@ -275,6 +289,9 @@ class HintService:
         lookups = [self._lookup(i, request) for i, request in enumerate(requests)]
         unique = list(dict.fromkeys(lookup.key for lookup in lookups))
         cached = dict(zip(unique, await self.cache.get_many(unique), strict=True))
+        for key, raw in cached.items():
+            if raw is None:
+                cached[key] = self._unwritten.get(key)
         hits = sum(1 for raw in cached.values() if raw is not None)
         self.metrics.cache.labels("hit").inc(hits)
         self.metrics.cache.labels("miss").inc(len(unique) - hits)
@@ -283,7 +300,7 @@ class HintService:
         new = self._validate(misses, client)
         # While the model loads, hits are served; misses answer at once instead of queueing.
         ready = self.backend.ready
-        futures = self._join_or_start(misses, new, client) if misses and ready else {}
+        futures = self._join_or_start(lookups, misses, new, client) if misses and ready else {}
         in_time = await self._wait(misses, futures, started) if futures else {}
 
         hints = []
@@ -294,6 +311,8 @@ class HintService:
                 hints.append(_cached_hint(raw, latency_ms, lookup.spec))
             elif not ready:
                 hints.append(Hint.neutral(UnavailableReason.not_ready, latency_ms))
+            elif lookup.key not in futures:
+                hints.append(Hint.neutral(UnavailableReason.overloaded, latency_ms))
             else:
                 hints.append(
                     self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms, lookup.spec)
@@ -346,12 +365,23 @@ class HintService:
         return new
 
     def _join_or_start(
-        self, misses: list[_Lookup], new: dict[str, _Computation], client: str
+        self,
+        lookups: list[_Lookup],
+        misses: list[_Lookup],
+        new: dict[str, _Computation],
+        client: str,
     ) -> dict[str, asyncio.Future[Outcome]]:
+        """The future of each miss that joins or starts a computation; a miss left out is
+        one the queue could not take."""
         if len(new) > self._batcher.free(client):
             self.metrics.shed.inc()
             self.metrics.client_shed.labels(self.metrics.client_label(client)).inc()
-            raise Overloaded(self._overload_message(len(new), client), retry_after_s=1.0)
+            joined = {m.key: self._inflight[m.key] for m in misses if m.key in self._inflight}
+            if len(misses) == len(lookups) and not joined:
+                raise Overloaded(self._overload_message(len(new), client), retry_after_s=1.0)
+            # Nothing is queued: the hits are answered, and the states already in flight.
+            self.metrics.singleflight.inc(len(joined))
+            return joined
         for computation in new.values():
             try:
                 future = self._batcher.submit(computation, lane=client)
@@ -388,9 +418,10 @@ class HintService:
         futures: dict[str, asyncio.Future[Outcome]],
         started: float,
     ) -> dict[int, bool]:
-        """For each missing lookup, whether its computation finished before its deadline."""
+        """For each missing lookup with a computation, whether it finished before its
+        deadline."""
         by_deadline: dict[int, list[_Lookup]] = {}
-        for lookup in misses:
+        for lookup in (m for m in misses if m.key in futures):
             by_deadline.setdefault(lookup.deadline_ms, []).append(lookup)
         in_time: dict[int, bool] = {}
         for deadline_ms in sorted(by_deadline):
@@ -501,8 +532,28 @@ class HintService:
                 continue
             outcomes.append(proposal)
             to_cache[computation.key] = (_encode(proposal), self._ttl())
-        await self.cache.set_many(to_cache)
+        self._write_behind(to_cache)
         return outcomes
+
+    def _write_behind(self, entries: dict[str, tuple[bytes, float]]) -> None:
+        """Write ``entries`` to the cache after the batch's futures are answered (the batcher
+        answers them when ``_compute`` returns); lookups read them from memory meanwhile."""
+        if not entries:
+            return
+        self._unwritten.update((key, value) for key, (value, _) in entries.items())
+        task = asyncio.create_task(self._write(entries), name="cache-write")
+        self._writes.add(task)
+        task.add_done_callback(self._writes.discard)
+
+    async def _write(self, entries: dict[str, tuple[bytes, float]]) -> None:
+        try:
+            await self.cache.set_many(entries)
+        except Exception:
+            log.exception("cache write failed", extra={"entries": len(entries)})
+        finally:
+            for key, (value, _) in entries.items():
+                if self._unwritten.get(key) is value:
+                    del self._unwritten[key]
 
     def _log_answer(
         self, computation: _Computation, answer: BackendAnswer, proposal: Proposal | None

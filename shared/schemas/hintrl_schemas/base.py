@@ -42,6 +42,8 @@ class UnavailableReason(StrEnum):
     """The backend is still loading: only cached hints can be answered."""
     unreachable = "unreachable"
     """Client side: the server did not answer (down, refused, or the breaker is open)."""
+    overloaded = "overloaded"
+    """The queue could not take this state's prompt; the batch's cache hits were answered."""
 
 
 class OptionsBase(BaseModel):
