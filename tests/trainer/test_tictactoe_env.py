@@ -89,8 +89,43 @@ def test_negamax_agrees_with_an_independent_minimax_on_every_position() -> None:
             if side * x_value[(*board[:k], to_move(board), *board[k + 1 :])] == solution.value
         }
         assert set(solution.moves) == optimal, board
-        preferred = [m for m in (4, 0, 2, 6, 8, 1, 3, 5, 7) if m in optimal]
+        assert set(solution.fastest) <= optimal, board
+        preferred = [m for m in (4, 0, 2, 6, 8, 1, 3, 5, 7) if m in solution.fastest]
         assert oracle_move(board) == preferred[0]  # the fixed tie-break
+
+
+def wins_at_once(board: Board, cell: int) -> bool:
+    return winner((*board[:cell], to_move(board), *board[cell + 1 :])) is not None
+
+
+def test_the_oracle_hints_the_win_at_hand_rather_than_a_slower_one() -> None:
+    board = (0, 2, 0, 1, 0, 2, 1, 2, 1)  # X to move: cell 0 completes 0-3-6 now
+    assert solve(board).value == 1
+    assert 4 in solve(board).moves  # a win too, two moves later
+    assert oracle_move(board) == 0
+    for board in BOARDS:
+        if is_terminal(board):
+            continue
+        if any(wins_at_once(board, k) for k in legal_moves(board)):
+            assert wins_at_once(board, oracle_move(board)), board
+
+
+def test_a_lost_position_is_hinted_the_slowest_loss() -> None:
+    delayed = 0
+    for board in BOARDS:
+        if is_terminal(board):
+            continue
+
+        def loses_at_once(cell: int, board: Board = board) -> bool:
+            after = (*board[:cell], to_move(board), *board[cell + 1 :])
+            return not is_terminal(after) and any(
+                wins_at_once(after, k) for k in legal_moves(after)
+            )
+
+        if not all(loses_at_once(k) for k in legal_moves(board)):
+            assert not loses_at_once(oracle_move(board)), board
+            delayed += solve(board).value == -1
+    assert delayed > 0  # lost positions where a block delays the loss were checked
 
 
 def test_perfect_play_draws_and_every_first_move_keeps_the_draw() -> None:

@@ -9,7 +9,7 @@ player, ``player_1``), 2 O. PettingZoo's own observation is ``squares.reshape(3,
 >>> obs["board"].shape, info["oracle_action"], int(info["action_mask"].sum())
 ((36,), 4, 9)
 >>> solve((1, 1, 0, 2, 2, 0, 0, 0, 0))  # X to move wins at once in cell 2
-Solution(value=1, moves=(2,))
+Solution(value=1, moves=(2,), score=5, fastest=(2,))
 """
 
 from __future__ import annotations
@@ -115,25 +115,39 @@ class Solution:
     """+1, 0 or −1: the result of perfect play for the player to move."""
     moves: tuple[int, ...]
     """Every move that keeps that value, in action order (empty at a final board)."""
+    score: int
+    """The value weighted by how soon the game ends: ±(1 + the cells left empty when it is
+    won), 0 for a draw; a sooner win scores higher, a later loss less low."""
+    fastest: tuple[int, ...]
+    """The moves of ``moves`` that keep ``score``: the soonest win, or the latest loss."""
 
 
 @functools.cache
 def solve(board: Board) -> Solution:
     """Negamax over the whole game tree, memoized: 5,478 reachable positions in all."""
     if winner(board) is not None:
-        return Solution(-1, ())  # the player who just moved has won
+        # The player who just moved has won, with this many cells still empty.
+        return Solution(-1, (), -(1 + board.count(EMPTY)), ())
     moves = legal_moves(board)
     if not moves:
-        return Solution(0, ())
-    values = {m: -solve(play(board, m)).value for m in moves}
-    best = max(values.values())
-    return Solution(best, tuple(m for m in moves if values[m] == best))
+        return Solution(0, (), 0, ())
+    scores = {m: -solve(play(board, m)).score for m in moves}
+    best = max(scores.values())
+    value = (best > 0) - (best < 0)
+    return Solution(
+        value,
+        tuple(m for m in moves if (scores[m] > 0) - (scores[m] < 0) == value),
+        best,
+        tuple(m for m in moves if scores[m] == best),
+    )
 
 
 def oracle_move(board: Board) -> int:
-    """The oracle's hint: the optimal move that comes first in ``TIE_BREAK``. (Lowest index
-    first would make cell 0 the hint wherever every move draws, the empty board included.)"""
-    moves = solve(board).moves
+    """The oracle's hint: of the moves that win soonest (or lose latest), the one that comes
+    first in ``TIE_BREAK``. (Lowest index first would make cell 0 the hint wherever every move
+    draws, the empty board included.) A slower win keeps the value too, but hinting it where
+    a win is at hand teaches the agent to walk past it."""
+    moves = solve(board).fastest
     if not moves:
         raise IllegalMoveError(f"no move left on the final board {board}")
     return next(m for m in TIE_BREAK if m in moves)
