@@ -206,8 +206,10 @@ def draw(state: TicTacToeState) -> str:
 
 class TicTacToeDomain(ServerDomain[TicTacToeHintRequest]):
     name = "tictactoe"
-    rule_version = "1"
-    history_label = "Recent moves, both players' (oldest first)"
+    rule_version = "2"
+    # The trainer's hint wrapper records the agent's own actions, as in every domain: the
+    # opponent's moves are on the board, not in the history.
+    history_label = "Your recent moves (oldest first)"
     question_text = "Which cell should you mark?"
 
     def task(self, request: TicTacToeHintRequest) -> str | None:
@@ -281,8 +283,8 @@ def _request(board: str, history: list[str]) -> TicTacToeHintRequest:
 @cache
 def _examples() -> tuple[TicTacToeHintRequest, ...]:
     return (
-        _request("X...O.X..", ["0", "4", "6"]),  # O must block the left column at 3
-        _request("X........", ["0"]),  # O takes the centre
+        _request("X...O.X..", ["4"]),  # O must block the left column at 3
+        _request("X........", []),  # O takes the centre
     )
 
 

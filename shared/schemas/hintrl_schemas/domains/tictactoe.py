@@ -165,7 +165,8 @@ class TicTacToeHintRequest(HintRequestBase):
     options: TicTacToeOptions = Field(default_factory=TicTacToeOptions)
     state: TicTacToeState
     history: Annotated[list[Move], Field(max_length=MAX_HISTORY)] = Field(
-        default_factory=list, description="The last moves (cells, both players'), oldest first."
+        default_factory=list,
+        description="The player to move's own last moves (cells), oldest first.",
     )
 
 
@@ -191,7 +192,7 @@ EXAMPLE_REQUEST: Final[dict[str, Any]] = {
         "to_move": "X",
         "legal": [2, 3, 6, 7, 8],
     },
-    "history": ["4", "1", "0", "5"],
+    "history": ["4", "0"],  # the player to move's own moves, as the trainer sends them
     "options": dict(DEFAULT_OPTIONS),
     "deadline_ms": 500,
 }
