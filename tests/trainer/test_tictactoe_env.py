@@ -99,10 +99,10 @@ def wins_at_once(board: Board, cell: int) -> bool:
 
 
 def test_the_oracle_hints_the_win_at_hand_rather_than_a_slower_one() -> None:
-    board = (0, 2, 0, 1, 0, 2, 1, 2, 1)  # X to move: cell 0 completes 0-3-6 now
-    assert solve(board).value == 1
-    assert 4 in solve(board).moves  # a win too, two moves later
-    assert oracle_move(board) == 0
+    at_hand: Board = (0, 2, 0, 1, 0, 2, 1, 2, 1)  # X to move: cell 0 completes 0-3-6 now
+    assert solve(at_hand).value == 1
+    assert 4 in solve(at_hand).moves  # a win too, two moves later
+    assert oracle_move(at_hand) == 0
     for board in BOARDS:
         if is_terminal(board):
             continue
