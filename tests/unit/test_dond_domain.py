@@ -123,6 +123,24 @@ def test_anything_else_is_no_proposal(answer: str) -> None:
     assert parsed(answer) is None
 
 
+@pytest.mark.parametrize(
+    ("answer", "distribution", "confidence"),
+    [
+        ('{"act_type": "PROPOSE", "oA": [1, 0, 3], "confidence": 0.7}', None, 0.7),
+        ('Answer: {"act_type":"agree","oA":[0,0,0],"confidence":0}', None, 0.0),
+        ('{"act_type": "END", "oA": [0, 0, 0]}', None, None),  # the trainer shows 1
+        ('{"act_type": "END", "oA": [0, 0, 0], "confidence": 0.9}', {"END": 0.25}, 0.25),
+    ],
+)
+def test_the_hint_keeps_the_confidence_the_answer_gives(
+    answer: str, distribution: dict[str, float] | None, confidence: float | None
+) -> None:
+    r = DondHintRequest.model_validate(request())
+    proposal = parse_answer(SPEC, r, BackendAnswer(answer, distribution=distribution))
+    assert proposal is not None
+    assert proposal.confidence == confidence
+
+
 def test_agree_is_refused_without_an_offer_on_the_table() -> None:
     answer = '{"act_type": "AGREE", "oA": [0, 0, 0], "confidence": 0.9}'
     assert parsed(answer, partner_last_act=None, partner_offer=None) is None

@@ -53,7 +53,8 @@ def parse_answer(
 ) -> Proposal | None:
     """The proposal, or None when the answer does not mean exactly one allowed action."""
     domain = server_domain(spec.name)
-    text = domain.normalise(request, final_answer(answer.text))
+    final = final_answer(answer.text)
+    text = domain.normalise(request, final)
     allowed = {domain.normalise(request, c): c for c in domain.candidates(request)}
     candidate = allowed.get(text) if text else None
     name = domain.to_action(request, candidate) if candidate is not None else None
@@ -61,7 +62,9 @@ def parse_answer(
     if name is None or index is None:
         return None
     distribution = None
-    confidence = None
+    # A generative backend's answer may state its own confidence (DoND's JSON); a scoring
+    # backend's probability of the answer takes its place below.
+    confidence = domain.answer_confidence(request, final)
     if answer.distribution is not None:
         if not _valid_distribution(spec, dict(answer.distribution)):
             return None

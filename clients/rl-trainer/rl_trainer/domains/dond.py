@@ -143,8 +143,9 @@ class StructuredHints:
     """The thesis's hint features: the act one-hot (5), the proposal ÷ 4 (3, zeros for any
     act but PROPOSE; the policy's features divide it by the counts instead) and the
     confidence (1), all zeros for no hint. The confidence is the ``Hint``'s (a scoring
-    backend's probability of its answer; 1 for the trainer's own sources), and 1 where a
-    source gives none, so that a shown hint is never mistaken for no hint."""
+    backend's probability of its answer, or the confidence a generated answer states; 1 for
+    the trainer's own sources), and 1 where a source gives none, so that a shown hint is
+    never mistaken for no hint."""
 
     def __init__(self, actions: Sequence[str]) -> None:
         assert tuple(actions) == ACTIONS, "structured hints are DoND's"

@@ -61,6 +61,11 @@ class ServerDomain(ABC, Generic[R]):
         """An answer in a form comparable with ``normalise`` of each candidate."""
         return " ".join(answer.lower().split())
 
+    def answer_confidence(self, request: R, answer: str) -> float | None:
+        """The confidence an allowed answer states itself, or None when the domain's answers
+        carry none (a scoring backend's probability is used instead, where there is one)."""
+        return None
+
     @abstractmethod
     def to_action(self, request: R, answer: str) -> str | None:
         """The primitive action an allowed answer means in this state, or None when it

@@ -104,6 +104,13 @@ def read_answer(state: NegotiationState, text: str) -> int | None:
     return index if index in legal_actions(state) else None
 
 
+def stated_confidence(text: str) -> float | None:
+    """The ``confidence`` an admitted answer gives, or None when it gives none."""
+    body = json.loads(text)
+    confidence = body.get("confidence") if isinstance(body, dict) else None
+    return None if confidence is None else float(confidence)
+
+
 def candidates(request: DondHintRequest) -> list[str]:
     """Every legal action as its JSON answer (without a confidence), in action order."""
     state = request.state.negotiation()
@@ -333,7 +340,7 @@ def draw(state: DondState) -> str:
 
 class DondDomain(ServerDomain[DondHintRequest]):
     name = "dond"
-    rule_version = "1"
+    rule_version = "2"
     history_label = "My recent actions (oldest first)"
     question_text = "What should I do next?"
 
@@ -368,6 +375,9 @@ class DondDomain(ServerDomain[DondHintRequest]):
 
     def to_action(self, request: DondHintRequest, answer: str) -> str | None:
         return to_action(request, answer)
+
+    def answer_confidence(self, request: DondHintRequest, answer: str) -> float | None:
+        return stated_confidence(answer)
 
     def mock_rule(self, request: DondHintRequest) -> str:
         return mock_rule(request)
