@@ -25,6 +25,7 @@ from hintrl_schemas.domains.dond import (
     Act,
     NegotiationState,
     action_index,
+    allocations_within,
     decode_action,
     legal_actions,
     remainder,
@@ -33,6 +34,7 @@ from hintrl_schemas.domains.dond import (
 from rl_trainer import dond_dataset
 from rl_trainer.dond_env import DondEnv, observe
 from rl_trainer.dond_partners import (
+    THESIS_HORIZON,
     BargainerPartner,
     HeuristicPartner,
     PartnerView,
@@ -231,7 +233,9 @@ def test_the_partner_accepting_pays_the_agent_its_proposal() -> None:
     assert (terminated, truncated, info["is_success"]) == (True, False, True)
     assert reward == 10.0 == info["return_raw"]
     assert info["deal"] == (1, 0, 3)
-    assert info["return_normalised"] == pytest.approx(10.0 / HeuristicPartner(S).best_deal_value())
+    assert info["return_normalised"] == pytest.approx(
+        10.0 / HeuristicPartner(S).best_deal_value(THESIS_HORIZON)
+    )
 
 
 def test_agreeing_pays_the_partner_offer() -> None:
@@ -308,6 +312,69 @@ def test_the_heuristic_partner_thresholds_and_counter_offer() -> None:
     opening = p.respond(PartnerView(None, None, 10), rng)
     assert (opening.act, opening.offer_to_agent) == (Act.PROPOSE, (1, 1, 1))
     assert p.respond(PartnerView(Act.INSIST, (1, 1, 1), 7), rng).act is Act.AGREE
+
+
+def best_reached(scenario: Scenario, *, agent_starts: bool, max_turns: int = 10) -> float:
+    """The best normalised return of a family of plays: ask for everything until the last
+    move whose offer the partner can answer, then propose one allocation there; or agree
+    to the partner's offer at the last move."""
+    env = DondEnv(partner="bargainer", agent_starts=agent_starts, max_turns=max_turns)
+    plans = [propose(*a) for a in allocations_within(scenario.counts)] + [AGREE]
+    best = 0.0
+    for plan in plans:
+        _, info = env.reset(seed=0, options={"scenario": scenario})
+        done = False
+        while not done:
+            t = info["state"].turns_remaining
+            legal = legal_actions(info["state"])
+            if plan == AGREE:
+                action = AGREE if t <= 2 and AGREE in legal else propose(*scenario.counts)
+            else:
+                action = plan if t <= 3 else propose(*scenario.counts)
+            if action not in legal:
+                action = END
+            _, _, done, _, info = env.step(action)
+        assert info["return_normalised"] <= 1.0 + 1e-9, (scenario, agent_starts, plan)
+        best = max(best, info["return_normalised"])
+    return best
+
+
+def test_the_bargainer_s_best_deal_is_within_reach_whoever_opens() -> None:
+    # Opening, the agent's last offer is answered with 1 turn left; when the partner opens,
+    # with 2 left, where a bargainer asks more: the normaliser must be the deal reachable.
+    rng = np.random.default_rng(7)
+    scenarios = [sample_scenario(rng) for _ in range(25)]
+    for scenario in scenarios:
+        for agent_starts in (True, False):
+            assert best_reached(scenario, agent_starts=agent_starts) == pytest.approx(1.0), (
+                scenario,
+                agent_starts,
+            )
+
+
+def test_the_bargainer_concedes_over_the_env_s_own_turns() -> None:
+    env = DondEnv(partner="bargainer", max_turns=20, agent_starts=True)
+    env.reset(seed=0, options={"scenario": S})
+    p = env.partner
+    assert isinstance(p, BargainerPartner)
+    total = worth(S.partner_values, S.counts)
+    assert p.asking(20) == pytest.approx(0.8 * total)
+    assert p.asking(1) == pytest.approx(0.5 * total)
+    assert 0.5 * total < p.asking(10) < 0.8 * total  # halfway, not yet conceded in full
+    assert best_reached(S, agent_starts=False, max_turns=20) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("max_turns", [4, 10, 20])
+def test_the_turns_feature_stays_in_its_bounds(max_turns: int) -> None:
+    env = DondEnv(partner="random", max_turns=max_turns)
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        assert env.observation_space.contains(obs)
+        assert obs["negotiation"][17] == pytest.approx(info["state"].turns_remaining / max_turns)
+        done = False
+        while not done:
+            obs, _, done, _, info = env.step(legal_actions(info["state"])[0])
+            assert env.observation_space.contains(obs), (max_turns, obs["negotiation"][17])
 
 
 def test_the_bargainer_concedes_from_its_target_to_its_bottom_line() -> None:

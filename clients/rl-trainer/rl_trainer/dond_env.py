@@ -10,11 +10,12 @@ set; ten turns are counted over both agents' moves. The action is one flat ``Dis
   agent's — pays the agent the value of its share (0 to 10) and ends the episode with
   ``info["is_success"] = True``. END, running out of turns, or an illegal action pays 0.
 - The last step's info holds ``return_raw``, ``return_normalised`` (the raw return over the
-  best deal the partner would accept or offer) and ``deal`` (the agent's share or None).
+  best deal the partner would accept or offer in this episode's turns, given who opened)
+  and ``deal`` (the agent's share or None).
 - The observation is the thesis's 18 values in [0, 1], under ``"negotiation"``: the counts
   ÷ 4, my values ÷ 10, the partner's values ÷ 10 (zeros unless ``reveal_partner_values``),
   the partner's last act one-hot (zeros before it has moved), its last offer to me ÷ the
-  counts, and the turns remaining ÷ 10.
+  counts, and the turns remaining ÷ ``max_turns`` (10, the thesis's, by default).
 - ``info["state"]`` is the ``NegotiationState`` at the agent's move (what a hint request
   needs); with ``oracle=True``, ``info["oracle_action"]`` is the expert's action.
 
@@ -52,6 +53,8 @@ from hintrl_schemas.domains.dond import (
     worth,
 )
 from rl_trainer.dond_partners import (
+    THESIS_HORIZON,
+    Horizon,
     Partner,
     PartnerName,
     PartnerView,
@@ -63,7 +66,9 @@ from rl_trainer.dond_scenarios import Scenario, check_scenario, sample_scenario
 OBSERVATION_SIZE = 18
 
 
-def observe(state: NegotiationState, partner_values: Allocation | None) -> np.ndarray:
+def observe(
+    state: NegotiationState, partner_values: Allocation | None, max_turns: int = MAX_TURNS
+) -> np.ndarray:
     """The 18 observation values of a state (partner values None: not revealed)."""
     out = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
     out[0:3] = np.asarray(state.counts) / MAX_COUNT
@@ -74,7 +79,7 @@ def observe(state: NegotiationState, partner_values: Allocation | None) -> np.nd
         out[9 + ACTS.index(state.partner_last_act)] = 1.0
     if state.partner_offer is not None:
         out[14:17] = np.asarray(state.partner_offer) / np.asarray(state.counts)
-    out[17] = state.turns_remaining / MAX_TURNS
+    out[17] = state.turns_remaining / max_turns
     return out
 
 
@@ -110,7 +115,8 @@ class DondEnv(gym.Env[dict[str, Any], Any]):
         )
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.scenario = Scenario((1, 1, 1), (0, 0, 0), (0, 0, 0))
-        self.partner: Partner = make_partner(partner, self.scenario)
+        self.partner: Partner = make_partner(partner, self.scenario, max_turns=max_turns)
+        self.horizon = THESIS_HORIZON
         self._state = NegotiationState((1, 1, 1), (0, 0, 0), None, None, None, 0)
         self._done = True
 
@@ -130,8 +136,9 @@ class DondEnv(gym.Env[dict[str, Any], Any]):
             self.scenario = self.scenarios[int(rng.integers(len(self.scenarios)))]
         else:
             self.scenario = sample_scenario(rng)
-        self.partner = make_partner(self.partner_name, self.scenario)
+        self.partner = make_partner(self.partner_name, self.scenario, max_turns=self.max_turns)
         starts = bool(rng.integers(2)) if self.agent_starts is None else self.agent_starts
+        self.horizon = Horizon.of(self.max_turns, agent_starts=starts)
         self._state = NegotiationState(
             self.scenario.counts, self.scenario.my_values, None, None, None, self.max_turns
         )
@@ -214,7 +221,7 @@ class DondEnv(gym.Env[dict[str, Any], Any]):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self._done = True
         raw = float(worth(self.scenario.my_values, deal)) if deal is not None else 0.0
-        best = self.partner.best_deal_value()
+        best = self.partner.best_deal_value(self.horizon)
         info = self._info()
         info.update(
             is_success=deal is not None,
@@ -227,7 +234,7 @@ class DondEnv(gym.Env[dict[str, Any], Any]):
 
     def _observation(self) -> dict[str, np.ndarray]:
         revealed = self.scenario.partner_values if self.reveal_partner_values else None
-        return {"negotiation": observe(self._state, revealed)}
+        return {"negotiation": observe(self._state, revealed, self.max_turns)}
 
     def _info(self) -> dict[str, Any]:
         info: dict[str, Any] = {

@@ -12,7 +12,9 @@ Partners:
   uniform within the counts.
 
 A partner lives for one episode. The expert knows the scenario (the partner's values too)
-and the partner's acceptance rule.
+and the partner's acceptance rule. Returns are normalised by the best deal a partner would
+accept or offer within the episode's ``Horizon``: who opens decides whether the partner's
+last answer comes with 1 turn left or 2, and a bargainer asks more at 2.
 
 >>> from rl_trainer.dond_scenarios import Scenario
 >>> s = Scenario(counts=(1, 2, 3), my_values=(4, 0, 2), partner_values=(0, 2, 2))
@@ -62,6 +64,37 @@ class PartnerView:
 
 
 @dataclass(frozen=True)
+class Horizon:
+    """When, in an episode of ``max_turns`` turns, the partner can still deal with the agent."""
+
+    last_answer: int | None
+    """The fewest turns left at which the partner answers an offer of the agent's (1 or 2;
+    None when the agent never has a move with an offer the partner can answer)."""
+    insist: bool
+    """Whether the agent can INSIST on an earlier offer (it has two such moves)."""
+    partner_offers: bool
+    """Whether the agent can AGREE to an offer of the partner's (the partner moves with at
+    least 2 turns left)."""
+
+    @classmethod
+    def of(cls, max_turns: int, *, agent_starts: bool) -> Horizon:
+        """The turns alternate from the opener's ``max_turns`` down to 1; an offer made with
+        t left is answered with t - 1 left, so an offer needs t >= 2."""
+        first = max_turns if agent_starts else max_turns - 1
+        offers = list(range(first, 1, -2))
+        partner_first = max_turns if not agent_starts else max_turns - 1
+        return cls(
+            last_answer=offers[-1] - 1 if offers else None,
+            insist=len(offers) >= 2,
+            partner_offers=partner_first >= 2,
+        )
+
+
+THESIS_HORIZON = Horizon.of(MAX_TURNS, agent_starts=True)
+"""Ten turns, the agent opening: the partner answers last with 1 turn left."""
+
+
+@dataclass(frozen=True)
 class PartnerMove:
     act: Act
     offer_to_agent: Allocation | None = None
@@ -78,9 +111,9 @@ class Partner(Protocol):
         move (True for every share it might accept)."""
         ...
 
-    def best_deal_value(self) -> int:
-        """The most the agent can get in a deal with this partner: the best share it would
-        accept or offer. Returns are normalised by it."""
+    def best_deal_value(self, horizon: Horizon) -> int:
+        """The most the agent can get in a deal with this partner within ``horizon``: the
+        best share it would accept or offer there. Returns are normalised by it."""
         ...
 
 
@@ -112,14 +145,20 @@ class HeuristicPartner:
             return PartnerMove(Act.AGREE)
         return PartnerMove(Act.PROPOSE, self.counter_offer())
 
-    def best_deal_value(self) -> int:
+    def best_deal_value(self, horizon: Horizon) -> int:
         s = self.scenario
-        accepted = [
-            worth(s.my_values, a)
-            for a in allocations_within(s.counts)
-            if self.accepts(remainder(s.counts, a), insisted=True, turns_remaining=1)
-        ]
-        return max([*accepted, worth(s.my_values, self.counter_offer())])
+        values = [worth(s.my_values, self.counter_offer())] if horizon.partner_offers else []
+        if horizon.last_answer is not None:
+            values += [
+                worth(s.my_values, a)
+                for a in allocations_within(s.counts)
+                if self.accepts(
+                    remainder(s.counts, a),
+                    insisted=horizon.insist,
+                    turns_remaining=horizon.last_answer,
+                )
+            ]
+        return max(values, default=0)
 
 
 class BargainerPartner:
@@ -171,12 +210,19 @@ class BargainerPartner:
         self._last_offer = offer
         return PartnerMove(act, offer)
 
-    def best_deal_value(self) -> int:
+    def best_deal_value(self, horizon: Horizon) -> int:
+        # It asks least at its last answer; its own offers there ask no less, so they are
+        # among the shares it accepts at or before that turn.
         s = self.scenario
+        turns = horizon.last_answer
+        if turns is None:
+            turns = 2 if horizon.partner_offers else None
+        if turns is None:
+            return 0
         return max(
             worth(s.my_values, a)
             for a in allocations_within(s.counts)
-            if self.accepts(remainder(s.counts, a), insisted=False, turns_remaining=1)
+            if self.accepts(remainder(s.counts, a), insisted=False, turns_remaining=turns)
         )
 
 
@@ -209,15 +255,16 @@ class RandomPartner:
             return PartnerMove(act, self._last_offer)
         return PartnerMove(act)
 
-    def best_deal_value(self) -> int:
+    def best_deal_value(self, horizon: Horizon) -> int:
         return worth(self.scenario.my_values, self.scenario.counts)
 
 
-def make_partner(name: PartnerName, scenario: Scenario) -> Partner:
+def make_partner(name: PartnerName, scenario: Scenario, *, max_turns: int = MAX_TURNS) -> Partner:
+    """``max_turns``: the episode's, over which a bargainer spreads its concessions."""
     if name == "heuristic":
         return HeuristicPartner(scenario)
     if name == "bargainer":
-        return BargainerPartner(scenario)
+        return BargainerPartner(scenario, max_turns=max_turns)
     if name == "random":
         return RandomPartner(scenario)
     raise ValueError(f"unknown partner {name!r}; known: {', '.join(PARTNERS)}")
@@ -267,8 +314,10 @@ def expert_action(state: NegotiationState, scenario: Scenario, partner: Partner)
 
 __all__ = [
     "PARTNERS",
+    "THESIS_HORIZON",
     "BargainerPartner",
     "HeuristicPartner",
+    "Horizon",
     "Partner",
     "PartnerMove",
     "PartnerName",
