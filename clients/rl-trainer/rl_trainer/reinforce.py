@@ -2,7 +2,10 @@
 
 Each update uses ``n_steps`` steps of every env: the return of each step is the discounted
 sum of the rewards that follow it in its episode, bootstrapped from the baseline where the
-rollout cuts an episode short. The policy gradient weights each log-probability by the
+rollout cuts an episode short, and where the env truncates it (a time limit,
+``TimeLimit.truncated``): a truncated episode has not ended, so its tail is worth the
+baseline's value of the terminal observation, as SB3 bootstraps PPO and A2C. Only a
+terminated episode's tail is worth 0. The policy gradient weights each log-probability by the
 return less the baseline; the baseline regresses on the return; an entropy bonus keeps the
 policy exploring. It reuses SB3's VecEnv and observation preprocessing, so the hint wrapper
 and the logging are the same as for PPO, A2C and DQN.
@@ -109,6 +112,27 @@ class Reinforce:
         result: np.ndarray = action.numpy()
         return result
 
+    def _bootstrap_truncated(
+        self, reward: np.ndarray, infos: list[dict[str, Any]] | tuple[dict[str, Any], ...]
+    ) -> torch.Tensor:
+        """The step's rewards, plus gamma times the baseline's value of the terminal
+        observation for each env whose episode was truncated, not terminated (the return
+        then stops at the step as for any ended episode)."""
+        out = torch.as_tensor(reward, dtype=torch.float32).clone()
+        truncated = [
+            i
+            for i, info in enumerate(infos)
+            if info.get("TimeLimit.truncated", False) and "terminal_observation" in info
+        ]
+        if not truncated:
+            return out
+        finals = [infos[i]["terminal_observation"] for i in truncated]
+        batch = {k: np.stack([np.asarray(f[k]) for f in finals]) for k in finals[0]}
+        with torch.no_grad():
+            _, value = self.model(self._tensor(batch))
+        out[truncated] += self.config.gamma * value
+        return out
+
     def learn(
         self,
         total_timesteps: int,
@@ -130,7 +154,7 @@ class Reinforce:
                 log_probs.append(dist.log_prob(action))
                 values.append(value)
                 entropies.append(dist.entropy())
-                rewards.append(torch.as_tensor(reward, dtype=torch.float32))
+                rewards.append(self._bootstrap_truncated(reward, infos))
                 dones.append(torch.as_tensor(done, dtype=torch.float32))
                 self.num_timesteps += n_envs
                 if on_step is not None:
