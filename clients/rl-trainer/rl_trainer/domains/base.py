@@ -124,11 +124,14 @@ class NoOptions:
     """For a domain whose envs take no options."""
 
 
-class OracleInfo(gym.Wrapper[Any, Any, Any, Any]):
+class OracleInfo(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Puts the oracle's next action into ``info["oracle_action"]``, inside the env itself
     (so in a SubprocVecEnv's workers too, where the oracle can see the full state)."""
 
     def __init__(self, env: gym.Env[Any, Any], oracle: Callable[[gym.Env[Any, Any]], Oracle]):
+        # Recorded so that ``env.spec.make()`` rebuilds the wrapped env (as for every wrapper
+        # of ours).
+        gym.utils.RecordConstructorArgs.__init__(self, oracle=oracle)
         super().__init__(env)
         self._oracle = oracle(env)
 

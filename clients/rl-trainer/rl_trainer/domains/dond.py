@@ -81,10 +81,13 @@ def wire_values(state: NegotiationState) -> np.ndarray:
     )
 
 
-class WireObservation(gym.Wrapper[dict[str, Any], Any, dict[str, Any], Any]):
+class WireObservation(
+    gym.Wrapper[dict[str, Any], Any, dict[str, Any], Any], gym.utils.RecordConstructorArgs
+):
     """Adds ``wire``: the state at the agent's move as exact integers, from the info."""
 
-    def __init__(self, env: DondEnv) -> None:
+    def __init__(self, env: gym.Env[dict[str, Any], Any]) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
         super().__init__(env)
         assert isinstance(env.observation_space, spaces.Dict)
         self.observation_space = spaces.Dict(

@@ -55,15 +55,19 @@ def word_id(word: str) -> int:
     return len(_WORD_IDS) + 1 + zlib.crc32(word.encode()) % free
 
 
-class QuietReset(gym.Wrapper[Any, Any, Any, Any]):
+class QuietReset(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Keeps BabyAI's level generator quiet: it prints "Sampling rejected…" on reset."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         with contextlib.redirect_stdout(io.StringIO()):
             return self.env.reset(**kwargs)
 
 
-class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
+class MissionObservation(gym.ObservationWrapper[Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Image and direction, plus the mission as word ids when asked (the thesis's "+Text").
 
     The ids are the same in every env and process: BabyAI's words (a small grammar) have
@@ -71,6 +75,7 @@ class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
     """
 
     def __init__(self, env: gym.Env[Any, Any], *, mission: bool) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, mission=mission)
         super().__init__(env)
         inner = env.observation_space
         assert isinstance(inner, spaces.Dict)
@@ -94,6 +99,22 @@ class MissionObservation(gym.ObservationWrapper[Any, Any, Any]):
         return out
 
 
+class FullGrid(gym.ObservationWrapper[Any, Any, Any], gym.utils.RecordConstructorArgs):
+    """Minigrid's ``FullyObsWrapper`` (the whole grid), as a wrapper that ``env.spec.make()``
+    can rebuild: Minigrid's own does not record its arguments."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        from minigrid.wrappers import FullyObsWrapper
+
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+        self._full = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
+        self.observation_space = self._full.observation_space
+
+    def observation(self, observation: Any) -> Any:
+        return self._full.observation(observation)  # type: ignore[no-untyped-call]
+
+
 Observation = Literal["view", "full"]
 """What a Minigrid state shows: the agent's 7×7 view, or the full grid."""
 
@@ -109,9 +130,13 @@ class MinigridOptions:
     integers, the agent's cell [10, colour, direction]), the thesis's observation."""
 
 
-class SuccessInfo(gym.Wrapper[Any, Any, Any, Any]):
+class SuccessInfo(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Puts the mission into every info and ``is_success`` into the last step's: BabyAI
     rewards only success, with a positive reward when the episode terminates."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -132,9 +157,7 @@ def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
     options = settings.options or MinigridOptions()
     env: gym.Env[Any, Any] = SuccessInfo(QuietReset(gym.make(settings.env_id)))
     if options.observation == "full":
-        from minigrid.wrappers import FullyObsWrapper
-
-        env = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
+        env = FullGrid(env)
     env = MissionObservation(env, mission=options.mission_tokens)
     return OracleInfo(env, BotOracle) if settings.oracle else env
 
