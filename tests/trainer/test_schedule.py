@@ -103,7 +103,8 @@ def test_uncertainty_asks_only_where_the_policy_is_unsure_on_the_neutral_observa
     plan = schedule(kind="uncertainty", threshold=0.5)
     seen: list[Mapping[str, np.ndarray]] = []
 
-    def entropy(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+    def entropy(obs: Mapping[str, np.ndarray], masks: np.ndarray | None) -> np.ndarray:
+        assert masks is None  # Minigrid has no action masks
         seen.append(obs)
         return np.array([0.9, 0.1]) * math.log(len(ACTIONS))  # env 0 unsure, env 1 sure
 
@@ -125,7 +126,7 @@ def test_an_uncertainty_budget_asks_about_that_share_of_the_most_uncertain_envs(
     plan = schedule(kind="uncertainty", threshold=0.5, budget=0.25)
     values = rng.uniform(0.90, 0.99, size=(400, 8))
     step = iter(values)
-    plan.set_policy(lambda _: next(step) * math.log(len(ACTIONS)))
+    plan.set_policy(lambda _obs, _masks: next(step) * math.log(len(ACTIONS)))
     steps = np.zeros(8, dtype=np.int64)
     chosen = [plan.due(steps, dict) for _ in range(len(values))]
     asked = sum(len(c) for c in chosen)
@@ -140,7 +141,9 @@ def test_an_uncertainty_budget_asks_about_that_share_of_the_most_uncertain_envs(
 
 def test_a_budget_asks_its_share_of_envs_whose_entropies_are_equal() -> None:
     plan = schedule(kind="uncertainty", budget=0.5)
-    plan.set_policy(lambda _: np.full(8, 0.7))  # every env the same (a first observation)
+    plan.set_policy(
+        lambda _obs, _masks: np.full(8, 0.7)
+    )  # every env the same (a first observation)
     steps = np.zeros(8, dtype=np.int64)
     asked = sum(len(plan.due(steps, dict)) for _ in range(200))
     assert asked / (200 * 8) == pytest.approx(0.5, abs=0.05)
@@ -149,7 +152,7 @@ def test_a_budget_asks_its_share_of_envs_whose_entropies_are_equal() -> None:
 def test_the_budget_follows_the_entropy_as_it_falls() -> None:
     plan = schedule(kind="uncertainty", budget=0.5, budget_window=64)
     level = iter(np.repeat([0.95, 0.3], 100))  # the policy grows sure: every entropy falls
-    plan.set_policy(lambda _: np.full(8, next(level)) + np.linspace(0, 0.01, 8))
+    plan.set_policy(lambda _obs, _masks: np.full(8, next(level)) + np.linspace(0, 0.01, 8))
     steps = np.zeros(8, dtype=np.int64)
     asked = [len(plan.due(steps, dict)) for _ in range(200)]
     assert sum(asked[-50:]) / (50 * 8) == pytest.approx(0.5, abs=0.1)  # still half
@@ -203,6 +206,88 @@ def test_the_entropy_of_a_real_ppo_policy_is_one_number_per_env_within_its_bound
     )
     obs = venv.reset()
     assert isinstance(obs, dict)
-    entropy = sb3_policy_entropy(model)(obs)
+    entropy = sb3_policy_entropy(model)(obs, None)
     assert entropy.shape == (2,)
     assert np.all((entropy > 0) & (entropy <= math.log(len(ACTIONS)) + 1e-6))
+
+
+def test_on_a_masked_domain_the_entropy_is_a_share_of_log_the_legal_actions() -> None:
+    plan = HintSchedule(ScheduleConfig(kind="uncertainty", threshold=0.5), n_actions=129)
+    masks = np.zeros((3, 129), dtype=bool)
+    masks[0, :4] = True  # four legal actions, the policy fairly unsure among them
+    masks[1, :4] = True  # the same four, the policy sure
+    masks[2, 7] = True  # one legal action: nothing to judge
+    plan.set_policy(lambda _obs, _masks: np.log(4) * np.array([0.9, 0.1, 0.0]))
+    # Over log 129 env 0's entropy would be 0.26 of the largest, and it would be skipped.
+    assert plan.due(np.zeros(3, dtype=np.int64), dict, lambda: masks) == [0]
+    assert plan.skipped["certain"] == 2
+
+
+def dond_venv(schedule: HintSchedule | None = None) -> HintObservation:
+    from rl_trainer.domains import get_domain
+
+    domain = get_domain("dond")
+    venv = DummyVecEnv([lambda: domain.make_env("DoND-heuristic-v0", oracle=True)] * 2)
+    venv.seed(0)
+    return HintObservation(venv, Recorder(), domain=domain, schedule=schedule)
+
+
+def test_the_wrapper_hands_the_schedule_each_env_s_legal_actions() -> None:
+    seen: list[np.ndarray | None] = []
+
+    def entropy(obs: Mapping[str, np.ndarray], masks: np.ndarray | None) -> np.ndarray:
+        seen.append(masks)
+        return np.ones(2)
+
+    venv = dond_venv(HintSchedule(ScheduleConfig(kind="uncertainty"), n_actions=129))
+    venv.schedule.set_policy(entropy)
+    venv.reset()
+    legal = np.stack(venv.env_method("action_masks"))
+    assert seen[-1] is not None
+    assert np.array_equal(seen[-1], legal)
+    assert legal.sum(axis=1).max() < 129
+
+
+def test_a_maskable_ppo_policy_s_entropy_is_over_the_legal_actions() -> None:
+    import torch
+    from sb3_contrib import MaskablePPO
+
+    from rl_trainer.domains import get_domain
+
+    venv = dond_venv()
+    policy_kwargs = {"features_extractor_class": get_domain("dond").features_extractor()}
+    model = MaskablePPO(
+        "MultiInputPolicy",
+        venv,
+        n_steps=8,
+        batch_size=16,
+        device="cpu",
+        policy_kwargs=policy_kwargs,
+    )
+    obs = venv.reset()
+    assert isinstance(obs, dict)
+    masks = np.stack(venv.env_method("action_masks"))
+    entropy = sb3_policy_entropy(model)(obs, masks)
+    with torch.no_grad():
+        tensor, _ = model.policy.obs_to_tensor(obs)
+        logits = model.policy.get_distribution(tensor).distribution.logits
+    for i in range(2):
+        legal = torch.as_tensor(masks[i])
+        p = torch.softmax(logits[i][legal], dim=-1)
+        assert entropy[i] == pytest.approx(float(-(p * p.log()).sum()), rel=1e-4)
+        assert entropy[i] <= math.log(int(legal.sum())) + 1e-6
+
+
+def test_uncertainty_without_an_action_distribution_is_refused_clearly() -> None:
+    from rl_trainer.domains import get_domain
+    from rl_trainer.masked_dqn import MaskedDQN
+    from rl_trainer.reinforce import Reinforce
+
+    venv = dond_venv()
+    features = get_domain("dond").features_extractor()
+    for model in (
+        Reinforce(venv, seed=0, features_extractor=features, masked=True),
+        MaskedDQN(venv, seed=0),
+    ):
+        with pytest.raises(ValueError, match="--schedule uncertainty needs a policy"):
+            sb3_policy_entropy(model)

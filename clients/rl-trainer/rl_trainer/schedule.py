@@ -13,8 +13,12 @@ not chosen shows the neutral hint, exactly as between two hints of the fixed cad
   so a policy that succeeds asks less. ``uncertainty``: at each step the cadence makes due,
   ask only for the envs where the policy's action entropy, on the observation with the
   neutral hint, is above ``threshold`` (as a share of the largest entropy, log |A|): one
-  extra forward pass, far cheaper than a model call. A PPO policy's entropy stays near
-  log |A| for a long time, so a fixed threshold skips little early on; with ``budget`` B
+  extra forward pass, far cheaper than a model call. On a domain with action masks the
+  entropy is the masked distribution's and its largest value log of the number of legal
+  actions (a state with one legal move is certain): DoND has 129 actions and a state allows
+  at most 40, so the unmasked entropy over log 129 misjudges every state. A PPO policy's
+  entropy stays near log |A| for a long time, so a fixed threshold skips little early on;
+  with ``budget`` B
   the threshold is instead the (1 − B) quantile of the last ``budget_window`` entropies of
   due envs, so about a share B of the due hints is asked, the most uncertain ones, however
   far the policy's entropy has fallen. Until the policy exists (the first reset), every
@@ -25,6 +29,7 @@ not chosen shows the neutral hint, exactly as between two hints of the fixed cad
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections import Counter, deque
 from collections.abc import Callable, Mapping
@@ -35,8 +40,11 @@ import numpy as np
 
 Cadence = Literal["episode", "aligned"]
 ScheduleKind = Literal["fixed", "progress", "uncertainty"]
-PolicyEntropy = Callable[[Mapping[str, np.ndarray]], np.ndarray]
-"""(a batched observation with the neutral hint) → the policy's action entropy per env."""
+PolicyEntropy = Callable[[Mapping[str, np.ndarray], np.ndarray | None], np.ndarray]
+"""(a batched observation with the neutral hint, the legal actions' masks or None) → the
+policy's action entropy per env, over the legal actions when masks are given."""
+ActionMasks = Callable[[], np.ndarray | None]
+"""The envs' legal actions now (n_envs × |A|), or None on a domain without masks."""
 
 
 @dataclass(frozen=True)
@@ -128,11 +136,13 @@ class HintSchedule:
         self,
         episode_steps: np.ndarray,
         neutral_obs: Callable[[], Mapping[str, np.ndarray]],
+        action_masks: ActionMasks | None = None,
     ) -> list[int]:
         """The envs asked for a hint at this vector step (call once per step).
 
         ``episode_steps`` is each env's step within its episode; ``neutral_obs`` builds the
-        observation with the neutral hint, called only when the policy must judge.
+        observation with the neutral hint and ``action_masks`` the legal actions, both
+        called only when the policy must judge.
         """
         k = self.every
         if self.config.cadence == "aligned":
@@ -141,7 +151,8 @@ class HintSchedule:
             mask = episode_steps % k == 0
         self._vector_step += 1
         if mask.any() and self.needs_policy and self.policy_entropy is not None:
-            entropy = np.asarray(self.policy_entropy(neutral_obs())) / self.max_entropy
+            masks = action_masks() if action_masks is not None else None
+            entropy = self._normalised(self.policy_entropy(neutral_obs(), masks), masks)
             if self.config.budget is not None:
                 # Equal entropies (the same first observation of every episode, say) would
                 # all fall on the quantile and none be asked: a jitter far below any real
@@ -158,6 +169,16 @@ class HintSchedule:
         self.asked += len(due)
         self.calls += bool(due)
         return due
+
+    def _normalised(self, entropy: np.ndarray, masks: np.ndarray | None) -> np.ndarray:
+        """Each entropy as a share of the largest possible: log |A|, or with masks log of
+        the number of legal actions (0 where one or none is legal: nothing to judge)."""
+        values = np.asarray(entropy, dtype=np.float64)
+        if masks is None:
+            return values / self.max_entropy
+        legal = np.asarray(masks, dtype=bool).sum(axis=-1)
+        largest = np.log(np.maximum(legal, 2))
+        return np.where(legal > 1, values / largest, 0.0)
 
     def _record_and_threshold(self, due_entropies: np.ndarray) -> float:
         """The fixed threshold, or with a budget the running quantile that asks about that
@@ -192,20 +213,27 @@ class HintSchedule:
 
 
 def sb3_policy_entropy(model: Any) -> PolicyEntropy:
-    """The action entropy of an SB3 actor-critic policy (PPO, A2C) on a batched observation."""
+    """The action entropy of an SB3 actor-critic policy (PPO, A2C, MaskablePPO) on a batched
+    observation; MaskablePPO's over the legal actions when masks are given."""
     import torch
 
-    policy = model.policy
-    if not hasattr(policy, "get_distribution"):
+    policy = getattr(model, "policy", None)
+    if policy is None or not hasattr(policy, "get_distribution"):
         raise ValueError(
             f"--schedule uncertainty needs a policy with an action distribution (ppo, a2c); "
             f"{type(model).__name__} has none"
         )
+    maskable = "action_masks" in inspect.signature(policy.get_distribution).parameters
 
-    def entropy(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+    def entropy(obs: Mapping[str, np.ndarray], masks: np.ndarray | None) -> np.ndarray:
+        if masks is not None and not maskable:
+            raise ValueError(
+                f"{type(model).__name__}'s policy cannot mask actions, and this domain needs it"
+            )
         with torch.no_grad():
             tensor, _ = policy.obs_to_tensor(dict(obs))
-            values: np.ndarray = policy.get_distribution(tensor).entropy().cpu().numpy()
+            kwargs = {"action_masks": masks} if masks is not None else {}
+            values: np.ndarray = policy.get_distribution(tensor, **kwargs).entropy().cpu().numpy()
         return values
 
     return entropy

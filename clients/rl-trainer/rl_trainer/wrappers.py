@@ -150,7 +150,9 @@ class HintObservation(VecEnvWrapper):
 
     def _with_hints(self, obs: VecEnvObs, contexts: list[dict[str, Any]]) -> dict[str, np.ndarray]:
         assert isinstance(obs, dict)
-        due = self.schedule.due(self._steps, lambda: self._neutral_batch(obs))
+        due = self.schedule.due(
+            self._steps, lambda: self._neutral_batch(obs), lambda: self._action_masks(contexts)
+        )
         hints = self._ask(obs, due, contexts) if due else []
         hold = self.mode == "hold"
         shown: list[int | None] = list(self._last) if hold else [None] * self.num_envs
@@ -204,6 +206,16 @@ class HintObservation(VecEnvWrapper):
             ):
                 hints[k] = Hint.neutral(UnavailableReason.invalid_output)
         return hints
+
+    def _action_masks(self, contexts: list[dict[str, Any]]) -> np.ndarray | None:
+        if not self.domain.has_action_masks:
+            return None
+        rows = []
+        for context in contexts:
+            mask = self.domain.action_mask(context)
+            assert mask is not None, "a domain with action masks has one in every info"
+            rows.append(mask)
+        return np.stack(rows)
 
     def _neutral_batch(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = dict(obs)
