@@ -270,7 +270,9 @@ def test_a_maskable_ppo_policy_s_entropy_is_over_the_legal_actions() -> None:
     entropy = sb3_policy_entropy(model)(obs, masks)
     with torch.no_grad():
         tensor, _ = model.policy.obs_to_tensor(obs)
-        logits = model.policy.get_distribution(tensor).distribution.logits
+        unmasked = model.policy.get_distribution(tensor).distribution
+        assert isinstance(unmasked, torch.distributions.Categorical)
+        logits = unmasked.logits
     for i in range(2):
         legal = torch.as_tensor(masks[i])
         p = torch.softmax(logits[i][legal], dim=-1)
