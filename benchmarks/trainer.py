@@ -689,9 +689,12 @@ def main() -> None:
         f"cache cold at the start: the gain is batching alone), and **{aligned:.1f}×** with "
         f"`--cadence aligned` ({hintrl_aligned.frames_per_s:,.0f} frames/s, "
         f"{hintrl_aligned.model_calls:,} model calls: every env asks at the same steps, one "
-        "batch each). The model server is a mock OpenAI-compatible server answering in "
-        f"{latency} per completion (llama.cpp's server is not installed here); PPO, 8 envs, "
-        "GoToObj; details in the Trainer section."
+        "batch each). These are an upper bound: the model server is a mock "
+        f"OpenAI-compatible server that answers every request at once, {latency} after it "
+        "came, on unlimited threads (llama.cpp's server is not installed here); a real "
+        "single-slot server answers one completion at a time, and hintrl's batch of due "
+        "envs would then wait in line as the thesis's calls do. PPO, 8 envs, GoToObj; "
+        "details in the Trainer section."
     )
     print(headline)
     if not cli.no_write:

@@ -180,5 +180,6 @@ def test_the_report_gives_dond_rolling_return_and_deal_rate_over_seeds(tmp_path:
     fake_run(tmp_path, 1, [9.0] * 200 + [8.0, 0.0] * 50)
     text = report(tmp_path)
     [row] = [line for line in text.splitlines() if line.count("|") == 7 and "DoND" in line]
-    assert row.split(" | ")[1:] == ["ppo", "baseline", "2", "5.00 ± 1.00", "75.0 ± 25.0 |"]
+    # ± the sample standard deviation over the two seeds (ddof 1)
+    assert row.split(" | ")[1:] == ["ppo", "baseline", "2", "5.00 ± 1.41", "75.0 ± 35.4 |"]
     assert (tmp_path / "DoND-heuristic-v0_return.png").stat().st_size > 0

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from rl_trainer.report import seed_sd
 from rl_trainer.results_page import bootstrap_mean, results_page
 from rl_trainer.runlog import FIELDS, Episode
 
@@ -131,3 +132,52 @@ def test_hint_quality_is_the_share_of_shown_hints_that_were_the_bots(tmp_path: P
         if line.startswith(("| llm f=5 |", "| baseline |"))
     }
     assert cells == {"llm f=5": "50", "baseline": "–"}
+
+
+def game_run(root: Path, method: str, seed: int, returns: list[float]) -> None:
+    """A finished TicTacToe run against the random opponent with these game returns."""
+    run = root / "tictactoe_v3" / f"dqn-{method.replace(' ', '_')}" / f"seed{seed}"
+    run.mkdir(parents=True)
+    rows = [Episode((i + 1) * 5, r, 5, r > 0, None, None) for i, r in enumerate(returns)]
+    lines = [",".join(FIELDS)] + [",".join(str(v) for v in asdict(e).values()) for e in rows]
+    (run / "episodes.csv").write_text("\n".join(lines) + "\n")
+    summary = {
+        "env": "tictactoe_v3",
+        "domain": "tictactoe",
+        "opponent": "random",
+        "algo": "dqn",
+        "method": method,
+        "seed": seed,
+        "frames": 5 * len(returns),
+    }
+    (run / "summary.json").write_text(json.dumps(summary))
+
+
+def test_the_spread_over_seeds_is_the_sample_standard_deviation(tmp_path: Path) -> None:
+    assert float(seed_sd([1.0, 2.0, 3.0])) == pytest.approx(1.0)  # ddof 0 would say 0.82
+    assert float(seed_sd([4.0])) == 0.0
+    games = tmp_path / "tictactoe"
+    game_run(games, "baseline", 0, [1.0, 1.0, 0.0, -1.0])  # 50% won
+    game_run(games, "baseline", 1, [1.0, 0.0, 0.0, -1.0])  # 25% won
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[games])
+    row = next(line for line in text.splitlines() if "tictactoe_v3-vs-random" in line)
+    assert "| 2 | 37.5 ± 17.7 |" in row  # ddof 0: ± 12.5
+
+
+def test_methods_that_are_the_same_experiment_are_marked(tmp_path: Path) -> None:
+    games = tmp_path / "tictactoe"
+    for seed in range(2):
+        same = [1.0, float(seed), -1.0]
+        game_run(games, "oracle f=5", seed, same)
+        game_run(games, "llm f=5 (mock)", seed, same)
+        game_run(games, "oracle f=1", seed, [1.0, 1.0, float(seed)])
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[games])
+    rows = {
+        line.split("|")[3].strip()
+        for line in text.splitlines()
+        if line.startswith("| tictactoe_v3-vs-random")
+    }
+    assert rows == {"llm f=5 (mock) (= oracle f=5)", "oracle f=5 (= llm f=5 (mock))", "oracle f=1"}
+    assert "is the same experiment as that one" in text

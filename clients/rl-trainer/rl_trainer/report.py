@@ -1,17 +1,22 @@
 """``rl-trainer report RUNS_DIR``: tables like the thesis's 5.4 and 5.5, and plots.
 
 Every ``summary.json`` under the folder is one run; runs are grouped by env, algorithm and
-method, and seeds are summarised as mean ± standard deviation. Learning curves show the
-rolling success (mean over seeds, with a band of one standard deviation) against frames;
+method, and seeds are summarised as mean ± the sample standard deviation (``seed_sd``, ddof
+1: numpy's default, ddof 0, understates a three-seed spread by about 18%). Learning curves
+show the rolling success (mean over seeds, with a band of one such deviation) against frames;
 the bars show the frames each method needed to reach each success threshold. Runs against an
 opponent (two-player games) group by it too, and get win, draw and loss rates. Runs of a
 domain whose return grades an episode beyond success (DoND: a deal's worth, 0 to 10) get the
 rolling return too, as a table beside the success (there: the deal rate) and as curves.
+Methods whose runs are the same experiment (every seed's ``episodes.csv`` byte-identical) say
+so in their row ("= oracle f=5"), so that one experiment is not read as two results.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,13 +67,56 @@ def load_groups(runs_dir: Path) -> list[Group]:
     ]
 
 
+def seed_sd(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np.ndarray:
+    """The spread over seeds: the sample standard deviation (ddof 1), NaNs left out, 0 where
+    fewer than two values are known. Every ± and band over seeds uses it."""
+    data = np.asarray(values, dtype=np.float64)
+    known = np.sum(~np.isnan(data), axis=axis)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # one seed: no spread, not a warning
+        sd = np.nanstd(data, axis=axis, ddof=1)
+    return np.where(known > 1, sd, 0.0)
+
+
 def _mean_std(values: Sequence[float | None], scale: float = 1.0, digits: int = 1) -> str:
     known = [v * scale for v in values if v is not None]
     if not known:
         return "–"
     missing = len(values) - len(known)
-    text = f"{np.mean(known):.{digits}f} ± {np.std(known):.{digits}f}"
+    text = f"{np.mean(known):.{digits}f} ± {float(seed_sd(known)):.{digits}f}"
     return text + (f" ({missing} never)" if missing else "")
+
+
+def _fingerprint(group: Group) -> tuple[tuple[str, str], ...]:
+    """Each run's folder name (the seed) and its episodes' digest."""
+    return tuple(
+        (run.name, hashlib.sha256((run / "episodes.csv").read_bytes()).hexdigest())
+        for run in sorted(group.runs, key=lambda r: r.name)
+    )
+
+
+def same_experiments(groups: Sequence[Group]) -> dict[tuple[str, str, str], list[str]]:
+    """For each method whose runs are byte-identical to another method's of the same env and
+    algorithm, seed by seed, the other methods' labels."""
+    by_print: dict[tuple[Any, ...], list[Group]] = {}
+    for g in groups:
+        by_print.setdefault((g.env, g.algo, _fingerprint(g)), []).append(g)
+    out: dict[tuple[str, str, str], list[str]] = {}
+    for same in (gs for gs in by_print.values() if len(gs) > 1):
+        for g in same:
+            out[(g.env, g.algo, g.method)] = [o.method for o in same if o is not g]
+    return out
+
+
+def _method_cell(g: Group, same: dict[tuple[str, str, str], list[str]]) -> str:
+    others = same.get((g.env, g.algo, g.method))
+    return f"{g.method} (= {', '.join(others)})" if others else g.method
+
+
+SAME_NOTE = (
+    "A method followed by (= another) is the same experiment as that one: every seed's "
+    "`episodes.csv` is byte-identical, so the rows are one result, not several."
+)
 
 
 def success_table(groups: Sequence[Group]) -> str:
@@ -109,6 +157,7 @@ def outcome_table(groups: Sequence[Group]) -> str:
         "| env | algo | method | seeds | win % | draw % | loss % | mean return |",
         "|---|---|---|---:|---:|---:|---:|---:|",
     ]
+    same = same_experiments(groups)
     for g in groups:
         if "opponent" not in g.summaries[0]:
             continue
@@ -122,7 +171,8 @@ def outcome_table(groups: Sequence[Group]) -> str:
         wins, draws, losses = (list(r) for r in zip(*rates, strict=True)) if rates else ([], [], [])
         mean_return = [w - lo for w, lo in zip(wins, losses, strict=True)]
         lines.append(
-            f"| {g.env} | {g.algo} | {g.method} | {len(g.runs)} | {_mean_std(wins, 100)} "
+            f"| {g.env} | {g.algo} | {_method_cell(g, same)} | {len(g.runs)} "
+            f"| {_mean_std(wins, 100)} "
             f"| {_mean_std(draws, 100)} | {_mean_std(losses, 100)} "
             f"| {_mean_std(mean_return, 1, 2)} |"
         )
@@ -139,13 +189,15 @@ def return_table(groups: Sequence[Group]) -> str:
         f"| env | algo | method | seeds | final return (last {WINDOW}) | final success % |",
         "|---|---|---|---:|---:|---:|",
     ]
+    same = same_experiments(groups)
     for g in (g for g in groups if graded(g)):
         finals = []
         for run in g.runs:
             _, rolling = rolling_return(read_episodes(run / "episodes.csv"))
             finals.append(float(rolling[-1]) if len(rolling) else None)
         lines.append(
-            f"| {g.env} | {g.algo} | {g.method} | {len(g.runs)} | {_mean_std(finals, 1, 2)} "
+            f"| {g.env} | {g.algo} | {_method_cell(g, same)} | {len(g.runs)} "
+            f"| {_mean_std(finals, 1, 2)} "
             f"| {_mean_std([x['final_success'] for x in g.summaries], 100)} |"
         )
     return "\n".join(lines) if len(lines) > 2 else ""
@@ -186,7 +238,7 @@ def plot_learning_curves(
             continue
         seen = ~np.all(np.isnan(curves), axis=0)  # before a run's first window: no value
         mean = np.nanmean(curves[:, seen], axis=0)
-        std = np.nanstd(curves[:, seen], axis=0)
+        std = seed_sd(curves[:, seen], axis=0)
         ax.plot(grid[seen], mean, label=f"{g.method} ({g.algo})")
         ax.fill_between(grid[seen], mean - std, mean + std, alpha=0.2)
     ax.set_xlabel("frames")

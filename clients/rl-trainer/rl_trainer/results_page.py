@@ -22,6 +22,7 @@ import numpy as np
 
 from rl_trainer.report import (
     OUTCOME_GAMES,
+    SAME_NOTE,
     Group,
     graded,
     load_groups,
@@ -29,6 +30,7 @@ from rl_trainer.report import (
     plot_learning_curves,
     plot_return_curves,
     return_table,
+    same_experiments,
     success_table,
 )
 from rl_trainer.runlog import (
@@ -460,7 +462,9 @@ EXTENDED = {
         "The thesis reports no table here, only that hints help little: DQN with masking "
         "learns competent play without them, the horizon is a few moves, and the ceiling is "
         "high (its Figure 5.7: one-hot and index encodings of the hint give similar curves "
-        "and final returns; very frequent hints can interfere).",
+        "and final returns; very frequent hints can interfere). An agent makes at most 5 "
+        "moves a game, so a cadence of 5 or more hints only a game's first move, where the "
+        "mock's rule (the heuristic: centre, else a corner) plays the oracle's move.",
     ),
     "dond": (
         "Deal-or-No-Deal (thesis section 5.3.2)",
@@ -490,6 +494,8 @@ def extended_section(runs_dir: Path, figures: Path) -> list[str]:
         parts += ["", "Final rolling return and deal rate:", "", returns]
     if not (outcomes or returns):
         parts.append(success_table(groups))
+    if same_experiments(groups):
+        parts += ["", SAME_NOTE]
     for env in sorted({g.env for g in groups}):
         env_groups = [g for g in groups if g.env == env]
         name = f"{env}_curves.png"

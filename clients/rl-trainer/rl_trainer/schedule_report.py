@@ -3,8 +3,9 @@
     python -m rl_trainer.schedule_report results/scheduling [--doc docs/scheduling.md]
 
 Reads every ``summary.json`` under the folder (a sweep of ``configs/scheduling.yaml``),
-groups the runs by env and method, and writes a table (mean ± standard deviation over
-seeds) and a plot of hints asked against final success into the doc's results section.
+groups the runs by env and method, and writes a table (mean ± sample standard deviation
+over seeds, ``rl_trainer.report.seed_sd``) and a plot of hints asked against final success
+into the doc's results section.
 A schedule meets the target when its mean final success is within the seeds' spread of
 fixed f=1's (at least f=1's mean less the larger of the two standard deviations) with at
 most half of f=1's hints.
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rl_trainer.report import seed_sd
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
@@ -68,7 +71,7 @@ def _reference(methods: list[Method], env: str, source: str) -> Method | None:
 def verdict(method: Method, f1: Method | None) -> str:
     if f1 is None or method is f1:
         return ""
-    spread = max(float(np.std(f1.success)), float(np.std(method.success)))
+    spread = max(float(seed_sd(f1.success)), float(seed_sd(method.success)))
     same = np.mean(method.success) >= np.mean(f1.success) - spread
     half = np.mean(method.hints) <= 0.5 * np.mean(f1.hints)
     if same and half:
@@ -89,7 +92,7 @@ def table(methods: list[Method]) -> str:
         lines.append(
             f"| {m.env.removeprefix('BabyAI-').removesuffix('-v0')} | {m.source} | {m.schedule} "
             f"| {len(m.hints)} | {np.mean(m.hints):,.0f} | {share:.2f} "
-            f"| {np.mean(m.success):.2f} ± {np.std(m.success):.2f} | {verdict(m, f1)} |"
+            f"| {np.mean(m.success):.2f} ± {float(seed_sd(m.success)):.2f} | {verdict(m, f1)} |"
         )
     return "\n".join(lines)
 
@@ -107,8 +110,8 @@ def plot(methods: list[Method], path: Path) -> Path:
             ax.errorbar(
                 np.mean(m.hints) / 1000,
                 np.mean(m.success),
-                xerr=np.std(m.hints) / 1000,
-                yerr=np.std(m.success),
+                xerr=float(seed_sd(m.hints)) / 1000,
+                yerr=float(seed_sd(m.success)),
                 fmt="o",
                 capsize=3,
                 label=m.schedule,
