@@ -195,6 +195,35 @@ def _mean_sd(values: list[float]) -> str:
     return f"{statistics.fmean(values):.2f} ± {sd:.2f}"
 
 
+MIN_SEEDS = 3
+"""Seeds per method below which a difference is not judged against the seeds' spread."""
+
+
+def training_target(runs: list[Run], frames: int) -> str:
+    """Whether the structured expert's final return beats the baseline's by more than the
+    larger of the two seeds' standard deviations; with fewer than ``MIN_SEEDS`` seeds each,
+    not judged (two seeds cannot tell a difference from their spread)."""
+    head = (
+        "Target: MaskablePPO with expert hints learns a higher return than the baseline, "
+        "beyond the seeds' spread"
+    )
+    finals = {
+        method: [r.curve[9] for r in runs if r.method == method]
+        for method in ("baseline", "expert (structured)")
+    }
+    base, hinted = finals["baseline"], finals["expert (structured)"]
+    if not base or not hinted:
+        return "Target: not measured here (run the baseline and the structured expert)."
+    figures = f"{_mean_sd(hinted)} against {_mean_sd(base)} after {frames:,} frames"
+    seeds = min(len(base), len(hinted))
+    if seeds < MIN_SEEDS:
+        return f"{head} — not judged: {figures}, on {seeds} seeds (at least {MIN_SEEDS} needed)."
+    spread = max(statistics.stdev(base), statistics.stdev(hinted))
+    met = statistics.fmean(hinted) - statistics.fmean(base) > spread
+    verdict = "met" if met else "NOT met (inside the seeds' spread)"
+    return f"{head} — {verdict}: {figures}, {seeds} seeds."
+
+
 def training_table(runs: list[Run], frames: int) -> list[str]:
     lines = [
         f"| hints | return at {frames // 5:,} | at {frames // 2:,} | final (last 100 episodes) "
@@ -268,18 +297,7 @@ def main() -> None:
         jobs = [(m, s, args.frames) for m in METHODS if m.label in args.methods for s in args.seeds]
         with concurrent.futures.ProcessPoolExecutor(args.processes) as pool:
             runs = list(pool.map(_train, jobs))
-        finals = {
-            m: statistics.fmean(r.curve[9] for r in runs if r.method == m)
-            for m in {r.method for r in runs}
-        }
-        base, hinted = finals.get("baseline"), finals.get("expert (structured)")
-        target = (
-            "Target: MaskablePPO with expert hints learns a higher return than the baseline "
-            f"— {'met' if hinted > base else 'NOT met'} ({hinted:.2f} against {base:.2f} "
-            f"after {args.frames:,} frames)."
-            if base is not None and hinted is not None
-            else "Target: not measured here (run the baseline and the structured expert)."
-        )
+        target = training_target(runs, args.frames)
         body += "\n\n" + "\n".join(
             [
                 "### MaskablePPO against the heuristic partner",
