@@ -285,7 +285,9 @@ def main() -> None:
             "",
             f"Episodes {args.episodes:,} per row, on the same seeded scenarios (seed i for "
             "episode i; who opens drawn by the seed). The normalised return divides by the "
-            "best deal the partner would accept or offer; the heuristic's best needs an INSIST "
+            "best deal the partner would accept or offer within the episode's turns (who "
+            "opens decides whether its last answer comes with 1 turn left or 2, where a "
+            "bargainer asks more); the heuristic's best needs an INSIST "
             "(0.5 instead of 0.55), which the expert plans a round ahead. Against `random`, "
             "acceptance is luck: the expert asks for everything.",
             "",
