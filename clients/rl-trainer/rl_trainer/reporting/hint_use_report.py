@@ -25,6 +25,7 @@ from rl_trainer.reporting.report import (
     hint_use,
     load_groups,
     plot_learning_curves,
+    seed_sd,
     withheld_success,
 )
 
@@ -101,8 +102,8 @@ def load(runs_dir: Path, reference_dir: Path) -> list[Row]:
 
 
 def spread(values: list[float]) -> float:
-    """The sample standard deviation (0 for a single value)."""
-    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    """The seeds' spread, the report's one helper (the sample standard deviation)."""
+    return float(seed_sd(values))
 
 
 def _cell(values: list[Any], scale: float = 1.0, digits: int = 1, *, frames: bool = False) -> str:

@@ -81,10 +81,13 @@ def wire_values(state: NegotiationState) -> np.ndarray:
     )
 
 
-class WireObservation(gym.Wrapper[dict[str, Any], Any, dict[str, Any], Any]):
+class WireObservation(
+    gym.Wrapper[dict[str, Any], Any, dict[str, Any], Any], gym.utils.RecordConstructorArgs
+):
     """Adds ``wire``: the state at the agent's move as exact integers, from the info."""
 
-    def __init__(self, env: DondEnv) -> None:
+    def __init__(self, env: gym.Env[dict[str, Any], Any]) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
         super().__init__(env)
         assert isinstance(env.observation_space, spaces.Dict)
         self.observation_space = spaces.Dict(
@@ -143,8 +146,9 @@ class StructuredHints:
     """The thesis's hint features: the act one-hot (5), the proposal ÷ 4 (3, zeros for any
     act but PROPOSE; the policy's features divide it by the counts instead) and the
     confidence (1), all zeros for no hint. The confidence is the ``Hint``'s (a scoring
-    backend's probability of its answer; 1 for the trainer's own sources), and 1 where a
-    source gives none, so that a shown hint is never mistaken for no hint."""
+    backend's probability of its answer, or the confidence a generated answer states; 1 for
+    the trainer's own sources), and 1 where a source gives none, so that a shown hint is
+    never mistaken for no hint."""
 
     def __init__(self, actions: Sequence[str]) -> None:
         assert tuple(actions) == ACTIONS, "structured hints are DoND's"
