@@ -11,7 +11,7 @@ out: results/hint_use_llm
 algo: ppo
 n_envs: 8
 processes: 1
-seeds: [0]
+seeds: [0, 1]
 envs:
   BabyAI-GoToObj-v0: {frames: 8_192}
 history: 0
