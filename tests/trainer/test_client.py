@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -37,6 +38,16 @@ def json_response(value: Any, status: int = 200, headers: Mapping[str, str] = {}
 
 def fake(handler: Handler) -> Callable[[str], Fake]:
     return lambda url: Fake(handler)
+
+
+class Clock:
+    """The breakers' time, moved by the test."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
 
 
 def test_a_dead_server_gives_neutral_hints_counted_and_then_the_breaker_stops_asking() -> None:
@@ -110,15 +121,15 @@ def test_a_server_that_misses_every_deadline_is_rested_longer_than_a_dead_one() 
         return json_response({"hints": [late, late]})
 
     with HintClient(
-        "http://slow", transport=fake(answer), timeout_s=0.6, breaker_failures=3
+        "http://slow", transport=fake(answer), timeout_s=0.6, breaker_failures=3, clock=Clock()
     ) as client:
         for _ in range(10):
             hints = client.hints([minigrid_request(), minigrid_request()])
             assert not any(h.available for h in hints)
     assert calls == 3  # then it is not asked again for a while
     assert client.stats.late_calls == 3
-    assert client.breaker.current_state == "open"
-    assert client.breaker.reset_timeout == 6.0  # ten HTTP timeouts, not the 1 s after a refusal
+    assert client.breaker.state == "open"
+    assert client.breaker.rest_s == 1.2  # two HTTP timeouts, not the 1 s after a refusal
     assert client.stats.fallbacks["timeout"] == 6
     assert client.stats.failures["breaker_open"] == 7
 
@@ -127,10 +138,12 @@ def test_a_timeout_is_a_neutral_hint_and_a_long_rest() -> None:
     def hang(*_: Any) -> Response:
         raise TimeoutError("timed out")
 
-    with HintClient("http://h", transport=fake(hang), timeout_s=0.5, breaker_failures=1) as c:
+    with HintClient(
+        "http://h", transport=fake(hang), timeout_s=0.5, breaker_failures=1, clock=Clock()
+    ) as c:
         assert c.hints([minigrid_request()])[0].reason is UnavailableReason.timeout
         assert c.resting()
-    assert c.breaker.reset_timeout == 5.0
+    assert c.breaker.rest_s == 1.0  # two HTTP timeouts, and never less than after a refusal
     assert c.stats.failures == {"timeout": 1}
 
 
@@ -142,6 +155,52 @@ def test_the_servers_usage_is_added_up() -> None:
         client.hints([minigrid_request(), minigrid_request()])
     assert client.stats.usage == {"prompt_tokens": 1200, "completion_tokens": 8, "model_ms": 25.0}
     assert client.stats.models == {"m1": 4}
+
+
+def test_after_a_rest_one_probe_goes_out_and_the_rest_doubles_until_a_probe_answers() -> None:
+    late = Hint.neutral(UnavailableReason.timeout).model_dump(mode="json")
+    slow = True
+    posts: list[float] = []
+    clock = Clock()
+
+    def answer(*_: Any) -> Response:
+        posts.append(clock.now)
+        return json_response({"hints": [late if slow else hint()]})
+
+    with HintClient(
+        "http://h", transport=fake(answer), timeout_s=1.0, breaker_failures=2, clock=clock
+    ) as client:
+
+        def call_at(t: float) -> Hint:
+            clock.now = 1000.0 + t
+            return client.hints([minigrid_request()])[0]
+
+        call_at(0)
+        call_at(0)  # the second failure in a row: rested for the base, two timeouts
+        assert client.breaker.rest_s == 2.0
+        call_at(1.9)
+        assert len(posts) == 2  # resting: nothing sent
+        for t, rest in ((2.0, 4.0), (6.0, 8.0), (14.0, 10.0), (24.0, 10.0)):
+            call_at(t)  # the one probe after the rest fails: twice the rest, capped
+            assert client.breaker.rest_s == rest
+            call_at(t + 0.5)  # no second probe while resting again
+        assert [p - 1000.0 for p in posts] == [0, 0, 2.0, 6.0, 14.0, 24.0]
+        slow = False  # the server recovers: used again at the next probe, 10 s later at most
+        assert call_at(34.0).available
+        assert client.breaker.state == "closed"
+        assert call_at(34.1).available
+        slow = True  # slow again: the rest starts from its base, not from the cap
+        call_at(35.0)
+        call_at(35.0)
+    assert client.breaker.rest_s == 2.0
+    assert client.stats.rests == 6
+
+
+def test_the_cap_on_the_rest_follows_the_deadline() -> None:
+    with HintClient("http://h", transport=fake(lambda *_: json_response({})), timeout_s=3.0) as c:
+        assert c.breaker.cap_s == 30.0
+    with HintClient("http://h", transport=fake(lambda *_: json_response({})), timeout_s=0.5) as c:
+        assert c.breaker.cap_s == 5.0
 
 
 # Several servers ---------------------------------------------------------------------------
@@ -316,3 +375,80 @@ def test_while_every_server_rests_the_near_cache_still_answers_what_it_knows() -
     assert known.available
     assert unseen.reason is UnavailableReason.unreachable
     assert client.stats.failures == {"ConnectionRefusedError": 1, "breaker_open": 1}
+
+
+# Late answers --------------------------------------------------------------------------------
+
+
+class SlowServer(KeyedServer):
+    """Misses a call's deadline unless it is longer than ``needs_ms``; ``gate`` holds the
+    late calls until the test opens it."""
+
+    def __init__(self, needs_ms: int) -> None:
+        super().__init__()
+        self.needs_ms = needs_ms
+        self.deadlines: list[int] = []
+        self.gate = threading.Event()
+        self.gate.set()
+
+    def __call__(self, method: str, path: str, body: bytes | None, headers: Any) -> Response:
+        if path == "/readyz":
+            return super().__call__(method, path, body, headers)
+        assert body is not None
+        requests = orjson.loads(body)["requests"]
+        deadline = requests[0]["deadline_ms"]
+        self.deadlines.append(deadline)
+        if deadline < self.needs_ms:
+            late = Hint.neutral(UnavailableReason.timeout).model_dump(mode="json")
+            return json_response({"hints": [late] * len(requests)})
+        assert self.gate.wait(10)
+        return super().__call__(method, path, body, headers)
+
+
+def test_an_answer_that_missed_its_deadline_enters_the_near_cache_when_it_lands() -> None:
+    server = SlowServer(needs_ms=4000)
+    with HintClient(
+        "http://h", transport=fake(server), near_cache=100, timeout_s=3.0, breaker_failures=9
+    ) as client:
+        first = client.hints([minigrid_request(deadline_ms=2500), minigrid_request(goal="b")])
+        assert [h.reason for h in first] == [UnavailableReason.timeout] * 2
+        client.settle(10)
+        again = client.hints([minigrid_request(deadline_ms=2500), minigrid_request(goal="b")])
+    assert [h.action for h in again] == [2, 2]  # answered by the near cache
+    assert server.deadlines == [2500, 30_000]  # the late call waited ten HTTP timeouts
+    assert client.stats.late_sent == 1
+    assert client.stats.late_answers == 2
+    assert client.stats.near_hits == 2
+
+
+def test_at_most_one_late_call_is_in_flight_per_server() -> None:
+    server = SlowServer(needs_ms=4000)
+    server.gate.clear()
+    with HintClient(
+        "http://h", transport=fake(server), near_cache=100, timeout_s=3.0, breaker_failures=9
+    ) as client:
+        client.hints([minigrid_request(goal="a", deadline_ms=2500)])
+        client.hints([minigrid_request(goal="b", deadline_ms=2500)])  # one late call waits
+        assert client.stats.late_dropped == 1
+        server.gate.set()
+        client.settle(10)
+        client.hints([minigrid_request(goal="c", deadline_ms=2500)])  # that one has landed
+        client.settle(10)
+    assert client.stats.late_sent == 2
+    assert server.deadlines == [2500, 30_000, 2500, 2500, 30_000]
+
+
+def test_a_late_call_that_fails_is_counted_never_raised() -> None:
+    server = SlowServer(needs_ms=4000)
+
+    def broken(method: str, path: str, body: bytes | None, headers: Any) -> Response:
+        if body is not None and b"30000" in body:
+            raise ConnectionResetError("gone")
+        return server(method, path, body, headers)
+
+    with HintClient("http://h", transport=fake(broken), near_cache=100, timeout_s=3.0) as c:
+        c.hints([minigrid_request(deadline_ms=2500)])
+        c.settle(10)
+        assert not c.hints([minigrid_request(deadline_ms=2500)])[0].available
+    assert c.stats.failures["late_call"] == 1
+    assert c.stats.late_answers == 0

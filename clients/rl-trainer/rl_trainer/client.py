@@ -18,32 +18,44 @@
   the next, so a dead replica costs no hint while another serves.
 - Failures: each call has a deadline; any failure (refused, timed out, a 4xx/5xx, a body that
   is not hints) answers every request of the call with the neutral hint and is counted.
-  After ``breaker_failures`` failed calls in a row a server's breaker opens: for a while no
-  request is sent to it, then one probe decides whether it closes. A call whose every hint
-  missed its deadline counts as failed too: a server too slow to answer in time costs the
-  trainer its wait and gives nothing. The rest is short (``breaker_reset_s``) after a refused
-  connection, which costs nothing to retry, and ``slow_rest`` times the HTTP timeout after
-  timeouts, so that probing a slow server costs a few percent of the training time.
+  After ``breaker_failures`` failed calls in a row a server's breaker opens: for a rest no
+  request is sent to it, then the next call is its one probe. A probe answered in time
+  closes the breaker and the next rest starts again from its base; a probe that fails opens
+  it for twice the last rest, up to ``max_rest`` times the HTTP timeout. So a server that
+  recovers is used again within one rest (seconds at first), and one that stays slow is
+  probed less and less often: at the cap, a probe costs one timeout per ``max_rest``
+  timeouts of training. A call whose every hint missed its deadline counts as failed too: a
+  server too slow to answer in time costs the trainer its wait and gives nothing. The first
+  rest is short (``breaker_reset_s``) after a refused connection, which costs nothing to
+  retry, and ``slow_rest`` times the HTTP timeout after timeouts.
+- Late answers: a hint that missed its deadline is still computed on the server (its cache
+  keeps it). With a near cache, the client asks for such hints again in the background, with
+  a long deadline, and puts the answers into the near cache as they land, so that the next
+  visit to the state is answered. At most one late call per server is in flight (a late call
+  due while one is in flight is dropped and counted); it runs on a thread of its own with a
+  connection of its own, and its failures are counted, never raised.
 """
 
 from __future__ import annotations
 
 import http.client
 import logging
+import queue
+import threading
 import time
 import urllib.parse
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Literal, NamedTuple, Protocol
 
 import msgspec
 import orjson
-import pybreaker
 from cachetools import LRUCache
 from pydantic import TypeAdapter, ValidationError
 
 from hintrl_schemas import DOMAINS, Hint, UnavailableReason, cache_key
+from hintrl_schemas.base import MAX_DEADLINE_MS
 from hintrl_schemas.domains import WireRequest
 
 log = logging.getLogger(__name__)
@@ -149,6 +161,16 @@ class ClientStats:
     """Calls sent on to another server after one refused them."""
     late_calls: int = 0
     """Calls answered in full with hints that missed their deadline on the server."""
+    rests: int = 0
+    """Times a server's breaker opened (after failures, or a failed probe)."""
+    rested_hints: int = 0
+    """Hints not asked because every server was resting (neither sent nor near-cached)."""
+    late_sent: int = 0
+    """Late calls sent: hints that missed their deadline, asked again in the background."""
+    late_answers: int = 0
+    """Hints that entered the near cache from a late call."""
+    late_dropped: int = 0
+    """Late calls not made because one was already in flight to that server."""
     latency_ms: list[float] = field(default_factory=list)
     """Wall time of each call that reached a server."""
     usage: dict[str, float] = field(default_factory=dict)
@@ -167,6 +189,10 @@ class ClientStats:
         """The share of available or asked hints the near cache answered."""
         asked = self.near_hits + sum(self.sources.values())
         return self.near_hits / asked if asked else 0.0
+
+
+def _missed(hint: Hint) -> bool:
+    return not hint.available and hint.reason is UnavailableReason.timeout
 
 
 class _AllLate(Exception):
@@ -206,28 +232,77 @@ class KeyParams:
     """Template version per domain (the template's and the domain rule's versions)."""
 
 
-class _Server:
-    """One server: its connection, its breaker and rest, and its cache-key parameters."""
+BreakerState = Literal["closed", "open"]
 
-    def __init__(self, url: str, transport: Transport, breaker_failures: int, reset_s: float):
+
+class Breaker:
+    """One server's circuit breaker, on an injected clock (seconds, monotonic).
+
+    Closed, it counts failed calls in a row; at ``fail_max`` it opens for a rest (the base
+    the failure names). Open, it refuses calls until the rest is over; the first call after
+    it is the probe. A probe that answers closes it (and the next rest starts from its base
+    again); a probe that fails opens it for twice the last rest, at most ``cap_s``.
+    """
+
+    def __init__(self, fail_max: int, cap_s: float, clock: Callable[[], float]) -> None:
+        self.fail_max = fail_max
+        self.cap_s = cap_s
+        self.clock = clock
+        self.state: BreakerState = "closed"
+        self.failures = 0
+        """Failed calls in a row."""
+        self.rest_s = 0.0
+        """The current (or last) rest; 0 until the breaker first opens."""
+        self.rest_until = -float("inf")
+
+    def resting(self) -> bool:
+        return self.state == "open" and self.clock() < self.rest_until
+
+    def probing(self) -> bool:
+        """Whether the next call is the probe after a rest."""
+        return self.state == "open" and not self.resting()
+
+    def succeeded(self) -> None:
+        self.state = "closed"
+        self.failures = 0
+        self.rest_s = 0.0
+
+    def failed(self, base_rest_s: float) -> bool:
+        """Counts a failed call; True when it opened the breaker (a new rest)."""
+        self.failures += 1
+        if self.probing():
+            rest = min(self.cap_s, max(base_rest_s, 2 * self.rest_s))
+        elif self.state == "closed" and self.failures >= self.fail_max:
+            rest = min(self.cap_s, base_rest_s)
+        else:
+            return False
+        self.state = "open"
+        self.rest_s = rest
+        self.rest_until = self.clock() + rest
+        return True
+
+
+class _Server:
+    """One server: its connection, its breaker, its late call, its cache-key parameters."""
+
+    def __init__(self, url: str, transport: Transport, breaker: Breaker) -> None:
         self.url = url
         self.transport = transport
-        # The call that trips the breaker keeps its own error, so it is counted as what it was.
-        self.breaker = pybreaker.CircuitBreaker(
-            fail_max=breaker_failures, reset_timeout=reset_s, throw_new_error_on_trip=False
-        )
-        self.rest_until = 0.0
+        self.breaker = breaker
         self.key: KeyParams | None = None
         self.key_checked = -float("inf")
+        self.late: Transport | None = None
+        """The late calls' own connection, made at the first late call."""
+        self.late_in_flight = False
 
-    def resting(self, now: float) -> bool:
-        return now < self.rest_until
 
-    def rest(self, seconds: float) -> None:
-        """After a failed call: how long the breaker rests if this failure opened it."""
-        self.breaker.reset_timeout = seconds
-        if self.breaker.current_state == pybreaker.STATE_OPEN:
-            self.rest_until = time.monotonic() + seconds
+class _LateAnswer(NamedTuple):
+    """What a late call brought back (``hints`` None when it failed)."""
+
+    server: _Server
+    key_id: str
+    keys: list[str]
+    hints: list[Hint] | None
 
 
 class HintClient:
@@ -238,16 +313,22 @@ class HintClient:
         timeout_s: float = 1.0,
         breaker_failures: int = 3,
         breaker_reset_s: float = 1.0,
-        slow_rest: float = 10.0,
+        slow_rest: float = 2.0,
+        max_rest: float = 10.0,
         api_key: str | None = None,
         client_id: str | None = None,
         near_cache: int = 0,
         key_refresh_s: float = 5.0,
+        late_deadline_ms: int | None = None,
         transport: Callable[[str], Transport] | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         """``base_url``: one server's URL or several (round robin). ``near_cache``: how many
-        hints the near cache keeps (0: none). ``transport`` makes a server's connection from
-        its URL (tests); by default ``HTTPTransport``."""
+        hints the near cache keeps (0: none, and no late calls). ``late_deadline_ms``: the
+        deadline of a late call (unset: ten HTTP timeouts, at most the wire's 60 s).
+        ``transport`` makes a server's connection from its URL (tests; a late call gets a
+        connection of its own from it); by default ``HTTPTransport``, with a late call's
+        timeout for late calls. ``clock`` tells the breakers' time (tests)."""
         urls = [base_url] if isinstance(base_url, str) else list(base_url)
         if not urls:
             raise ValueError("the client needs at least one server URL")
@@ -259,27 +340,36 @@ class HintClient:
         self.timeout_s = timeout_s
         self.breaker_reset_s = breaker_reset_s
         self.slow_reset_s = max(breaker_reset_s, slow_rest * timeout_s)
+        self.max_rest_s = max(self.slow_reset_s, max_rest * timeout_s)
         self.key_refresh_s = key_refresh_s
+        self.late_deadline_ms = late_deadline_ms or min(MAX_DEADLINE_MS, int(10_000 * timeout_s))
+        late_timeout_s = self.late_deadline_ms / 1000 + 1.0
         make = transport or (lambda url: HTTPTransport(url, timeout_s))
-        self._servers = [_Server(u, make(u), breaker_failures, breaker_reset_s) for u in urls]
+        self._make_late = transport or (lambda url: HTTPTransport(url, late_timeout_s))
+        self._clock = clock
+        self._servers = [
+            _Server(u, make(u), Breaker(breaker_failures, self.max_rest_s, clock)) for u in urls
+        ]
         self._next = 0
         self.near: LRUCache[str, Hint] | None = LRUCache(near_cache) if near_cache else None
+        self._landed: queue.SimpleQueue[_LateAnswer] = queue.SimpleQueue()
+        self._late_threads: list[threading.Thread] = []
         self.stats = ClientStats()
 
     @property
-    def breaker(self) -> pybreaker.CircuitBreaker:
+    def breaker(self) -> Breaker:
         """The first server's breaker (the only one, with one URL)."""
         return self._servers[0].breaker
 
     def resting(self) -> bool:
         """Whether every server's breaker is open and resting: a call would send nothing."""
-        now = time.monotonic()
-        return all(s.resting(now) for s in self._servers)
+        return all(s.breaker.resting() for s in self._servers)
 
     def skip(self, n: int) -> list[Hint]:
         """``n`` neutral hints for a call not made while resting (the requests need not be
         built: for a Minigrid batch that is most of the cost of a step)."""
         self.stats.calls += 1
+        self.stats.rested_hints += n
         return self._neutral(n, "breaker_open", UnavailableReason.unreachable)
 
     def hints(self, requests: Sequence[dict[str, Any]]) -> list[Hint]:
@@ -287,8 +377,10 @@ class HintClient:
         if not requests:
             return []
         self.stats.calls += 1
+        self._take_landed()
         order = self._order()
         if not order and self.near is None:
+            self.stats.rested_hints += len(requests)
             return self._neutral(len(requests), "breaker_open", UnavailableReason.unreachable)
         # orjson: a tenth of the stdlib's time for Minigrid's image lists.
         encoded = [orjson.dumps(r) for r in requests]
@@ -303,41 +395,51 @@ class HintClient:
         self.stats.near_hits += len(requests) - len(pending)
         self.stats.hints += len(requests) - len(pending)
         if pending and not order:
+            self.stats.rested_hints += len(pending)
             neutral = self._neutral(len(pending), "breaker_open", UnavailableReason.unreachable)
             for i, hint in zip(pending, neutral, strict=True):
                 out[i] = hint
         elif pending:
             body = b'{"requests":[' + b",".join(encoded[i] for i in pending) + b"]}"
-            answered, server = self._send(order, body, len(pending))
+            answered, server, slow = self._send(order, body, len(pending))
             # The keys were made with the first server's parameters: another server's
             # answers enter the near cache only when its parameters are the same.
-            keep = (
-                keys is not None
-                and server is not None
-                and server.key is not None
-                and order[0].key is not None
-                and server.key.id == order[0].key.id
-            )
+            keep = keys is not None and self._same_key(server, order[0])
             for i, hint in zip(pending, answered, strict=True):
                 out[i] = hint
                 if keep and self.near is not None and keys is not None and hint.available:
                     self.near[keys[i]] = hint
+            if keys is not None and slow is not None and self._same_key(slow, order[0]):
+                late = [i for i, h in zip(pending, answered, strict=True) if _missed(h)]
+                if late:
+                    self._ask_late(slow, [requests[i] for i in late], [keys[i] for i in late])
         return [h for h in out if h is not None]
+
+    @staticmethod
+    def _same_key(server: _Server | None, first: _Server) -> bool:
+        return (
+            server is not None
+            and server.key is not None
+            and first.key is not None
+            and server.key.id == first.key.id
+        )
 
     # Servers -------------------------------------------------------------------------------
 
     def _order(self) -> list[_Server]:
         """The servers not resting, starting with the next in the round."""
-        now = time.monotonic()
         n = len(self._servers)
         start = self._next
         self._next = (self._next + 1) % n
         rotated = self._servers[start:] + self._servers[:start]
-        return [s for s in rotated if not s.resting(now)]
+        return [s for s in rotated if not s.breaker.resting()]
 
-    def _send(self, order: list[_Server], body: bytes, n: int) -> tuple[list[Hint], _Server | None]:
-        """The hints of one call, from the first server in ``order`` that takes it (and
-        that server; None when every hint is neutral)."""
+    def _send(
+        self, order: list[_Server], body: bytes, n: int
+    ) -> tuple[list[Hint], _Server | None, _Server | None]:
+        """The hints of one call, from the first server in ``order`` that takes it; that
+        server (None when every hint is neutral); and the server that answered or timed out
+        (None when none did: some of its hints may come late)."""
         refused: _Refused | None = None
         for k, server in enumerate(order):
             if k:
@@ -348,44 +450,46 @@ class HintClient:
                 refused = exc
                 continue
             except _Failed as exc:
-                return self._neutral(n, exc.failure, exc.reason), None
-            except pybreaker.CircuitBreakerError:
-                refused = _Refused("breaker_open", UnavailableReason.unreachable)
-                continue
-            return hints, server
+                slow = server if exc.reason is UnavailableReason.timeout else None
+                return self._neutral(n, exc.failure, exc.reason), None, slow
+            return hints, server, server
         assert refused is not None
-        return self._neutral(n, refused.failure, refused.reason), None
+        return self._neutral(n, refused.failure, refused.reason), None, None
+
+    def _failed(self, server: _Server, base_rest_s: float) -> None:
+        if server.breaker.failed(base_rest_s):
+            self.stats.rests += 1
 
     def _call(self, server: _Server, body: bytes, n: int) -> list[Hint]:
         started = time.perf_counter()
         self.stats.sent += 1
         try:
-            with server.breaker.calling():
-                try:
-                    response = server.transport.request("POST", "/v1/hints", body, self._headers)
-                except TimeoutError:
-                    raise _Failed("timeout", UnavailableReason.timeout) from None
-                except (OSError, http.client.HTTPException) as exc:
-                    raise _Refused(type(exc).__name__, UnavailableReason.unreachable) from None
-                if response.status >= 500:
-                    reason = UnavailableReason.backend_error
-                    raise _Refused(f"http_{response.status}", reason)
-                if response.status >= 400:
-                    reason = UnavailableReason.backend_error
-                    raise _Failed(f"http_{response.status}", reason)
-                hints, usage = self._parse(response.body, n)
-                if all(h.reason is UnavailableReason.timeout for h in hints):
-                    raise _AllLate(hints)
+            try:
+                response = server.transport.request("POST", "/v1/hints", body, self._headers)
+            except TimeoutError:
+                raise _Failed("timeout", UnavailableReason.timeout) from None
+            except (OSError, http.client.HTTPException) as exc:
+                raise _Refused(type(exc).__name__, UnavailableReason.unreachable) from None
+            if response.status >= 500:
+                raise _Refused(f"http_{response.status}", UnavailableReason.backend_error)
+            if response.status >= 400:
+                raise _Failed(f"http_{response.status}", UnavailableReason.backend_error)
+            hints, usage = self._parse(response.body, n)
+            if all(h.reason is UnavailableReason.timeout for h in hints):
+                raise _AllLate(hints)
         except _AllLate as late:
-            server.rest(self.slow_reset_s)
+            self._failed(server, self.slow_reset_s)
             hints, usage = late.hints, None
             self.stats.late_calls += 1
         except _Failed as exc:
-            server.rest(self.slow_reset_s if exc.failure == "timeout" else self.breaker_reset_s)
+            timeout = exc.failure == "timeout"
+            self._failed(server, self.slow_reset_s if timeout else self.breaker_reset_s)
             raise
         except _Refused:
-            server.rest(self.breaker_reset_s)
+            self._failed(server, self.breaker_reset_s)
             raise
+        else:
+            server.breaker.succeeded()
         self.stats.latency_ms.append((time.perf_counter() - started) * 1000)
         self._check_key(server, response.headers.get(KEY_HEADER))
         self.stats.hints += len(hints)
@@ -427,7 +531,7 @@ class HintClient:
         the server's key parameters are unknown (read again when stale, if ``fetch``)."""
         if self.near is None:
             return None
-        if fetch and time.monotonic() - server.key_checked > self.key_refresh_s:
+        if fetch and self._clock() - server.key_checked > self.key_refresh_s:
             self._fetch_key(server)
         params = server.key
         if params is None:
@@ -455,7 +559,7 @@ class HintClient:
             self._fetch_key(server)
 
     def _fetch_key(self, server: _Server) -> None:
-        server.key_checked = time.monotonic()
+        server.key_checked = self._clock()
         try:
             response = server.transport.request("GET", "/readyz", None, self._headers)
             key = orjson.loads(response.body)["key"] if response.status == 200 else None
@@ -481,6 +585,64 @@ class HintClient:
             self.near.clear()
             self.stats.near_invalidations += 1
 
+    # Late answers ------------------------------------------------------------------------------
+
+    def _ask_late(
+        self, server: _Server, requests: Sequence[dict[str, Any]], keys: list[str]
+    ) -> None:
+        """Asks ``server`` again, in the background, for hints that missed their deadline."""
+        if server.late_in_flight:
+            self.stats.late_dropped += 1
+            return
+        assert server.key is not None
+        server.late_in_flight = True
+        self.stats.late_sent += 1
+        deadline_ms = self.late_deadline_ms
+        body = orjson.dumps({"requests": [{**r, "deadline_ms": deadline_ms} for r in requests]})
+        if server.late is None:
+            server.late = self._make_late(server.url)
+        key_id = server.key.id
+        late = server.late
+
+        def call() -> None:
+            hints: list[Hint] | None = None
+            try:
+                response = late.request("POST", "/v1/hints", body, self._headers)
+                if response.status == 200:
+                    hints = _hints.validate_python(orjson.loads(response.body)["hints"])
+            except Exception as exc:  # counted as a lost late call, never raised
+                log.debug("a late call to %s failed: %s", server.url, exc)
+                late.close()
+            self._landed.put(_LateAnswer(server, key_id, keys, hints))
+
+        thread = threading.Thread(target=call, name="hint-late-call", daemon=True)
+        self._late_threads = [t for t in self._late_threads if t.is_alive()] + [thread]
+        thread.start()
+
+    def _take_landed(self) -> None:
+        """Puts the late answers that have landed into the near cache."""
+        while True:
+            try:
+                landed = self._landed.get_nowait()
+            except queue.Empty:
+                return
+            landed.server.late_in_flight = False
+            key = landed.server.key
+            if landed.hints is None:
+                self.stats.failures["late_call"] += 1
+            elif self.near is not None and key is not None and key.id == landed.key_id:
+                for k, hint in zip(landed.keys, landed.hints, strict=False):
+                    if hint.available:
+                        self.near[k] = hint
+                        self.stats.late_answers += 1
+
+    def settle(self, timeout_s: float | None = None) -> None:
+        """Waits for the late calls in flight and takes in their answers (the end of a
+        run, and tests)."""
+        for thread in self._late_threads:
+            thread.join(timeout_s)
+        self._take_landed()
+
     # Fallbacks -------------------------------------------------------------------------------
 
     def _neutral(self, n: int, failure: str, reason: UnavailableReason) -> list[Hint]:
@@ -492,6 +654,8 @@ class HintClient:
     def close(self) -> None:
         for server in self._servers:
             server.transport.close()
+            if server.late is not None and not server.late_in_flight:
+                server.late.close()
 
     def __enter__(self) -> HintClient:
         return self
