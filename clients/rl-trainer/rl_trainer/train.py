@@ -7,6 +7,8 @@ import functools
 import json
 import logging
 import platform
+import sys
+import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -17,7 +19,7 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer import threads
-from rl_trainer.client import HintClient
+from rl_trainer.client import ClientStats, HintClient
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.domains.minigrid import Observation
 from rl_trainer.hint_sources import (
@@ -37,6 +39,7 @@ from rl_trainer.schedule import (
     ScheduleKind,
     sb3_policy_entropy,
 )
+from rl_trainer.warm_up import DEFAULT_DEADLINE_MS, WarmUp, warmed_up
 
 log = logging.getLogger(__name__)
 
@@ -163,8 +166,9 @@ class TrainArgs:
     """The server's API key, if it has one."""
     client_id: str | None = None
     """Sent as X-Client-Id, so a shared server can tell trainers apart."""
-    deadline_ms: int = 2500
-    """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
+    deadline_ms: int | None = None
+    """Per hint request, in ms. Unset: with a local server, 3x its warm-up batch's latency
+    (2,500 to 30,000; rl_trainer.warm_up), else 2,500."""
     encoding: str | None = None
     """How the server writes the state into the prompt (thesis Table 5.2), one of the run's
     domain's encodings (its ``Encoding`` enumeration in
@@ -228,6 +232,12 @@ def domain_of(args: TrainArgs) -> TrainerDomain:
 class RunResult:
     run_dir: Path
     summary: dict[str, Any] = field(default_factory=dict)
+    wall_s: float | None = None
+    """The run's wall time, from its envs' creation to its summary."""
+    client: ClientStats | None = None
+    """The hint client's counts (LLM runs), for the run's printed summary."""
+    warm_up: WarmUp | None = None
+    """The local server's warm-up batch, when the run started one."""
 
 
 def method_label(args: TrainArgs) -> str:
@@ -296,14 +306,15 @@ def provider_for(args: TrainArgs, seed: int, server_url: ServerURLs) -> HintProv
     if args.hints == "random":
         return RandomHints(actions, seed)
     assert server_url is not None
+    deadline_ms = args.deadline_ms or DEFAULT_DEADLINE_MS
     client = HintClient(
         server_url,
-        timeout_s=args.deadline_ms / 1000 + 0.5,
+        timeout_s=deadline_ms / 1000 + 0.5,
         api_key=args.api_key,
         client_id=args.client_id,
         near_cache=args.near_cache,
     )
-    return ServerHints(client, options=prompt_options(args), deadline_ms=args.deadline_ms)
+    return ServerHints(client, options=prompt_options(args), deadline_ms=deadline_ms)
 
 
 def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
@@ -462,7 +473,12 @@ def train(args: TrainArgs) -> list[RunResult]:
     if args.torch_threads is None:
         args = replace(args, torch_threads=threads.share(processes))
     with hint_server_for(args, torch_threads=threads.share(processes)) as url:
-        return [run_one(args, seed, url) for seed in args.seeds]
+        warm: WarmUp | None = None
+        if starts_local_server(args):
+            assert isinstance(url, str)
+            args, warm = warmed_up(args, url)
+            print(warm.describe(), file=sys.stderr)
+        return [replace(run_one(args, seed, url), warm_up=warm) for seed in args.seeds]
 
 
 def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
@@ -484,6 +500,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     config["python"] = platform.python_version()
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 
+    started = time.perf_counter()
     provider = provider_for(args, seed, server_url)
     oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
     venv = make_vec_env(args, seed, oracle=oracle)
@@ -526,6 +543,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["schedule"] = schedule.summary()
         if args.hint_quality:
             summary["hint_quality"] = hinted.quality.summary(domain_of(args).actions)
+    client_stats = provider.client.stats if isinstance(provider, ServerHints) else None
     if isinstance(provider, ServerHints):
         stats = provider.client.stats
         latency = stats.latency_ms or [0.0]
@@ -548,14 +566,13 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         }
         provider.client.close()
     if hinted is not None:
-        client_stats = provider.client.stats if isinstance(provider, ServerHints) else None
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
         from rl_trainer.report import plot_run
 
         plot_run(run_dir)
-    return RunResult(run_dir, summary)
+    return RunResult(run_dir, summary, time.perf_counter() - started, client_stats)
 
 
 def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> None:
