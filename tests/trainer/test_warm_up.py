@@ -7,6 +7,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import httpx
 import numpy as np
 import pytest
 
@@ -51,7 +52,8 @@ def test_a_slow_server_gets_a_longer_deadline_and_the_run_says_why(
     monkeypatch.setenv("HINT_MOCK_LATENCY_MS", "1200")  # the local server inherits it
     [result] = train(short(tmp_path))
     warm = result.warm_up
-    assert warm is not None and not warm.given
+    assert warm is not None
+    assert not warm.given
     assert warm.hints == 4
     assert 1.2 <= warm.latency_s < 3.0
     assert warm.deadline_ms == choose_deadline_ms(warm.latency_s) >= 3600
@@ -66,7 +68,8 @@ def test_a_deadline_given_is_kept_after_the_warm_up(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     [result] = train(short(tmp_path, deadline_ms=7000))
-    assert result.warm_up is not None and result.warm_up.given
+    assert result.warm_up is not None
+    assert result.warm_up.given
     assert json.loads((result.run_dir / "config.json").read_text())["deadline_ms"] == 7000
     assert "the deadline is 7,000 ms, as --deadline-ms says" in capsys.readouterr().err
 
@@ -75,7 +78,5 @@ def test_the_warm_up_fills_the_servers_cache_with_the_runs_first_states(tmp_path
     requests = warm_up_requests(short(tmp_path))
     with local_hint_server(["--backend", "mock"]) as url:
         assert warm_up(url, requests) > 0
-        import httpx
-
         again = httpx.post(f"{url}/v1/hints", json={"requests": requests}).json()["hints"]
     assert {h["source"] for h in again} == {"cache"}

@@ -98,9 +98,7 @@ def warm_up_requests(args: TrainArgs) -> list[dict[str, Any]]:
     ]
 
 
-def warm_up(
-    url: str, requests: list[dict[str, Any]], *, api_key: str | None = None
-) -> float:
+def warm_up(url: str, requests: list[dict[str, Any]], *, api_key: str | None = None) -> float:
     """Sends the batch and waits for every hint; returns the seconds it took.
 
     Raises ``ServerDidNotStart`` when the server does not answer it with hints in time.
