@@ -12,7 +12,9 @@ from typing import Annotated
 import tyro
 
 from rl_trainer.hint_quality import describe
-from rl_trainer.train import TrainArgs, train
+from rl_trainer.local_server import ServerDidNotStart
+from rl_trainer.train import RunResult, TrainArgs, train
+from rl_trainer.usage import UsageError, check_train_args
 
 
 @dataclass
@@ -72,19 +74,27 @@ def main() -> None:
         | Annotated[ReportArgs, tyro.conf.subcommand("report")],
         args=_bare_ray_flag(sys.argv[1:]),
     )
+    try:
+        run(command)
+    except UsageError as exc:
+        # The user's input: one line, and the status argparse gives a bad flag.
+        print(f"rl-trainer: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except ServerDidNotStart as exc:
+        print(f"rl-trainer: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
     if isinstance(command, TrainArgs):
+        check_train_args(command)
         for result in train(command):
-            print(json.dumps(result.summary, indent=2))
-            quality = result.summary.get("hint_quality")
-            if quality:
-                print(describe(quality))
-            plot = result.run_dir / "learning_curve.png"
-            if plot.exists():
-                print(f"plot: {plot}")
+            print_result(result, as_json=command.json)
     elif isinstance(command, SweepArgs):
         from rl_trainer.report import report
         from rl_trainer.sweep import sweep
 
+        check_sweep(command)
         address = None if command.ray in (None, LOCAL_RAY) else command.ray
         runs = sweep(
             command.config,
@@ -96,6 +106,8 @@ def main() -> None:
     else:
         from rl_trainer.report import report
 
+        if not command.runs_dir.is_dir():
+            raise UsageError(f"{command.runs_dir}: no such folder of runs")
         print(report(command.runs_dir))
         if command.markdown is not None:
             from rl_trainer.results_page import results_page
@@ -108,6 +120,43 @@ def main() -> None:
                 command.extended,
             )
             print(f"results page: {command.markdown}")
+
+
+def print_result(result: RunResult, *, as_json: bool) -> None:
+    """A run's end: the table and, when most hints were not shown, why (or, ``as_json``,
+    summary.json and the hint quality in words); then where the plot and summary are."""
+    if as_json:
+        print(json.dumps(result.summary, indent=2))
+        quality = result.summary.get("hint_quality")
+        if quality:
+            print(describe(quality))
+    else:
+        from rl_trainer.run_summary import print_summary
+
+        print_summary(result)
+        print(f"summary: {result.run_dir / 'summary.json'}")
+    plot = result.run_dir / "learning_curve.png"
+    if plot.exists():
+        print(f"plot: {plot}")
+
+
+def check_sweep(command: SweepArgs) -> None:
+    """Every run of the sweep's grid, checked before the first starts."""
+    import yaml
+
+    from rl_trainer.sweep import SweepConfigError, load_runs
+
+    if not command.config.is_file():
+        raise UsageError(f"{command.config}: no such sweep config")
+    try:
+        runs, _ = load_runs(command.config, **command.overrides())
+    except (SweepConfigError, yaml.YAMLError) as exc:
+        raise UsageError(str(exc).replace("\n", " ")) from None
+    except TypeError as exc:  # a setting whose value is of the wrong kind
+        raise UsageError(f"{command.config}: {exc}") from None
+    for args, _seed in runs:
+        env = f", env {args.env}" if args.env else ""
+        check_train_args(args, f"{command.config}: method {args.name or args.hints}{env}")
 
 
 if __name__ == "__main__":

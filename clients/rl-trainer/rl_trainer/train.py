@@ -191,6 +191,9 @@ class TrainArgs:
     """Show a progress bar."""
     plot: bool = True
     """Write learning_curve.png in each run's folder."""
+    json: bool = False
+    """At the end, print each run's summary.json (and the hint quality in words) instead of
+    the table."""
 
 
 def resolved(args: TrainArgs) -> TrainArgs:

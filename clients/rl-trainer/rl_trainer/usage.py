@@ -1,0 +1,115 @@
+"""Settings no run can start with, found before anything starts (a server, an env, a model).
+
+``rl-trainer`` prints a ``UsageError`` as one line and exits with status 2: an unknown env,
+domain or choice, an adapter folder that is not there, a server URL that is not one. A
+sweep's YAML is checked the same way, run by run, with the file named.
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+import urllib.parse
+from collections.abc import Iterable
+from enum import Enum
+from functools import cache
+from typing import Any, Literal
+
+from rl_trainer.train import TrainArgs, resolved, server_urls
+
+
+class UsageError(ValueError):
+    """The user's input, not the program, is wrong: one line says what and what is known."""
+
+
+def check_train_args(args: TrainArgs, where: str = "") -> None:
+    """Raises ``UsageError`` for the first setting of ``args`` no run can start with;
+    ``where`` (a sweep's file and method) comes first in its message."""
+    prefix = f"{where}: " if where else ""
+    try:
+        _check_choices(args)
+        args = resolved(args)
+        _check_env(str(args.domain), str(args.env))
+        _check_server_urls(server_urls(args))
+        if args.adapter is not None and not args.adapter.is_dir():
+            raise UsageError(f"--adapter {args.adapter}: no such folder")
+    except ValueError as exc:  # resolved()'s own checks say what is known
+        raise UsageError(f"{prefix}{exc}") from None
+
+
+@cache
+def _field_types() -> dict[str, Any]:
+    return typing.get_type_hints(TrainArgs)
+
+
+def _choices(hint: Any) -> tuple[object, ...] | None:
+    """The values a ``Literal`` field (or an optional one) may take; None for other fields."""
+    origin = typing.get_origin(hint)
+    if origin is Literal:
+        return typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        members = [_choices(a) for a in typing.get_args(hint) if a is not type(None)]
+        if members and all(m is not None for m in members):
+            return tuple(v for m in members if m is not None for v in m)
+    return None
+
+
+def _check_choices(args: TrainArgs) -> None:
+    """A sweep's YAML gives plain strings: each must be one of its field's choices."""
+    for name, hint in _field_types().items():
+        value = getattr(args, name)
+        if value is None:
+            continue
+        choices = _choices(hint)
+        if choices is not None and value not in choices:
+            raise UsageError(f"--{_flag(name)} {value!r} is not one of {_listed(choices)}")
+        enum = _enum_of(hint)
+        if enum is not None and value not in {m.value for m in enum}:
+            known = _listed(m.value for m in enum)
+            raise UsageError(f"--{_flag(name)} {value!r} is not one of {known}")
+
+
+def _enum_of(hint: Any) -> type[Enum] | None:
+    candidates = typing.get_args(hint) if typing.get_origin(hint) else (hint,)
+    for c in candidates:
+        if isinstance(c, type) and issubclass(c, Enum):
+            return c
+    return None
+
+
+def _flag(name: str) -> str:
+    return name.replace("_", "-")
+
+
+def _listed(values: Iterable[object]) -> str:
+    return ", ".join(str(v) for v in values)
+
+
+@cache
+def _check_env(domain_name: str, env_id: str) -> None:
+    """The env can be made (once per env: a sweep names each many times)."""
+    import gymnasium
+
+    from rl_trainer.domains import get_domain
+
+    domain = get_domain(domain_name)
+    if not domain.owns_env(env_id):
+        raise UsageError(f"domain {domain_name} has no env {env_id!r}")
+    try:
+        domain.make_env(env_id).close()
+    except gymnasium.error.Error as exc:
+        raise UsageError(f"unknown env {env_id!r} for domain {domain_name}: {exc}") from None
+
+
+def _check_server_urls(urls: Iterable[str]) -> None:
+    for url in urls:
+        try:
+            parts = urllib.parse.urlsplit(url)
+            ok = parts.scheme in ("http", "https") and bool(parts.hostname)
+            parts.port  # noqa: B018 - raises ValueError for a port that is not a number
+        except ValueError:
+            ok = False
+        if not ok:
+            raise UsageError(
+                f"--server {url!r} is not a hint server URL (like http://127.0.0.1:8000)"
+            )

@@ -1,0 +1,111 @@
+"""Bad input on the command line: one line on stderr, exit status 2, nothing started."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from rl_trainer.cli import main
+
+Cli = Callable[..., str]
+
+
+def fails(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    """Runs ``rl-trainer ARGV`` in this process; returns the one line it printed."""
+    monkeypatch.setattr(sys, "argv", ["rl-trainer", *argv])
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("rl-trainer: error: ")
+    return lines[0]
+
+
+@pytest.fixture
+def cli(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> Cli:
+    def run(*argv: str) -> str:
+        return fails(monkeypatch, capsys, *argv)
+
+    monkeypatch.chdir(tmp_path)  # a run that did start would leave runs/ here
+    return run
+
+
+def test_an_env_no_domain_owns(cli: Cli) -> None:
+    line = cli("train", "--env", "Nope-v0")
+    assert "env 'Nope-v0' belongs to none of the domains" in line
+
+
+def test_an_env_id_the_domain_does_not_know(cli: Cli) -> None:
+    line = cli("train", "--env", "BabyAI-GoToNowhere-v0")
+    assert "unknown env 'BabyAI-GoToNowhere-v0' for domain minigrid" in line
+
+
+def test_an_env_of_another_domain(cli: Cli) -> None:
+    assert "domain tictactoe has no env 'BabyAI-GoToObj-v0'" in cli(
+        "train", "--domain", "tictactoe", "--env", "BabyAI-GoToObj-v0"
+    )
+
+
+def test_an_unknown_domain(cli: Cli) -> None:
+    assert "unknown domain 'chess' (known: minigrid, dond, tictactoe)" in cli(
+        "train", "--domain", "chess"
+    )
+
+
+def test_an_unknown_prompt_option(cli: Cli) -> None:
+    assert "domain minigrid has no encoding 'braille'" in cli("train", "--encoding", "braille")
+
+
+def test_a_missing_adapter_folder(cli: Cli, tmp_path: Path) -> None:
+    missing = tmp_path / "no-adapter"
+    line = cli("train", "--hints", "llm", "--adapter", str(missing))
+    assert line.endswith(f"--adapter {missing}: no such folder")
+
+
+@pytest.mark.parametrize("url", ["localhost:8000", "http://", "http://h:port", "ftp://h"])
+def test_a_malformed_server_url(cli: Cli, url: str) -> None:
+    assert f"--server {url!r} is not a hint server URL" in cli(
+        "train", "--hints", "llm", "--server", url
+    )
+
+
+def test_a_yaml_key_a_sweep_does_not_know(cli: Cli, tmp_path: Path) -> None:
+    config = tmp_path / "sweep.yaml"
+    config.write_text("frames: 512\nlearning_rat: 0.001\n")
+    assert f"{config}: unknown settings ['learning_rat']" in cli("sweep", str(config))
+
+
+def test_an_unknown_method_in_a_sweep(cli: Cli, tmp_path: Path) -> None:
+    config = tmp_path / "sweep.yaml"
+    config.write_text("frames: 512\nmethods:\n  - {name: mine, algo: sac}\n")
+    line = cli("sweep", str(config))
+    assert f"{config}: method mine: --algo 'sac' is not one of ppo, a2c, dqn, reinforce" in line
+
+
+def test_an_unknown_env_in_a_sweep(cli: Cli, tmp_path: Path) -> None:
+    config = tmp_path / "sweep.yaml"
+    config.write_text("frames: 512\nenvs: [BabyAI-GoToObj-v0, BabyAI-Nope-v0]\n")
+    assert "env BabyAI-Nope-v0: unknown env 'BabyAI-Nope-v0'" in cli("sweep", str(config))
+
+
+def test_a_sweep_config_that_is_not_there(cli: Cli, tmp_path: Path) -> None:
+    assert "no such sweep config" in cli("sweep", str(tmp_path / "nope.yaml"))
+
+
+def test_an_unknown_algorithm_on_the_command_line_is_tyros_usage_error(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(sys, "argv", ["rl-trainer", "train", "--algo", "sac"])
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice 'sac' for argument '--algo'" in " ".join(err.split())
+    assert "Traceback" not in err
