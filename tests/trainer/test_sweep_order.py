@@ -38,13 +38,19 @@ def test_a_method_may_belong_to_some_envs_only(tmp_path: Path) -> None:
     [([], False, None), (["--ray"], True, None), (["--ray", "auto"], True, "auto")],
 )
 def test_the_cli_hands_the_ray_choice_to_the_sweep(
-    monkeypatch: pytest.MonkeyPatch, flags: list[str], ray: bool, address: str | None
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    flags: list[str],
+    ray: bool,
+    address: str | None,
 ) -> None:
     import sys
 
     import rl_trainer.sweep
     from rl_trainer import cli
 
+    monkeypatch.chdir(tmp_path)
+    Path("grid.yaml").write_text("frames: 100\n")  # the CLI checks its runs first
     seen: dict[str, object] = {}
 
     def fake_sweep(path: Path, **kwargs: object) -> list[Path]:

@@ -36,9 +36,10 @@ def _count(n: float | None) -> str:
 
 def summary_table(result: RunResult) -> Table:
     summary = result.summary
-    table = Table(title=f"{summary['method']} on {summary['env']}, seed {summary['seed']}")
-    table.add_column("", style="bold")
-    table.add_column("")
+    title = f"{summary['method']} on {summary['env']}, seed {summary['seed']}"
+    table = Table(title=title, show_header=False)
+    table.add_column(style="bold")
+    table.add_column()
     frames = int(summary["frames"])
     wall = result.wall_s
     rate = f" ({frames / wall:,.0f} frames/s)" if wall else ""
