@@ -19,7 +19,8 @@ def main_job(tmp_path: Path, *extra: str) -> tuple[list[str], dict[str, Any], Pa
     env = {k: v for k, v in os.environ.items() if k != "HINT_BACKEND"}  # the real default
     command = [sys.executable, "-m", "rl_trainer.cli", "train", "--env", "BabyAI-GoToObj-v0"]
     command += ["--algo", "ppo", "--hints", "llm", "--hint-every", "4", "--n-envs", "2"]
-    command += ["--frames", "256", "--out", str(tmp_path), "--no-progress", "--json", *extra]
+    command += ["--frames", "256", "--out", str(tmp_path), "--no-progress", "--json"]
+    command += ["--hint-quality-sample", "1", *extra]  # every hint: a short run compares some
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     lines = done.stdout.strip().splitlines()

@@ -64,6 +64,7 @@ def test_the_wrapper_compares_each_shown_hint_once_with_the_oracle_of_its_state(
 @pytest.mark.slow
 def test_rule_hints_match_the_bot_far_more_often_than_random_ones(tmp_path: Path) -> None:
     args = TrainArgs(frames=1024, n_envs=4, out=tmp_path, progress=False, plot=False)
+    args = replace(args, hint_quality_sample=1.0)  # every hint, so that 1024 frames do
     with local_hint_server(["--backend", "mock"]) as url:
         mock = run_one(replace(args, hints="llm"), 0, url).summary["hint_quality"]
     random = run_one(replace(args, hints="random"), 0, None).summary["hint_quality"]
@@ -76,6 +77,18 @@ def test_rule_hints_match_the_bot_far_more_often_than_random_ones(tmp_path: Path
     for quality in (mock, random):
         assert quality["best_constant"]["action"] in ACTIONS
         assert 1 / 7 <= quality["best_constant"]["share"] <= 1
+
+
+@pytest.mark.slow
+def test_by_default_llm_and_random_hints_are_compared_in_a_tenth_of_the_episodes(
+    tmp_path: Path,
+) -> None:
+    args = TrainArgs(frames=4096, n_envs=4, out=tmp_path, progress=False, plot=False)
+    summary = run_one(replace(args, hints="random"), 0, None).summary
+    shown = summary["ledger"]["answers"]["local"]
+    assert 0.03 * shown <= summary["hint_quality"]["shown"] <= 0.25 * shown
+    oracle = run_one(replace(args, hints="oracle"), 0, None).summary
+    assert oracle["hint_quality"]["shown"] == oracle["ledger"]["answers"]["local"]
 
 
 @pytest.mark.slow

@@ -45,3 +45,41 @@ def test_the_oracle_sources_show_the_neutral_hint_and_count_why(source: str) -> 
     assert obs["hint"].sum() == 0
     venv.step(np.zeros(2, dtype=np.int64))
     assert venv.unavailable == {UnavailableReason.backend_error.value: 4}
+
+
+def episodes(sample: float, n: int = 60) -> list[list[tuple[object, int | None]]]:
+    """``n`` episodes of random actions (the same actions for every sample): each step's
+    observation and the oracle action its info carries (None when it carries none)."""
+    from rl_trainer.domains import get_domain
+
+    env = get_domain("minigrid").make_env("BabyAI-GoToObj-v0", oracle=True, oracle_sample=sample)
+    actions = np.random.default_rng(1)
+    out: list[list[tuple[object, int | None]]] = []
+    obs, info = env.reset(seed=7)
+    for _ in range(n):
+        steps = [(obs["image"].tobytes(), info.get("oracle_action", -1))]
+        while True:
+            obs, _, terminated, truncated, info = env.step(int(actions.integers(3)))
+            if terminated or truncated:
+                break
+            steps.append((obs["image"].tobytes(), info.get("oracle_action", -1)))
+        out.append(steps)
+        obs, info = env.reset()
+    return out
+
+
+@pytest.mark.slow
+def test_hint_quality_needs_the_bot_in_a_sample_of_whole_episodes_with_the_same_actions() -> None:
+    every = episodes(1.0)
+    sampled = episodes(0.3)
+    carried = [all(a != -1 for _, a in e) for e in sampled]
+    # Each episode carries the bot's action at every step or at none.
+    assert all(c or all(a == -1 for _, a in e) for c, e in zip(carried, sampled, strict=True))
+    assert 0.1 <= sum(carried) / len(carried) <= 0.5
+    # The levels are the same (the draws do not use the env's generator), and where an
+    # episode carries the bot, its actions are the bot's without sampling.
+    assert [[o for o, _ in e] for e in sampled] == [[o for o, _ in e] for e in every]
+    for c, e, full in zip(carried, sampled, every, strict=True):
+        if c:
+            assert e == full
+    assert episodes(0.3) == sampled  # seeded by the reset's seed

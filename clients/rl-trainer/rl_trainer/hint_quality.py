@@ -5,6 +5,12 @@ sees it. Beside the share of shown hints that matched the oracle stands the shar
 best constant would have matched over the same steps: always the oracle's most common
 action there. Hints that do not beat it are no better than hinting, say, ``forward``
 every time.
+
+When the hint source does not need the oracle itself (LLM and random hints), the envs run
+it in a sample of the episodes only (``SAMPLE`` by default, ``--hint-quality-sample``),
+drawn at each reset: the BabyAI bot must follow a whole episode, so the sample is of
+episodes. The count is then of the hints shown in those episodes: an unbiased estimate of
+the same shares, with the bot planning in a tenth of the steps.
 """
 
 from __future__ import annotations
@@ -13,6 +19,11 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+SAMPLE = 0.1
+"""The share of episodes whose hints are compared by default when only the count needs the
+oracle: the BabyAI bot at every step cost about a fifth of an LLM-hinted run's frames/s
+(mock server, f=5: 0.635 of unhinted throughput against 0.825 without the count)."""
 
 
 @dataclass

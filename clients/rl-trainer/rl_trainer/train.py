@@ -22,6 +22,7 @@ from rl_trainer import threads
 from rl_trainer.client import ClientStats, HintClient
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.domains.minigrid import Observation
+from rl_trainer.hint_quality import SAMPLE as quality_sample
 from rl_trainer.hint_sources import (
     HintProvider,
     NoisyOracleHints,
@@ -104,9 +105,15 @@ class TrainArgs:
     """q for --hints noisy."""
     hint_quality: bool = True
     """Count how many shown hints matched the oracle, beside always its most common action
-    (summary.json's hint_quality). The envs then compute the oracle for this count only;
-    the agent never sees it. It costs the oracle's time at every step (for Minigrid, the
-    BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
+    (summary.json's hint_quality). The agent never sees the oracle. For LLM and random hints
+    the count is of a sample: the hints shown in a share of the episodes
+    (--hint-quality-sample), drawn at each reset; Minigrid's bot plans at every step of
+    those episodes only. Oracle and noisy hints compare every hint. --no-hint-quality skips
+    it."""
+    hint_quality_sample: float = quality_sample
+    """The share of episodes whose hints --hint-quality compares, for LLM and random hints
+    (1: every hint, at the bot's cost at every step: about a fifth of an LLM-hinted run's
+    frames/s)."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
     observation: Observation = "view"
@@ -273,17 +280,22 @@ def run_dir_for(args: TrainArgs, seed: int) -> Path:
     return args.out / env_label(args) / f"{args.algo}-{slug}" / f"seed{seed}"
 
 
-def _make_env(domain: str, env_id: str | None, oracle: bool, options: Any) -> Any:
+def _make_env(
+    domain: str, env_id: str | None, oracle: bool, options: Any, oracle_sample: float = 1.0
+) -> Any:
     # By name, so that a SubprocVecEnv's worker imports the domain instead of unpickling it.
-    return get_domain(domain).make_env(env_id, oracle=oracle, options=options)
+    return get_domain(domain).make_env(
+        env_id, oracle=oracle, options=options, oracle_sample=oracle_sample
+    )
 
 
-def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
+def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool, oracle_sample: float = 1.0) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     args = resolved(args)
     domain = domain_of(args)
-    factory = functools.partial(_make_env, domain.name, args.env, oracle, domain.options_from(args))
+    options = domain.options_from(args)
+    factory = functools.partial(_make_env, domain.name, args.env, oracle, options, oracle_sample)
     vec_cls = SubprocVecEnv if args.vec == "subproc" else DummyVecEnv
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(seed)
@@ -506,7 +518,9 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     started = time.perf_counter()
     provider = provider_for(args, seed, server_url)
     oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
-    venv = make_vec_env(args, seed, oracle=oracle)
+    # Only the count needs it: a sample of the episodes (rl_trainer.hint_quality).
+    sample = 1.0 if provider is None or provider.needs_oracle else args.hint_quality_sample
+    venv = make_vec_env(args, seed, oracle=oracle, oracle_sample=sample)
     hinted: HintObservation | None = None
     schedule = schedule_for(args, seed)
     if provider is not None:

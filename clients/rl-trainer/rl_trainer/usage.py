@@ -31,6 +31,8 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         args = resolved(args)
         _check_env(str(args.domain), str(args.env))
         _check_server_urls(server_urls(args))
+        if not 0 <= args.hint_quality_sample <= 1:
+            raise UsageError(f"--hint-quality-sample {args.hint_quality_sample} is not in [0, 1]")
         if args.adapter is not None and not args.adapter.is_dir():
             raise UsageError(f"--adapter {args.adapter}: no such folder")
     except ValueError as exc:  # resolved()'s own checks say what is known

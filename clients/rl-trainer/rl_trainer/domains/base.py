@@ -6,7 +6,8 @@ A domain's env keeps a few promises about its ``info`` dicts, so that they also 
 
 - ``info["is_success"]`` (bool) on the step that ends an episode;
 - ``info["oracle_action"]`` (an action index, or None when the oracle has no answer) on
-  every reset and non-final step, when the env was made with ``oracle=True``;
+  every reset and non-final step, when the env was made with ``oracle=True`` (with an
+  ``oracle_sample`` below 1, in that share of the episodes only: the others have no key);
 - ``info["action_mask"]`` (bool array over ``actions``) and an ``action_masks()`` method on
   the env, when ``has_action_masks``.
 """
@@ -115,6 +116,9 @@ class EnvSettings:
     env_id: str
     oracle: bool = False
     """Put the oracle's next action into every info (for oracle hints and hint quality)."""
+    oracle_sample: float = 1.0
+    """With ``oracle``: the share of episodes that carry it, drawn at each reset (hint
+    quality needs only a sample; oracle hints need every step)."""
     options: Any = None
     """An instance of the domain's ``env_options``."""
 
@@ -126,20 +130,41 @@ class NoOptions:
 
 class OracleInfo(gym.Wrapper[Any, Any, Any, Any]):
     """Puts the oracle's next action into ``info["oracle_action"]``, inside the env itself
-    (so in a SubprocVecEnv's workers too, where the oracle can see the full state)."""
+    (so in a SubprocVecEnv's workers too, where the oracle can see the full state).
 
-    def __init__(self, env: gym.Env[Any, Any], oracle: Callable[[gym.Env[Any, Any]], Oracle]):
+    With ``sample`` below 1, each episode carries it with that probability, drawn at its
+    reset: an oracle that plans from what it saw earlier in the episode (BabyAI's bot) must
+    follow a whole episode, so the sample is of episodes, and the others cost nothing. The
+    draws come from a generator of their own, seeded by the reset's seed, so that the env's
+    own levels do not change.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        oracle: Callable[[gym.Env[Any, Any]], Oracle],
+        sample: float = 1.0,
+    ):
+        if not 0 <= sample <= 1:
+            raise ValueError(f"the oracle's sample must be in [0, 1], got {sample}")
         super().__init__(env)
         self._oracle = oracle(env)
+        self._sample = sample
+        self._draws = np.random.default_rng(0)
+        self._on = True
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        info["oracle_action"] = self._oracle.reset()
+        if kwargs.get("seed") is not None:
+            self._draws = np.random.default_rng([int(kwargs["seed"]), 0x0AC1E])
+        self._on = self._sample >= 1 or bool(self._draws.random() < self._sample)
+        if self._on:
+            info["oracle_action"] = self._oracle.reset()
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if not (terminated or truncated):
+        if self._on and not (terminated or truncated):
             info["oracle_action"] = self._oracle.step(int(action))
         return obs, reward, terminated, truncated, info
 
@@ -188,12 +213,19 @@ class TrainerDomain:
         )
 
     def make_env(
-        self, env_id: str | None = None, *, oracle: bool = False, options: Any = None
+        self,
+        env_id: str | None = None,
+        *,
+        oracle: bool = False,
+        options: Any = None,
+        oracle_sample: float = 1.0,
     ) -> gym.Env[Any, Any]:
-        """An env of this domain; ``oracle`` adds the oracle's action to every info."""
+        """An env of this domain; ``oracle`` adds the oracle's action to every info (of
+        ``oracle_sample`` of the episodes, where the domain samples)."""
         settings = EnvSettings(
             env_id or self.default_env,
             oracle=oracle,
+            oracle_sample=oracle_sample,
             options=self.env_options() if options is None else options,
         )
         return self.env_factory(settings)

@@ -136,7 +136,7 @@ def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
 
         env = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
     env = MissionObservation(env, mission=options.mission_tokens)
-    return OracleInfo(env, BotOracle) if settings.oracle else env
+    return OracleInfo(env, BotOracle, settings.oracle_sample) if settings.oracle else env
 
 
 def make_env(
