@@ -196,6 +196,22 @@ def test_after_a_rest_one_probe_goes_out_and_the_rest_doubles_until_a_probe_answ
     assert client.stats.rests == 6
 
 
+def test_a_refused_probe_costs_nothing_so_the_rest_after_it_does_not_grow() -> None:
+    clock = Clock()
+
+    def refuse(*_: Any) -> Response:
+        raise ConnectionRefusedError("down")
+
+    with HintClient(
+        "http://h", transport=fake(refuse), breaker_failures=1, breaker_reset_s=1.0, clock=clock
+    ) as client:
+        for t in range(5):
+            clock.now = 1000.0 + t
+            client.hints([minigrid_request()])
+            assert client.breaker.rest_s == 1.0
+    assert client.stats.failures["ConnectionRefusedError"] == 5  # one probe a second
+
+
 def test_the_cap_on_the_rest_follows_the_deadline() -> None:
     with HintClient("http://h", transport=fake(lambda *_: json_response({})), timeout_s=3.0) as c:
         assert c.breaker.cap_s == 30.0

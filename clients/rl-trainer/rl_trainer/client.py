@@ -20,8 +20,9 @@
   is not hints) answers every request of the call with the neutral hint and is counted.
   After ``breaker_failures`` failed calls in a row a server's breaker opens: for a rest no
   request is sent to it, then the next call is its one probe. A probe answered in time
-  closes the breaker and the next rest starts again from its base; a probe that fails opens
-  it for twice the last rest, up to ``max_rest`` times the HTTP timeout. So a server that
+  closes the breaker and the next rest starts again from its base; a probe that times out
+  opens it for twice the last rest, up to ``max_rest`` times the HTTP timeout (a refused
+  probe costs nothing, so the rest after it stays at its base). So a server that
   recovers is used again within one rest (seconds at first), and one that stays slow is
   probed less and less often: at the cap, a probe costs one timeout per ``max_rest``
   timeouts of training. A call whose every hint missed its deadline counts as failed too: a
@@ -241,7 +242,8 @@ class Breaker:
     Closed, it counts failed calls in a row; at ``fail_max`` it opens for a rest (the base
     the failure names). Open, it refuses calls until the rest is over; the first call after
     it is the probe. A probe that answers closes it (and the next rest starts from its base
-    again); a probe that fails opens it for twice the last rest, at most ``cap_s``.
+    again); a probe that fails slowly opens it for twice the last rest, at most ``cap_s``
+    (a refused probe costs nothing, so its rest stays at the base).
     """
 
     def __init__(self, fail_max: int, cap_s: float, clock: Callable[[], float]) -> None:
@@ -267,11 +269,13 @@ class Breaker:
         self.failures = 0
         self.rest_s = 0.0
 
-    def failed(self, base_rest_s: float) -> bool:
-        """Counts a failed call; True when it opened the breaker (a new rest)."""
+    def failed(self, base_rest_s: float, *, slow: bool = True) -> bool:
+        """Counts a failed call (``slow``: it cost its wait); True when it opened the
+        breaker (a new rest)."""
         self.failures += 1
         if self.probing():
-            rest = min(self.cap_s, max(base_rest_s, 2 * self.rest_s))
+            grown = 2 * self.rest_s if slow else 0.0
+            rest = min(self.cap_s, max(base_rest_s, grown))
         elif self.state == "closed" and self.failures >= self.fail_max:
             rest = min(self.cap_s, base_rest_s)
         else:
@@ -456,8 +460,8 @@ class HintClient:
         assert refused is not None
         return self._neutral(n, refused.failure, refused.reason), None, None
 
-    def _failed(self, server: _Server, base_rest_s: float) -> None:
-        if server.breaker.failed(base_rest_s):
+    def _failed(self, server: _Server, base_rest_s: float, *, slow: bool) -> None:
+        if server.breaker.failed(base_rest_s, slow=slow):
             self.stats.rests += 1
 
     def _call(self, server: _Server, body: bytes, n: int) -> list[Hint]:
@@ -478,15 +482,16 @@ class HintClient:
             if all(h.reason is UnavailableReason.timeout for h in hints):
                 raise _AllLate(hints)
         except _AllLate as late:
-            self._failed(server, self.slow_reset_s)
+            self._failed(server, self.slow_reset_s, slow=True)
             hints, usage = late.hints, None
             self.stats.late_calls += 1
         except _Failed as exc:
             timeout = exc.failure == "timeout"
-            self._failed(server, self.slow_reset_s if timeout else self.breaker_reset_s)
+            rest = self.slow_reset_s if timeout else self.breaker_reset_s
+            self._failed(server, rest, slow=timeout)
             raise
         except _Refused:
-            self._failed(server, self.breaker_reset_s)
+            self._failed(server, self.breaker_reset_s, slow=False)
             raise
         else:
             server.breaker.succeeded()
