@@ -12,7 +12,7 @@ import pytest
 from rl_trainer import threads
 from rl_trainer.local_server import local_server_args
 from rl_trainer.sweep import sweep
-from rl_trainer.train import TrainArgs, run_one
+from rl_trainer.train import TrainArgs, run_one, train
 
 CORES = threads.available_cores()
 
@@ -43,6 +43,16 @@ def test_a_run_uses_the_threads_it_is_given(tmp_path: Path) -> None:
     args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
     summary = run_one(replace(args, torch_threads=1), 0, None).summary
     assert summary["torch_threads"] == 1
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("restore_threads")
+def test_a_run_of_its_own_takes_one_thread_so_that_trainers_side_by_side_share_the_cores(
+    tmp_path: Path,
+) -> None:
+    args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
+    [result] = train(args)
+    assert result.summary["torch_threads"] == threads.STANDALONE == 1
 
 
 @pytest.mark.slow

@@ -5,11 +5,21 @@ cores then run four busy threads that preempt each other at every small kernel: 
 project's 2-core machine two runs at once took 5.6 times as long as one (64.6 s against
 11.6 s), and 1.2 times as long (13.8 s) with one thread each. Each process therefore takes
 its share: the cores it may use divided by the processes that compute at the same time.
+
+A run outside a sweep cannot know how many others share its cores ("point several trainers
+at one server" is one of the design's uses), so it takes ``STANDALONE`` threads unless told.
 """
 
 from __future__ import annotations
 
 import os
+
+
+STANDALONE = 1
+"""Torch threads of a trainer outside a sweep when ``--torch-threads`` is unset. The models
+here are small: a second thread made one run on this 2-core machine at most a few percent
+faster (BENCHMARKS.md, "Torch threads"), while two runs of two threads each oversubscribe
+the cores (1.2x one run's wall time with one thread each, 5.6x with two)."""
 
 
 def available_cores() -> int:

@@ -191,9 +191,10 @@ class TrainArgs:
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
     torch_threads: int | None = None
-    """Torch's CPU threads in each run's process; unset: the cores divided among the
-    processes that share them (a sweep's processes, plus a local hint server when the run
-    starts one); 0: torch's default, one per core."""
+    """Torch's CPU threads in each run's process; unset: one for a run of its own (it cannot
+    know how many other trainers share the cores; rl_trainer.threads.STANDALONE), and in a
+    sweep the cores divided among its processes (plus a local hint server when it starts
+    one); 0: torch's default, one per core."""
     progress: bool = True
     """Show a progress bar."""
     plot: bool = True
@@ -486,7 +487,7 @@ def train(args: TrainArgs) -> list[RunResult]:
     # stopped waiting for still finish on the server and fill its cache.
     processes = 2 if starts_local_server(args) else 1
     if args.torch_threads is None:
-        args = replace(args, torch_threads=threads.share(processes))
+        args = replace(args, torch_threads=threads.STANDALONE)
     with hint_server_for(args, torch_threads=threads.share(processes)) as url:
         warm: WarmUp | None = None
         if starts_local_server(args):
@@ -502,7 +503,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     from rl_trainer.wrappers import HintObservation
 
     args = resolved(args)
-    torch_threads = threads.share(1) if args.torch_threads is None else args.torch_threads
+    torch_threads = threads.STANDALONE if args.torch_threads is None else args.torch_threads
     args = replace(args, torch_threads=torch_threads)
     threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
