@@ -69,6 +69,7 @@ from rl_trainer.client import HTTPTransport  # noqa: E402
 from rl_trainer.hint_sources import HintQuery  # noqa: E402
 from rl_trainer.local_server import free_port, local_hint_server  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
+from rl_trainer.warm_up import DEFAULT_DEADLINE_MS  # noqa: E402
 
 TARGETS = (
     "Targets (mock, warm cache): hinted / unhinted frames/s at least 0.95 at f=5 and 0.90 at "
@@ -518,7 +519,7 @@ def main() -> None:
     parser.add_argument(
         "--embedded-deadline-ms",
         type=int,
-        default=TrainArgs.deadline_ms,
+        default=DEFAULT_DEADLINE_MS,  # a server of its own: no warm-up decides
         help="the trainer's deadline per hint request in the embedded cases",
     )
     cli = parser.parse_args()
