@@ -16,10 +16,10 @@ import os
 
 
 STANDALONE = 1
-"""Torch threads of a trainer outside a sweep when ``--torch-threads`` is unset. The models
-here are small: a second thread made one run on this 2-core machine at most a few percent
-faster (BENCHMARKS.md, "Torch threads"), while two runs of two threads each oversubscribe
-the cores (1.2x one run's wall time with one thread each, 5.6x with two)."""
+"""Torch threads of a trainer outside a sweep when ``--torch-threads`` is unset. Two runs of
+two threads each oversubscribe two cores (5.6x one run's wall time, against 1.2x with one
+thread each), and with other work on the cores one run of two threads took 13 times as long
+as one of one thread (BENCHMARKS.md, "A run of its own: torch threads")."""
 
 
 def available_cores() -> int:
