@@ -107,7 +107,7 @@ def test_the_table_has_the_runs_figures(tmp_path: Path) -> None:
     for figure in (
         "frames │ 2,048",
         "wall time │ 2 min 30 s (14 frames/s)",
-        "success │ 25.8% (rolling, last 100 episodes; 31 in all)",
+        "success │ 25.8% (rolling, last 31 of 31 episodes)",
         "25%: 1,900, 50%: -",
         "hints asked │ 421 in 130 calls",
         "hints shown │ 400 (95.0%)",

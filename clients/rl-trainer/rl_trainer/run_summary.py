@@ -46,7 +46,8 @@ def summary_table(result: RunResult) -> Table:
     table.add_row("frames", f"{frames:,}")
     table.add_row("wall time", (_duration(wall) if wall else "-") + rate)
     final = summary.get("final_success")
-    window = f" (rolling, last {summary['window']} episodes; {summary['episodes']:,} in all)"
+    episodes = int(summary["episodes"])
+    window = f" (rolling, last {min(int(summary['window']), episodes):,} of {episodes:,} episodes)"
     table.add_row("success", ("-" if final is None else f"{100 * final:.1f}%") + window)
     thresholds = summary.get("frames_to_success") or {}
     reached = ", ".join(f"{t}%: {_count(f)}" for t, f in thresholds.items())
