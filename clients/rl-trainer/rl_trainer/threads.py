@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 
-
 STANDALONE = 1
 """Torch threads of a trainer outside a sweep when ``--torch-threads`` is unset. Two runs of
 two threads each oversubscribe two cores (5.6x one run's wall time, against 1.2x with one
