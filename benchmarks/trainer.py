@@ -68,6 +68,7 @@ from hintrl_schemas.domains.minigrid import MinigridAbstraction  # noqa: E402
 from rl_trainer.core.client import HTTPTransport  # noqa: E402
 from rl_trainer.core.hint_sources import HintQuery  # noqa: E402
 from rl_trainer.core.local_server import free_port, local_hint_server  # noqa: E402
+from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS  # noqa: E402
 from rl_trainer.train import TrainArgs, run_one  # noqa: E402
 
 TARGETS = (
@@ -518,7 +519,7 @@ def main() -> None:
     parser.add_argument(
         "--embedded-deadline-ms",
         type=int,
-        default=TrainArgs.deadline_ms,
+        default=DEFAULT_DEADLINE_MS,  # a server of its own: no warm-up decides
         help="the trainer's deadline per hint request in the embedded cases",
     )
     cli = parser.parse_args()

@@ -7,6 +7,8 @@ import functools
 import json
 import logging
 import platform
+import sys
+import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -17,7 +19,8 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer.algos.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
-from rl_trainer.core.client import HintClient
+from rl_trainer.core.client import ClientStats, HintClient
+from rl_trainer.core.hint_quality import SAMPLE as quality_sample
 from rl_trainer.core.hint_sources import (
     HintProvider,
     NoisyOracleHints,
@@ -34,6 +37,7 @@ from rl_trainer.core.schedule import (
     ScheduleKind,
     sb3_policy_entropy,
 )
+from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS, WarmUp, warmed_up
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.domains.minigrid import Observation
 from rl_trainer.running import threads
@@ -128,9 +132,15 @@ class TrainArgs:
     """q for --hints noisy."""
     hint_quality: bool = True
     """Count how many shown hints matched the oracle, beside always its most common action
-    (summary.json's hint_quality). The envs then compute the oracle for this count only;
-    the agent never sees it. It costs the oracle's time at every step (for Minigrid, the
-    BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
+    (summary.json's hint_quality). The agent never sees the oracle. For LLM and random hints
+    the count is of a sample: the hints shown in a share of the episodes
+    (--hint-quality-sample), drawn at each reset; Minigrid's bot plans at every step of
+    those episodes only. Oracle and noisy hints compare every hint. --no-hint-quality skips
+    it."""
+    hint_quality_sample: float = quality_sample
+    """The share of episodes whose hints --hint-quality compares, for LLM and random hints
+    (1: every hint, at the bot's cost at every step: about a fifth of an LLM-hinted run's
+    frames/s)."""
     mission_tokens: bool = False
     """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
     observation: Observation = "view"
@@ -190,8 +200,9 @@ class TrainArgs:
     """The server's API key, if it has one."""
     client_id: str | None = None
     """Sent as X-Client-Id, so a shared server can tell trainers apart."""
-    deadline_ms: int = 2500
-    """Per hint request. The embedded model on 2 CPU cores needs about 1.6 s for 8 prompts."""
+    deadline_ms: int | None = None
+    """Per hint request, in ms. Unset: with a local server, 3x its warm-up batch's latency
+    (2,500 to 30,000; rl_trainer.core.warm_up), else 2,500."""
     encoding: str | None = None
     """How the server writes the state into the prompt (thesis Table 5.2), one of the run's
     domain's encodings (its ``Encoding`` enumeration in
@@ -207,13 +218,17 @@ class TrainArgs:
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
     torch_threads: int | None = None
-    """Torch's CPU threads in each run's process; unset: the cores divided among the
-    processes that share them (a sweep's processes, plus a local hint server when the run
-    starts one); 0: torch's default, one per core."""
+    """Torch's CPU threads in each run's process; unset: one for a run of its own (it cannot
+    know how many other trainers share the cores; rl_trainer.running.threads.STANDALONE), and in a
+    sweep the cores divided among its processes (plus a local hint server when it starts
+    one); 0: torch's default, one per core."""
     progress: bool = True
     """Show a progress bar."""
     plot: bool = True
     """Write learning_curve.png in each run's folder."""
+    json: bool = False
+    """At the end, print each run's summary.json (and the hint quality in words) instead of
+    the table."""
 
 
 def resolved(args: TrainArgs) -> TrainArgs:
@@ -256,6 +271,12 @@ def domain_of(args: TrainArgs) -> TrainerDomain:
 class RunResult:
     run_dir: Path
     summary: dict[str, Any] = field(default_factory=dict)
+    wall_s: float | None = None
+    """The run's wall time, from its envs' creation to its summary."""
+    client: ClientStats | None = None
+    """The hint client's counts (LLM runs), for the run's printed summary."""
+    warm_up: WarmUp | None = None
+    """The local server's warm-up batch, when the run started one."""
 
 
 def method_label(args: TrainArgs) -> str:
@@ -290,17 +311,22 @@ def run_dir_for(args: TrainArgs, seed: int) -> Path:
     return args.out / env_label(args) / f"{args.algo}-{slug}" / f"seed{seed}"
 
 
-def _make_env(domain: str, env_id: str | None, oracle: bool, options: Any) -> Any:
+def _make_env(
+    domain: str, env_id: str | None, oracle: bool, options: Any, oracle_sample: float = 1.0
+) -> Any:
     # By name, so that a SubprocVecEnv's worker imports the domain instead of unpickling it.
-    return get_domain(domain).make_env(env_id, oracle=oracle, options=options)
+    return get_domain(domain).make_env(
+        env_id, oracle=oracle, options=options, oracle_sample=oracle_sample
+    )
 
 
-def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool) -> Any:
+def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool, oracle_sample: float = 1.0) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     args = resolved(args)
     domain = domain_of(args)
-    factory = functools.partial(_make_env, domain.name, args.env, oracle, domain.options_from(args))
+    options = domain.options_from(args)
+    factory = functools.partial(_make_env, domain.name, args.env, oracle, options, oracle_sample)
     vec_cls = SubprocVecEnv if args.vec == "subproc" else DummyVecEnv
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(seed)
@@ -326,14 +352,15 @@ def provider_for(args: TrainArgs, seed: int, server_url: ServerURLs) -> HintProv
     if args.hints == "random":
         return RandomHints(actions, seed)
     assert server_url is not None
+    deadline_ms = args.deadline_ms or DEFAULT_DEADLINE_MS
     client = HintClient(
         server_url,
-        timeout_s=args.deadline_ms / 1000 + 0.5,
+        timeout_s=deadline_ms / 1000 + 0.5,
         api_key=args.api_key,
         client_id=args.client_id,
         near_cache=args.near_cache,
     )
-    return ServerHints(client, options=prompt_options(args), deadline_ms=args.deadline_ms)
+    return ServerHints(client, options=prompt_options(args), deadline_ms=deadline_ms)
 
 
 def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
@@ -526,9 +553,14 @@ def train(args: TrainArgs) -> list[RunResult]:
     # stopped waiting for still finish on the server and fill its cache.
     processes = 2 if starts_local_server(args) else 1
     if args.torch_threads is None:
-        args = replace(args, torch_threads=threads.share(processes))
+        args = replace(args, torch_threads=threads.STANDALONE)
     with hint_server_for(args, torch_threads=threads.share(processes)) as url:
-        return [run_one(args, seed, url) for seed in args.seeds]
+        warm: WarmUp | None = None
+        if starts_local_server(args):
+            assert isinstance(url, str)
+            args, warm = warmed_up(args, url)
+            print(warm.describe(), file=sys.stderr)
+        return [replace(run_one(args, seed, url), warm_up=warm) for seed in args.seeds]
 
 
 def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
@@ -537,7 +569,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     from rl_trainer.core.wrappers import HintObservation
 
     args = resolved(args)
-    torch_threads = threads.share(1) if args.torch_threads is None else args.torch_threads
+    torch_threads = threads.STANDALONE if args.torch_threads is None else args.torch_threads
     args = replace(args, torch_threads=torch_threads)
     threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
@@ -550,9 +582,12 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     config["python"] = platform.python_version()
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 
+    started = time.perf_counter()
     provider = provider_for(args, seed, server_url)
     oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
-    venv = make_vec_env(args, seed, oracle=oracle)
+    # Only the count needs it: a sample of the episodes (rl_trainer.core.hint_quality).
+    sample = 1.0 if provider is None or provider.needs_oracle else args.hint_quality_sample
+    venv = make_vec_env(args, seed, oracle=oracle, oracle_sample=sample)
     hinted: HintObservation | None = None
     schedule = schedule_for(args, seed)
     if provider is not None:
@@ -601,6 +636,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["schedule"] = schedule.summary()
         if args.hint_quality:
             summary["hint_quality"] = hinted.quality.summary(domain_of(args).actions)
+    client_stats = provider.client.stats if isinstance(provider, ServerHints) else None
     if isinstance(provider, ServerHints):
         stats = provider.client.stats
         latency = stats.latency_ms or [0.0]
@@ -623,14 +659,13 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         }
         provider.client.close()
     if hinted is not None:
-        client_stats = provider.client.stats if isinstance(provider, ServerHints) else None
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
         from rl_trainer.reporting.report import plot_run
 
         plot_run(run_dir)
-    return RunResult(run_dir, summary)
+    return RunResult(run_dir, summary, time.perf_counter() - started, client_stats)
 
 
 def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:

@@ -5,11 +5,20 @@ cores then run four busy threads that preempt each other at every small kernel: 
 project's 2-core machine two runs at once took 5.6 times as long as one (64.6 s against
 11.6 s), and 1.2 times as long (13.8 s) with one thread each. Each process therefore takes
 its share: the cores it may use divided by the processes that compute at the same time.
+
+A run outside a sweep cannot know how many others share its cores ("point several trainers
+at one server" is one of the design's uses), so it takes ``STANDALONE`` threads unless told.
 """
 
 from __future__ import annotations
 
 import os
+
+STANDALONE = 1
+"""Torch threads of a trainer outside a sweep when ``--torch-threads`` is unset. Two runs of
+two threads each oversubscribe two cores (5.6x one run's wall time, against 1.2x with one
+thread each), and with other work on the cores one run of two threads took 13 times as long
+as one of one thread (BENCHMARKS.md, "A run of its own: torch threads")."""
 
 
 def available_cores() -> int:
