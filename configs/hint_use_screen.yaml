@@ -1,4 +1,4 @@
-# Issue 26's screening of --hint-use (rl_trainer/hint_use.py; docs/hint-use.md): prior and
+# Issue 26's screening of --hint-use (rl_trainer/algos/hint_use.py; docs/hint-use.md): prior and
 # kickstart with the oracle at f=1 on PickupLoc (100,000 frames, the committed Minigrid
 # grid's budget, whose baseline and observation rows are the thesis's method at the same
 # settings: results/minigrid, configs/results_minigrid.yaml), the always-wrong noisy oracle
@@ -17,8 +17,8 @@ history: 4
 plot: false
 hint_quality: false
 envs:
-  BabyAI-PickupLoc-v0: {frames: 100_000}
-  BabyAI-GoToObj-v0: {frames: 50_000}
+  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 20_000}
+  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 10_000}
 methods:
   # the baseline again, for its greedy evaluation (the figure a withheld success compares with)
   - {name: baseline, hints: none}

@@ -330,3 +330,93 @@ def test_the_results_page_reads_a_runs_noise_from_its_settings_not_its_label() -
     prior = {**settings, "hint_use": "prior"}  # another method: not the robustness sweep's
     assert noise_of(group("noisy q=0.5 prior", hints="noisy", noise=0.5, **prior)) is None
     assert noise_of(group("noisy q=0.5")) == 0.5  # a run that predates its settings
+
+
+class IndexHintedToy(HintedToy):
+    """The same toy with the hint as an index (``K`` meaning none), a Discrete space."""
+
+    def __init__(self, hint: int | None = 2) -> None:
+        super().__init__(hint)
+        spaces_ = dict(self.observation_space.spaces)
+        spaces_["hint"] = spaces.Discrete(K + 1)
+        self.observation_space = spaces.Dict(spaces_)
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        obs = super()._obs()
+        obs["hint"] = np.array(K if self.hint is None else self.hint, dtype=np.int64)
+        return obs
+
+
+def test_prior_reads_an_index_hint_in_rollouts_and_updates() -> None:
+    model = prior_ppo(env=IndexHintedToy())
+    index = {"x": torch.rand((4, 3)), "hint": torch.full((4,), 2.0)}
+    index["hint_available"] = torch.ones((4, 1))
+    assert probs(model, index)[:, 2].mean().item() == pytest.approx(0.5, abs=0.02)
+    model.learn(64)  # the buffer's (B, 1) index, one-hot by SB3 into (B, 1, K+1)
+    index["hint"] = torch.full((4,), float(K))
+    index["hint_available"] = torch.zeros((4, 1))
+    assert probs(model, index).max().item() < 0.5  # no hint: no prior
+
+
+def test_the_teachers_loss_leaves_the_priors_trust_alone() -> None:
+    """With the hint withheld the trust's gradient is 0, and Adam must not step it along
+    its momentum either."""
+    algo = kickstart_class(PPO)
+    policy = prior_policy_class(MultiInputActorCriticPolicy)
+    policy_kwargs = {"features_extractor_class": CombinedExtractor, "n_actions": K}
+    model = algo(
+        policy,
+        DummyVecEnv([HintedToy]),
+        n_steps=32,
+        batch_size=32,
+        policy_kwargs=policy_kwargs,
+        kickstart=KickstartSchedule(weight=1.0, decay=0.0),  # no pass inside learn()
+        n_hint_actions=K,
+        seed=0,
+    )
+    model.learn(64)  # PPO moves w and fills Adam's moments
+    w = model.policy.action_net.w.item()
+    rollout(model)
+    assert kickstart_pass(model, 1.0, K) is not None
+    assert model.policy.action_net.w.item() == w
+
+
+def test_kickstart_skips_hints_that_are_illegal_where_they_are_shown() -> None:
+    from sb3_contrib import MaskablePPO
+
+    venv = DummyVecEnv([lambda: HintedToy(hint=K - 1, masked=True)])
+    model = kickstart_class(MaskablePPO)("MultiInputPolicy", venv, n_steps=32, n_hint_actions=K)
+    rollout(model)
+    assert kickstart_pass(model, 1.0, K) is None  # every hint was the masked action
+
+
+def test_a_kickstarted_model_saves_and_loads(tmp_path: Any) -> None:
+    algo = kickstart_class(PPO)
+    model = algo(
+        "MultiInputPolicy",
+        DummyVecEnv([HintedToy]),
+        n_steps=32,
+        batch_size=32,
+        kickstart=KickstartSchedule(weight=3.0, decay=0.7),
+        n_hint_actions=K,
+    )
+    model.save(tmp_path / "model.zip")
+    loaded = algo.load(tmp_path / "model.zip")
+    assert loaded.kickstart == KickstartSchedule(weight=3.0, decay=0.7)
+    assert loaded.n_hint_actions == K
+
+
+@pytest.mark.parametrize(
+    ("settings", "error"),
+    [
+        ({"follow": 1.0}, "prior-follow"),
+        ({"follow": 0.0}, "prior-follow"),
+        ({"kickstart_weight": -1.0}, "at least 0"),
+        ({"kickstart_decay": -0.1}, "at least 0"),
+    ],
+)
+def test_bad_mode_settings_are_refused_before_a_run_starts(
+    settings: dict[str, float], error: str
+) -> None:
+    with pytest.raises(ValueError, match=error):
+        check_hint_use("prior+kickstart", "ppo", "onehot", "oracle", **settings)

@@ -12,7 +12,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import tyro
@@ -42,6 +42,9 @@ from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, ge
 from rl_trainer.domains.minigrid import Observation
 from rl_trainer.running import threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
+
+if TYPE_CHECKING:
+    from rl_trainer.algos.withheld_eval import WithheldHintEval
 
 log = logging.getLogger(__name__)
 
@@ -122,10 +125,10 @@ class TrainArgs:
     """kickstart: the cross-entropy's weight λ0 at the first update."""
     kickstart_decay: float = 0.5
     """kickstart: the share of --frames over which the weight decays linearly to 0."""
-    withheld_eval_every: int | None = None
-    """Every this many frames, and at the end, the greedy policy plays --withheld-episodes
-    with the hints withheld (summary.json's withheld; a baseline's plays without hints, for
-    comparison); unset: a fifth of --frames; 0: at the end only. ppo, a2c and dqn."""
+    withheld_eval_every: int = 0
+    """At the end of training, and every this many frames if above 0, the greedy policy
+    plays --withheld-episodes with the hints withheld (summary.json's withheld; a baseline's
+    plays without hints, for comparison). ppo, a2c and dqn (MaskablePPO too)."""
     withheld_episodes: int = 100
     """Episodes per withheld-hint evaluation (0: none)."""
     noise: float = 0.2
@@ -245,7 +248,15 @@ def resolved(args: TrainArgs) -> TrainArgs:
             f"domain {domain.name} has no hint encoding {args.hint_encoding!r} (known: {known})"
         )
     check_prompt_options(args, domain.name)
-    check_hint_use(args.hint_use, args.algo, args.hint_encoding, args.hints)
+    check_hint_use(
+        args.hint_use,
+        args.algo,
+        args.hint_encoding,
+        args.hints,
+        follow=args.prior_follow,
+        kickstart_weight=args.kickstart_weight,
+        kickstart_decay=args.kickstart_decay,
+    )
     return replace(args, domain=domain.name, env=args.env or domain.default_env)
 
 
@@ -620,6 +631,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     # The run's full settings, so that a committed summary says how it was made (results/
     # keeps summaries and episodes only) and a report need not parse method labels.
     summary["config"] = json.loads(json.dumps(config, default=str))
+    summary["config"].pop("api_key", None)  # summaries are committed: never a secret
     summary["domain"] = args.domain
     if has_opponent(args):
         summary["opponent"] = args.opponent
@@ -668,7 +680,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     return RunResult(run_dir, summary, time.perf_counter() - started, client_stats)
 
 
-def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
+def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> WithheldHintEval | None:
     """The greedy evaluation with the hints withheld of an SB3 model (None for our REINFORCE
     and masked DQN, or with --withheld-episodes 0), on envs seeded apart from the training
     envs'. A baseline gets it too, without hints: its greedy success is the figure a hinted
@@ -681,7 +693,7 @@ def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> Any:
     if isinstance(model, Reinforce | MaskedDQN) or args.withheld_episodes <= 0:
         return None
     domain = domain_of(args)
-    every = args.frames // 5 if args.withheld_eval_every is None else args.withheld_eval_every
+    every = args.withheld_eval_every
 
     def make_venv() -> Any:
         venv = make_vec_env(args, seed + WITHHELD_SEED_OFFSET, oracle=False)

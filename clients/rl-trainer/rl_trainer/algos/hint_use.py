@@ -25,6 +25,11 @@
 - ``prior+kickstart``: both; the prior acts on the hint at once, the teacher's loss teaches
   the hint-free policy (the one that acts wherever no hint is shown) what the hints know.
 
+``follow`` is the first policy's follow probability over all the actions: with ``L`` legal
+actions of ``K`` (TicTacToe), it comes out higher. A prior model saves and loads as a whole
+(``model.save``, ``PPO.load``); its policy alone does not (``policy.save`` cannot pickle the
+factory-made classes).
+
 All read the hint from the observation's ``hint`` key (the onehot or index encoding), so
 where no hint is available none changes the policy.
 """
@@ -71,7 +76,8 @@ def hint_onehot(observations: dict[str, th.Tensor], n_actions: int) -> th.Tensor
     import torch as th
 
     hint = observations["hint"]
-    if hint.dim() == 1 or hint.shape[-1] == 1:  # a raw index, K meaning none
+    hint = hint.reshape(hint.shape[0], -1)  # a buffer's Discrete hint, one-hot: (B, 1, K+1)
+    if hint.shape[-1] == 1:  # a raw index, K meaning none
         index = hint.reshape(-1).long()
         hint = th.nn.functional.one_hot(index.clamp(max=n_actions), n_actions + 1).float()
     onehot = hint[:, :n_actions]
@@ -191,7 +197,9 @@ def prior_policy_class(base: type[Any]) -> type[Any]:
         ) -> None:
             self.n_hint_actions = n_actions
             self.prior_settings = (initial_trust(follow, n_actions), speed, gate)
-            inner = kwargs.pop("features_extractor_class")
+            from stable_baselines3.common.torch_layers import CombinedExtractor
+
+            inner = kwargs.pop("features_extractor_class", CombinedExtractor)
             kwargs["features_extractor_kwargs"] = {
                 "inner_class": inner,
                 "n_actions": n_actions,
@@ -220,7 +228,10 @@ def prior_policy_class(base: type[Any]) -> type[Any]:
 
         def hint_trust(self, observations: dict[str, th.Tensor]) -> th.Tensor:
             """``g(s)`` for a batch of observations (for logs and tests)."""
-            features = self.extract_features(observations, self.pi_features_extractor)
+            from stable_baselines3.common.policies import BaseModel
+
+            # BaseModel's: the actor-critic's own returns a pair without a shared extractor
+            features = BaseModel.extract_features(self, observations, self.pi_features_extractor)
             latent = self.mlp_extractor.forward_actor(features)
             return self.action_net.trust(latent[:, : -self.n_hint_actions])  # type: ignore[no-any-return]
 
@@ -256,8 +267,15 @@ def kickstart_class(base: type[Any]) -> type[Any]:
 
     class Kickstarted(base):  # type: ignore[misc]
         def __init__(
-            self, *args: Any, kickstart: KickstartSchedule, n_hint_actions: int, **kwargs: Any
+            self,
+            *args: Any,
+            # defaults, so that SB3's load() (which passes neither) can build one; it then
+            # restores the saved values
+            kickstart: KickstartSchedule | None = None,
+            n_hint_actions: int = 0,
+            **kwargs: Any,
         ) -> None:
+            kickstart = kickstart or KickstartSchedule(decay=0.0)
             self.kickstart = kickstart
             self.n_hint_actions = n_hint_actions
             self.kickstart_weight = kickstart.at(0.0)
@@ -284,10 +302,19 @@ def withheld(observations: dict[str, th.Tensor], n_actions: int) -> dict[str, th
 
     out = dict(observations)
     hint = observations["hint"]
-    raw_index = hint.dim() == 1 or hint.shape[-1] == 1
+    raw_index = hint.dim() == 1 or hint.shape[-1] == 1  # onehot: (B, K), K > 1
     out["hint"] = th.full_like(hint, n_actions) if raw_index else th.zeros_like(hint)
     out["hint_available"] = th.zeros_like(observations["hint_available"])
     return out
+
+
+def trust_parameters(policy: nn.Module) -> list[th.Tensor]:
+    """The prior's trust (``w`` and the gate's weights); none without a prior."""
+    head = getattr(policy, "action_net", None)
+    if head is None or not hasattr(head, "trust0"):
+        return []
+    gate = [] if head.gate is None else list(head.gate.parameters())
+    return [head.w, *gate]
 
 
 def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
@@ -305,6 +332,8 @@ def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
     for batch in batches:
         hint = hint_onehot(batch.observations, n_actions)
         hinted = hint.sum(dim=1) > 0
+        if masked:  # a held or served hint may be illegal here: it teaches nothing
+            hinted &= (hint * batch.action_masks).sum(dim=1) > 0
         if not bool(hinted.any()):
             continue
         observations = withheld({k: v[hinted] for k, v in batch.observations.items()}, n_actions)
@@ -314,13 +343,26 @@ def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
         cross_entropy = -log_prob.mean()
         policy.optimizer.zero_grad()
         (weight * cross_entropy).backward()
+        for parameter in trust_parameters(policy):
+            # Its gradient here is exactly 0 (the hint is withheld), but Adam would still
+            # step it along its momentum: None leaves it alone.
+            parameter.grad = None
         th.nn.utils.clip_grad_norm_(policy.parameters(), model.max_grad_norm)
         policy.optimizer.step()
         losses.append(float(cross_entropy.item()))
     return float(np.mean(losses)) if losses else None
 
 
-def check_hint_use(hint_use: HintUse, algo: str, hint_encoding: str, hints: str) -> None:
+def check_hint_use(
+    hint_use: HintUse,
+    algo: str,
+    hint_encoding: str,
+    hints: str,
+    *,
+    follow: float = 0.5,
+    kickstart_weight: float = 1.0,
+    kickstart_decay: float = 0.5,
+) -> None:
     """Refuse, before a run starts, a mode the algorithm or the hint encoding cannot take."""
     if hint_use == "observation" or hints == "none":
         return
@@ -334,6 +376,10 @@ def check_hint_use(hint_use: HintUse, algo: str, hint_encoding: str, hints: str)
             f"--hint-use {hint_use} reads the hinted action from the onehot or index "
             f"encoding, not {hint_encoding!r}"
         )
+    if not 0 < follow < 1:
+        raise ValueError(f"--prior-follow must be in (0, 1), got {follow}")
+    if kickstart_weight < 0 or kickstart_decay < 0:
+        raise ValueError("--kickstart-weight and --kickstart-decay must be at least 0")
 
 
 def hint_modules(policy: nn.Module) -> dict[str, float]:
