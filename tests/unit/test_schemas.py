@@ -22,6 +22,7 @@ def error_of(body: object) -> tuple[str, str | None]:
 
 def test_the_example_request_is_valid() -> None:
     request = single.validate_python(minigrid_request())
+    assert isinstance(request, minigrid.MinigridHintRequest)
     assert request.domain == "minigrid"
     assert len(request.state.image) == 7
     assert [a.value for a in request.history] == ["left", "forward"]
