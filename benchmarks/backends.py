@@ -39,7 +39,7 @@ from hint_server.prompts import render  # noqa: E402
 from hint_server.settings import AnswerConstraint, Settings  # noqa: E402
 from hintrl_schemas import DOMAINS, HintRequest  # noqa: E402
 from rl_trainer.core.local_server import free_port  # noqa: E402
-from rl_trainer.evaluation.cli import bot_visits  # noqa: E402
+from rl_trainer.domains.minigrid.evaluate import bot_visits  # noqa: E402
 from tests.peers import llama_cpp_installed, llama_cpp_server  # noqa: E402
 
 TARGET = (

@@ -30,7 +30,7 @@ from benchmarks.report import machine, update_section  # noqa: E402
 from rl_trainer.algos.masked_dqn import GreedyPolicy  # noqa: E402
 from rl_trainer.domains.tictactoe.env import CELLS, TicTacToeEnv  # noqa: E402
 from rl_trainer.running.runlog import read_episodes  # noqa: E402
-from rl_trainer.train import POLICY_FILE, TrainArgs, run_one  # noqa: E402
+from rl_trainer.train import POLICY_FILE, run_one, train_args  # noqa: E402
 
 TARGET = 0.8
 WINDOW = 1_000
@@ -72,11 +72,11 @@ def evaluate(policy: GreedyPolicy, hinted: bool) -> tuple[float, float, float, f
 
 
 def run(hints: str, seed: int, games: int, out: Path) -> Row:
-    args = TrainArgs(
+    args = train_args(
         domain="tictactoe",
         opponent="random",
         algo="dqn",
-        hints=hints,  # type: ignore[arg-type]
+        hints=hints,
         frames=int(games * FRAMES_PER_GAME),
         n_envs=8,
         out=out,

@@ -16,19 +16,17 @@ from fastapi.testclient import TestClient
 
 from hint_server.app import create_app
 from hint_server.settings import Settings
-from rl_trainer.evaluation.cli import (
+from rl_trainer.domains.minigrid.evaluate import (
     Answer,
-    EvalArgs,
     VariantResult,
     Visit,
-    ask,
     baselines,
-    bootstrap_interval,
     bot_visits,
     evaluate_and_write,
     summary_row,
-    wilson_interval,
 )
+from rl_trainer.evaluation.cli import EvalArgs
+from rl_trainer.evaluation.core import ask, bootstrap_interval, wilson_interval
 
 GOTO = "BabyAI-GoToObj-v0"
 

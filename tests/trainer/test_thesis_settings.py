@@ -23,7 +23,7 @@ from hintrl_schemas.domains.minigrid import (
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import AVAILABLE_DIM, HINT_DIM, MinigridOptions, env_factory
 from rl_trainer.running.runlog import Episode, summarize
-from rl_trainer.train import TrainArgs, build_model, make_vec_env
+from rl_trainer.train import TrainArgs, build_model, make_vec_env, train_args
 
 WALL, EMPTY, AGENT, BALL = (2, 5, 0), (1, 0, 0), 10, 6
 
@@ -164,7 +164,7 @@ def test_other_encodings_and_the_rule_read_the_grid_from_the_agents_side() -> No
 
 
 def test_the_full_observation_reaches_the_agent_with_its_agent_cell() -> None:
-    venv = make_vec_env(TrainArgs(observation="full", n_envs=2), 0, oracle=False)
+    venv = make_vec_env(train_args(observation="full", n_envs=2), 0, oracle=False)
     obs = venv.reset()
     assert obs["image"].shape == (2, 8, 8, 3)
     assert ((obs["image"][..., 0] == AGENT).sum(axis=(1, 2)) == 1).all()

@@ -18,7 +18,8 @@ from hint_tune.data import read_examples
 from hint_tune.train import TuneArgs, train
 from hintrl_schemas import Prompting
 from rl_trainer.core.local_server import local_hint_server
-from rl_trainer.evaluation.cli import EvalArgs, bot_visits, evaluate_and_write
+from rl_trainer.domains.minigrid.evaluate import bot_visits, evaluate_and_write
+from rl_trainer.evaluation.cli import EvalArgs
 
 pytestmark = pytest.mark.slow
 ENV = "BabyAI-GoToObj-v0"

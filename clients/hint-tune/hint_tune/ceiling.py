@@ -91,7 +91,7 @@ def ceiling(args: CeilingArgs) -> dict[str, float]:
     """Agreement with the bot per env (and ``all``) on the held-out states."""
     import torch
 
-    from rl_trainer.evaluation.cli import bot_visits
+    from rl_trainer.domains.minigrid.evaluate import bot_visits
 
     use_threads(args.threads)
     torch.manual_seed(args.seed)

@@ -8,14 +8,15 @@ import json
 import logging
 import platform
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
+from rl_trainer.config import with_domain_options
 from rl_trainer.core.client import HintClient
 from rl_trainer.core.hint_sources import (
     HintProvider,
@@ -34,7 +35,6 @@ from rl_trainer.core.schedule import (
     sb3_policy_entropy,
 )
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
-from rl_trainer.domains.minigrid import Observation
 from rl_trainer.running import threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
 
@@ -104,20 +104,10 @@ class TrainArgs:
     (summary.json's hint_quality). The envs then compute the oracle for this count only;
     the agent never sees it. It costs the oracle's time at every step (for Minigrid, the
     BabyAI bot: about half the unhinted frames/s); --no-hint-quality saves it."""
-    mission_tokens: bool = False
-    """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
-    observation: Observation = "view"
-    """Minigrid: view (the 7×7 egocentric view) or full (the whole grid, FullyObsWrapper's
-    raw integers, the thesis's); the hint server reads either."""
     hint_input: Literal["flat", "embedding"] = "flat"
     """Minigrid's network: flat (the hint's encoding and the availability bit, concatenated)
     or embedding (the thesis's: a learned 32-d hint and 16-d availability embedding, zeros
     when no hint is shown, concatenated after the CNN); ppo, a2c and dqn."""
-    opponent: Literal["random", "heuristic", "minimax", "self"] = "random"
-    """Two-player games (tictactoe): random, heuristic (win, block, centre, corner), minimax
-    (perfect) or self (a frozen copy of the agent, refreshed every --self-play-every games)."""
-    seat: Literal["random", "first", "second"] = "random"
-    """Two-player games: the agent's seat, drawn at every reset by default."""
     self_play_every: int = 500
     """Games between two refreshes of the self-play opponent (--opponent self)."""
     dqn_hidden: tuple[int, ...] = (128,)
@@ -189,6 +179,16 @@ class TrainArgs:
     """Write learning_curve.png in each run's folder."""
 
 
+if not TYPE_CHECKING:  # the type checker knows the core's fields only: see train_args
+    TrainArgs = with_domain_options(TrainArgs)
+
+
+def train_args(**settings: Any) -> TrainArgs:
+    """``TrainArgs`` with any of the registered domains' options among ``settings``
+    (``rl_trainer.config``), which its static type does not list."""
+    return TrainArgs(**settings)
+
+
 def resolved(args: TrainArgs) -> TrainArgs:
     """``args`` with the domain and the env filled in."""
     if args.domain is not None:
@@ -242,17 +242,24 @@ def method_label(args: TrainArgs) -> str:
         label += f" q={args.noise}"
     if args.hints != "none" and args.hint_encoding != "onehot":
         label += f" {args.hint_encoding}"
-    return label + (" +text" if args.mission_tokens else "")
+    domain = domain_of(args)
+    return label + domain.method_label(domain.options_from(args))
+
+
+def opponent_of(args: TrainArgs) -> str | None:
+    """A two-player game's opponent (its domain's ``opponent`` option); None otherwise."""
+    opponent = getattr(domain_of(args).options_from(args), "opponent", None)
+    return None if opponent is None else str(opponent)
 
 
 def has_opponent(args: TrainArgs) -> bool:
-    return "opponent" in {f.name for f in fields(domain_of(args).env_options)}
+    return opponent_of(args) is not None
 
 
 def env_label(args: TrainArgs) -> str:
     """The env id, and the opponent where the domain has one: runs group by it."""
     env = str(resolved(args).env)
-    return f"{env}-vs-{args.opponent}" if has_opponent(args) else env
+    return f"{env}-vs-{opponent_of(args)}" if has_opponent(args) else env
 
 
 def run_dir_for(args: TrainArgs, seed: int) -> Path:
@@ -349,9 +356,9 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     }
     if args.net_arch is not None:
         policy_kwargs["net_arch"] = list(args.net_arch)
-    if args.hint_input != "flat":  # only Minigrid's network takes it
-        if domain.name != "minigrid":
-            raise ValueError(f"--hint-input {args.hint_input} is Minigrid's; not {domain.name}")
+    if args.hint_input != "flat":
+        if args.hint_input not in domain.hint_inputs:
+            raise ValueError(f"--hint-input {args.hint_input} is not one of {domain.name}'s")
         policy_kwargs["features_extractor_kwargs"] = {"hint_input": args.hint_input}
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
     common["device"] = "cpu"
@@ -517,7 +524,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
     summary["domain"] = args.domain
     if has_opponent(args):
-        summary["opponent"] = args.opponent
+        summary["opponent"] = opponent_of(args)
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes, args.metrics_window)
@@ -563,7 +570,7 @@ def _learn(model: Any, args: TrainArgs, episodes: EpisodeLog, run_dir: Path) -> 
     from rl_trainer.algos.reinforce import Reinforce
     from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
 
-    self_play = has_opponent(args) and args.opponent == "self"
+    self_play = opponent_of(args) == "self"
     if isinstance(model, Reinforce | MaskedDQN):
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm

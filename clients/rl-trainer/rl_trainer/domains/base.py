@@ -13,6 +13,7 @@ A domain's env keeps a few promises about its ``info`` dicts, so that they also 
 
 from __future__ import annotations
 
+import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol, runtime_checkable
@@ -23,6 +24,9 @@ from gymnasium import spaces
 
 StateOf = Callable[[Mapping[str, np.ndarray], int], dict[str, Any]]
 """(a VecEnv's batched observation, env index) → that env's ``state`` for the wire."""
+Evaluator = Callable[[Any, Any], str]
+"""(an ``httpx.Client`` of the hint server, ``hint-eval``'s ``EvalArgs``) → its tables as
+Markdown, with its files written under ``--out``."""
 
 
 class Oracle(Protocol):
@@ -171,21 +175,42 @@ class TrainerDomain:
     """Returns the SB3 ``BaseFeaturesExtractor`` subclass for this domain's observations
     (with the hint keys); a function, so that torch is imported only when a model is built."""
     env_options: type[Any] = NoOptions
-    """A dataclass of the env's options. Its fields are filled from the ``TrainArgs``
-    fields of the same names (e.g. ``mission_tokens``, ``opponent``), so each option is set
-    in one place, on the command line or in a sweep's YAML."""
+    """A dataclass of the env's options, declared here only: ``TrainArgs`` gets a field of
+    the same name for each (``rl_trainer.config``), so each option is set in one place, on
+    the command line or in a sweep's YAML. An option named ``opponent`` makes the domain a
+    two-player game: runs group by their opponent, and ``self`` means self-play."""
     has_action_masks: bool = False
     hint_encoders: Mapping[str, HintEncoderFactory] = field(
         default_factory=lambda: dict(DEFAULT_HINT_ENCODERS)
     )
     """``--hint-encoding`` name → encoder; a domain may add a structured one."""
+    hint_inputs: tuple[str, ...] = ("flat",)
+    """``--hint-input`` values its features extractor takes (as ``hint_input``); ``flat``,
+    the hint keys as they are, is every domain's."""
+    method_label: Callable[[Any], str] = field(default=lambda options: "")
+    """What a run's env options add to its method's label in reports (e.g. " +text")."""
+    graded_return: bool = False
+    """Its episodes' return is graded, not only success (reports add a return table)."""
+    evaluator: str | None = None
+    """``hint-eval``'s evaluation for this domain, an ``Evaluator`` named "module:function";
+    by name, so that its code is imported only when it runs (``evaluation()``)."""
+    eval_options: type[Any] = NoOptions
+    """A dataclass of its evaluation's options: ``hint-eval``'s ``EvalArgs`` gets a field
+    of the same name for each, as ``TrainArgs`` does for ``env_options``."""
 
-    def options_from(self, settings: object) -> Any:
-        """The env options, taken from ``settings``' attributes of the same names."""
-        names = [f.name for f in fields(self.env_options)]
-        return self.env_options(
-            **{name: getattr(settings, name) for name in names if hasattr(settings, name)}
-        )
+    def options_from(self, settings: object, kind: type[Any] | None = None) -> Any:
+        """The env options (or ``kind``, another of its options dataclasses, such as
+        ``eval_options``), taken from ``settings``' attributes of the same names."""
+        kind = self.env_options if kind is None else kind
+        names = [f.name for f in fields(kind)]
+        return kind(**{name: getattr(settings, name) for name in names if hasattr(settings, name)})
+
+    def evaluation(self) -> Evaluator | None:
+        """The ``Evaluator`` that ``evaluator`` names; None for a domain without one."""
+        if self.evaluator is None:
+            return None
+        evaluator: Evaluator = pkgutil.resolve_name(self.evaluator)
+        return evaluator
 
     def make_env(
         self, env_id: str | None = None, *, oracle: bool = False, options: Any = None

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from rl_trainer.core.ledger import ledger_table
+from rl_trainer.domains import domain_names, get_domain
 from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
@@ -31,8 +32,6 @@ from rl_trainer.running.runlog import (
 )
 
 Rolling = Callable[[Sequence[Episode]], tuple[np.ndarray, np.ndarray]]
-RETURN_DOMAINS = frozenset({"dond"})
-"""Domains whose return says more than success: the report adds their rolling return."""
 
 
 @dataclass(frozen=True)
@@ -130,7 +129,10 @@ def outcome_table(groups: Sequence[Group]) -> str:
 
 
 def graded(group: Group) -> bool:
-    return group.summaries[0].get("domain") in RETURN_DOMAINS
+    """The group's domain grades its return beyond success (``TrainerDomain.graded_return``):
+    the report adds its rolling return."""
+    name = group.summaries[0].get("domain")
+    return name in domain_names() and get_domain(name).graded_return
 
 
 def return_table(groups: Sequence[Group]) -> str:

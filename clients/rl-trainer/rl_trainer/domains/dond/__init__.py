@@ -26,7 +26,9 @@ True
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -52,7 +54,6 @@ from rl_trainer.domains.dond.partners import PARTNERS, PartnerName
 
 if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-
 ENV_IDS: Mapping[str, PartnerName] = {f"DoND-{p}-v0": p for p in PARTNERS}
 WIRE_SIZE = 14
 """counts (3), my values (3), the partner's last act (1), its offer (3), my last offer (3),
@@ -213,6 +214,16 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
     return DondFeatures
 
 
+@dataclass(frozen=True)
+class DondEvalOptions:
+    """hint-eval's options for DoND (``EvalArgs`` fields of the same names)."""
+
+    dond_dataset: Path | None = None
+    """A file written by dond-dataset; unset: its 100 default contexts, built here."""
+    dond_contexts: int | None = None
+    """Only the first N contexts (a slow model's partial run)."""
+
+
 DOMAIN = TrainerDomain(
     name="dond",
     actions=ACTIONS,
@@ -224,6 +235,9 @@ DOMAIN = TrainerDomain(
     features_extractor=features_extractor,
     has_action_masks=True,
     hint_encoders=HINT_ENCODERS,
+    graded_return=True,
+    evaluator="rl_trainer.domains.dond.evaluate:run_dond",
+    eval_options=DondEvalOptions,
 )
 
 

@@ -36,7 +36,7 @@ from hintrl_schemas.domains.dond import (
     legal_acts,
 )
 from rl_trainer.domains.dond.dataset import DatasetArgs, agreement, build, load
-from rl_trainer.evaluation.cli import ask, median_latency, rate_columns, write_csv
+from rl_trainer.evaluation.core import ask, median_latency, rate_columns, write_csv
 
 METRICS = ("valid", "act", "exact")
 Context = Mapping[str, Any]

@@ -30,7 +30,6 @@ from rl_trainer.domains.base import EnvSettings, OracleInfo, TrainerDomain, wire
 
 if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-
 MISSION_TOKENS = 32
 """Mission length in words for the "+Text" observation; longer missions are cut."""
 
@@ -107,6 +106,20 @@ class MinigridOptions:
     observation: Observation = "view"
     """view: Minigrid's 7×7 egocentric view; full: the whole grid (``FullyObsWrapper``, raw
     integers, the agent's cell [10, colour, direction]), the thesis's observation."""
+
+
+@dataclass(frozen=True)
+class MinigridEvalOptions:
+    """hint-eval's options for Minigrid (``EvalArgs`` fields of the same names)."""
+
+    observation: Observation = "view"
+    """The state each prompt shows, the agent's 7×7 view or the full grid (what the
+    thesis's LLM saw); the bot, and so the states and its actions, are the same."""
+
+
+def method_label(options: MinigridOptions) -> str:
+    """Runs with the mission as word ids are the thesis's "+Text" methods."""
+    return " +text" if options.mission_tokens else ""
 
 
 class SuccessInfo(gym.Wrapper[Any, Any, Any, Any]):
@@ -342,4 +355,8 @@ DOMAIN = TrainerDomain(
     goal_of=goal_of,
     features_extractor=features_extractor,
     env_options=MinigridOptions,
+    hint_inputs=("flat", "embedding"),
+    method_label=method_label,
+    evaluator="rl_trainer.domains.minigrid.evaluate:run",
+    eval_options=MinigridEvalOptions,
 )

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -50,6 +51,24 @@ class TicTacToeOptions:
     copy of the agent, refreshed every --self-play-every games)."""
     seat: Seat = "random"
     """The agent's seat: first (X), second (O), or drawn at every reset."""
+
+
+@dataclass(frozen=True)
+class TicTacToeEvalOptions:
+    """hint-eval's options for TicTacToe (``EvalArgs`` fields of the same names)."""
+
+    opponents: tuple[str, ...] = ("random", "heuristic")
+    """The opponents whose games give the states, one game per seed each."""
+    available_actions: tuple[bool, ...] = (True, False)
+    """List the legal moves in the prompt, or not (then occupied cells can be answered:
+    Table 5.8's invalid moves)."""
+    dqn_path: Path | None = None
+    """A saved masked DQN (``GreedyPolicy.save``) as the second reference; unset: train one
+    and save it as ``--out``/dqn.pt."""
+    dqn_frames: int = 20_000
+    """Frames of training against the random opponent when no --dqn-path."""
+    dqn_seed: int = 0
+    """The seed of that training."""
 
 
 def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
@@ -99,4 +118,6 @@ DOMAIN = TrainerDomain(
     features_extractor=features_extractor,
     env_options=TicTacToeOptions,
     has_action_masks=True,
+    evaluator="rl_trainer.domains.tictactoe.evaluate:run_tictactoe",
+    eval_options=TicTacToeEvalOptions,
 )

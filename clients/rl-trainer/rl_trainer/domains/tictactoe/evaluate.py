@@ -41,7 +41,7 @@ from rl_trainer.domains.tictactoe.env import (
     solve,
     to_move,
 )
-from rl_trainer.evaluation.cli import ask, median_latency, rate_columns, write_csv
+from rl_trainer.evaluation.core import ask, median_latency, rate_columns, write_csv
 
 OPPONENTS = ("random", "heuristic")
 DQN_TIE = 0.01
