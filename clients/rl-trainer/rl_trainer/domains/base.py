@@ -150,7 +150,7 @@ class OracleInfo(gym.Wrapper[Any, Any, Any, Any]):
 
 @dataclass(frozen=True)
 class TrainerDomain:
-    """One domain on the trainer's side. Register it in ``rl_trainer.domains``.
+    """One domain on the trainer's side, registered as an entry point (``rl_trainer.domains``).
 
     >>> from rl_trainer.domains import get_domain
     >>> get_domain("minigrid").actions[:3]
