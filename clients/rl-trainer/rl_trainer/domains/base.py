@@ -16,11 +16,14 @@ from __future__ import annotations
 import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+if TYPE_CHECKING:
+    from rl_trainer.reporting.thesis import ThesisComparison
 
 StateOf = Callable[[Mapping[str, np.ndarray], int], dict[str, Any]]
 """(a VecEnv's batched observation, env index) → that env's ``state`` for the wire."""
@@ -194,6 +197,12 @@ class TrainerDomain:
     evaluator: str | None = None
     """``hint-eval``'s evaluation for this domain, an ``Evaluator`` named "module:function";
     by name, so that its code is imported only when it runs (``evaluation()``)."""
+    thesis: str | None = None
+    """The results page's comparison with the thesis for this domain's envs, a
+    ``rl_trainer.reporting.thesis.ThesisComparison`` named "module:attribute" (data,
+    imported when a page is written); one domain has it."""
+    results_section: tuple[str, str] | None = None
+    """A results page's section of this domain's runs: its title and what the thesis says."""
     eval_options: type[Any] = NoOptions
     """A dataclass of its evaluation's options: ``hint-eval``'s ``EvalArgs`` gets a field
     of the same name for each, as ``TrainArgs`` does for ``env_options``."""
@@ -211,6 +220,13 @@ class TrainerDomain:
             return None
         evaluator: Evaluator = pkgutil.resolve_name(self.evaluator)
         return evaluator
+
+    def comparison(self) -> ThesisComparison | None:
+        """The ``ThesisComparison`` that ``thesis`` names; None for a domain without one."""
+        if self.thesis is None:
+            return None
+        comparison: ThesisComparison = pkgutil.resolve_name(self.thesis)
+        return comparison
 
     def make_env(
         self, env_id: str | None = None, *, oracle: bool = False, options: Any = None

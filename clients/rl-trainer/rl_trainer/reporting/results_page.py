@@ -14,12 +14,12 @@ import json
 import platform
 import subprocess
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rl_trainer.domains import TrainerDomain, all_domains, domain_names, get_domain
 from rl_trainer.reporting.report import (
     OUTCOME_GAMES,
     Group,
@@ -31,6 +31,7 @@ from rl_trainer.reporting.report import (
     return_table,
     success_table,
 )
+from rl_trainer.reporting.thesis import ThesisComparison, ThesisEnv
 from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
@@ -41,129 +42,23 @@ from rl_trainer.running.runlog import (
 
 BOOTSTRAP = 10_000
 THESIS_WINDOW = 1_000
-ROBUSTNESS_ENVS = ("BabyAI-GoToObj-v0", "BabyAI-PickupLoc-v0")
 ROBUSTNESS_TARGET = 10.0
 """Points of final success that even q = 1.0 may cost against the baseline (issue 15)."""
 
 
-@dataclass(frozen=True)
-class ThesisEnv:
-    budget: int
-    """Frames per run in the thesis (one seed, 42)."""
-    final: dict[str, float]
-    """Final rolling success % (Table 5.4, and 5.6 for +text), by our method label."""
-    frames: dict[str, dict[str, str]]
-    """Frames to thresholds (Table 5.5), as the thesis writes them."""
-    figures: str
-    """Its code's folder of this env's plots (under ``THESIS_FIGURES``)."""
+def thesis_domain() -> tuple[TrainerDomain, ThesisComparison]:
+    """The domain whose runs the page's main part compares with the thesis
+    (``TrainerDomain.thesis``), and its comparison."""
+    found = [d for d in all_domains() if d.thesis is not None]
+    if len(found) != 1:
+        raise ValueError(f"{len(found)} domains have thesis figures; the page compares one")
+    comparison = found[0].comparison()
+    assert comparison is not None
+    return found[0], comparison
 
 
-THESIS_FIGURES = (
-    "https://github.com/Vab-jain/master-thesis-codebase/blob/"
-    "f5880cb11b051976a2fc19d1342abf262fc5c0c4/minigrid-rl-llm/5_RL_agent_comparison/"
-)
-"""The thesis's own plots (PNG in its repository, linked rather than copied)."""
-
-
-# The thesis's LLM was Llama-3.3-70B through an API; ours is the embedded Gemma 3 270M.
-THESIS: dict[str, ThesisEnv] = {
-    "BabyAI-GoToObj-v0": ThesisEnv(
-        3_000_000,
-        {
-            "baseline": 100.0,
-            "baseline +text": 99.6,
-            "oracle f=1": 100.0,
-            "oracle f=5": 100.0,
-            "llm f=5 embedded": 100.0,
-        },
-        {
-            "baseline": {"50": "1.08M", "75": "1.58M"},
-            "llm f=5 embedded": {"50": "120K", "75": "180K"},
-        },
-        "results_gotoobj_final",
-    ),
-    "BabyAI-OpenDoor-v0": ThesisEnv(
-        3_000_000,
-        {
-            "baseline": 74.2,
-            "baseline +text": 75.9,
-            "oracle f=1": 100.0,
-            "oracle f=5": 96.4,
-            "llm f=5 embedded": 75.0,
-        },
-        {
-            "baseline": {"50": "475K", "75": "950K"},
-            "llm f=5 embedded": {"50": "400K", "75": "800K"},
-        },
-        "results_opendoor_final",
-    ),
-    "BabyAI-PickupLoc-v0": ThesisEnv(
-        5_000_000,
-        {
-            "baseline": 17.2,
-            "baseline +text": 15.9,
-            "oracle f=1": 99.4,
-            "oracle f=5": 42.1,
-            "llm f=5 embedded": 29.5,
-        },
-        {"baseline": {"25": "never"}, "llm f=5 embedded": {"25": "reached"}},
-        "results_pickuploc_final",
-    ),
-}
-
-
-DIFFERENCES = """\
-## How these runs differ from the thesis's
-
-These are our figures at a CPU budget, not a reproduction; the thesis's numbers sit beside
-ours for orientation. Where they differ, these are the known reasons:
-
-- **Budget.** 50,000 frames per run on GoToObj, 100,000 on OpenDoor and PickupLoc (LLM
-  runs: 2,048), sized so that the whole grid fits about 75 minutes of an idle 2-core machine
-  (`configs/results_minigrid.yaml`); the thesis ran 3M (GoToObj, OpenDoor) and 5M
-  (PickupLoc) frames. Our final success is where a run stands after 2-3% of the thesis's
-  frames, so a lower figure here is not a contradiction; frames to a threshold compare
-  directly where both reach it.
-- **Settings.** Ours, not the thesis's (those are `configs/thesis_*.yaml`): the 7×7
-  egocentric view (the thesis: the full grid), the hint as one-hot plus an availability bit
-  (the thesis: learned 32-d and 16-d embeddings), SB3's PPO with 8 envs × 128 steps and lr
-  2.5e-4 (the thesis: torch-ac, 32 × 256, lr 1e-4 or 5e-4), hints at every due step (the
-  thesis's LLM runs: with probability 0.5).
-- **Window.** Our rolling success is over 100 episodes; the thesis's over 1,000, with
-  thresholds only after 1,000 episodes. Both final figures are in the tables (the same
-  `episodes.csv`); frames to thresholds are ours (100).
-- **Seeds.** Three seeds (0, 1, 2) and bootstrap intervals; the thesis ran one seed (42).
-- **The LLM.** The embedded Gemma 3 270M (4-bit) on the CPU, at a tiny budget; the thesis
-  called Llama-3.3-70B through an API. Our LLM rows show that the path works and how good
-  the hints are, not what a strong model does.
-- **At 2,048 frames the success columns say nothing about the hints.** With the same seed,
-  the hinted runs' first 2,048 frames are the same episodes, one for one, whatever the hint
-  source: the oracle, the noisy oracle at q = 1.0, the untuned and the tuned model. At
-  most a few late episodes differ. PPO's first policy is nearly uniform (SB3 initialises
-  its action head with gain 0.01), and the hint cannot move it before the agent has learnt
-  to read it. Compare the LLM rows by their hint columns; their success is the seed's.
-- **Its two bugs are not reproduced.** An unparsable answer is the neutral hint (counted
-  `invalid_output`), not an available `done`; a failed call is the neutral hint (counted),
-  never a silent switch to the oracle.
-- **Not in the thesis.** Noisy and random hints and the robustness sweep are ours (issue 15):
-  they have no thesis figure.
-- **How much the agents use the hint** (the tables' last column: the share of hinted steps
-  whose action was the hint's; chance is 1/7 ≈ 14%). Where it is near chance, the policy
-  has not yet learnt to use the hint at this budget, so neither a good hint can help much
-  nor a misleading one hurt: the oracle's large margins in the thesis come after millions
-  of frames. Where it is below chance for a misleading source, the policy has learnt to
-  avoid the hint, the thesis's discounting in its strongest form.
-- **What the hints are worth** (the column before it: the share of shown hints that were
-  the bot's action). The oracle's are all of them by construction and the noisy oracle's
-  about 1 − q; for the LLM rows it is the model's measured quality on the states the agent
-  really visited, and its bar is the best constant answer on the same states (each run's
-  `summary.json`, `hint_quality.best_constant`).
-- Success is the env's `is_success`, which for BabyAI is the thesis's "return > 0".
-- **Speed.** Our GoToObj baseline reaches 50% in tens of thousands of frames where the
-  thesis's needed about a million (Table 5.5). The settings above differ in many ways at once
-  (the view, PPO's update size and learning rate); which of them matters is not measured here:
-  running `configs/thesis_gotoobj.yaml` would tell.
-"""
+def thesis_env(env: str) -> ThesisEnv | None:
+    return thesis_domain()[1].envs.get(env)
 
 
 def bootstrap_mean(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
@@ -237,7 +132,7 @@ def _thesis_window(group: Group) -> list[dict[str, Any]]:
 
 
 def env_table(env: str, groups: Sequence[Group]) -> str:
-    thesis = THESIS.get(env)
+    thesis = thesis_env(env)
     budget = f"thesis, {thesis.budget / 1e6:.0f}M frames" if thesis else "thesis"
     heads = " | ".join(f"frames to {round(t * 100)}%" for t in THRESHOLDS)
     lines = [
@@ -313,7 +208,7 @@ def plot_banded_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
         if len(g.runs) > 1:
             low, high = bootstrap_band(curves[:, seen])
             ax.fill_between(grid[seen], low, high, alpha=0.15, color=line.get_color())
-    thesis = THESIS.get(env)
+    thesis = thesis_env(env)
     if thesis is not None:  # its final figures, at its own budget, beside our curves
         methods = {g.method for g in groups}
         lines = [f"{m}: {v:.1f}%" for m, v in thesis.final.items() if m in methods]
@@ -354,7 +249,7 @@ def noise_of(group: Group) -> float | None:
 def robustness(groups: Sequence[Group]) -> dict[str, dict[str, Any]]:
     """By env: q → final successes, and the baseline's."""
     out: dict[str, dict[str, Any]] = {}
-    for env in ROBUSTNESS_ENVS:
+    for env in thesis_domain()[1].robustness_envs:
         by_q: dict[float, list[float]] = {}
         baseline: list[float] = []
         for g in groups:
@@ -454,32 +349,14 @@ def _provenance(runs_dir: Path) -> str:
     )
 
 
-EXTENDED = {
-    "tictactoe": (
-        "TicTacToe (thesis section 5.3.1)",
-        "The thesis reports no table here, only that hints help little: DQN with masking "
-        "learns competent play without them, the horizon is a few moves, and the ceiling is "
-        "high (its Figure 5.7: one-hot and index encodings of the hint give similar curves "
-        "and final returns; very frequent hints can interfere).",
-    ),
-    "dond": (
-        "Deal-or-No-Deal (thesis section 5.3.2)",
-        "The thesis reports learning curves only (its Figures 5.8 and 5.9): limited gains "
-        "from LLM hints, moderate cadences on par with the baseline, frequent hints neutral "
-        "or mildly distracting. Success here is a deal; the return is the deal's worth to "
-        "the agent (0 to 10).",
-    ),
-}
-"""The extended domains' sections: a title and what the thesis says there."""
-
-
 def extended_section(runs_dir: Path, figures: Path) -> list[str]:
     """A compact domain's section: its runs' outcome or return table and its curves."""
     groups = load_groups(runs_dir)
     if not groups:
         return []
     domain = str(groups[0].summaries[0].get("domain", runs_dir.name))
-    title, thesis = EXTENDED.get(domain, (domain, ""))
+    section = get_domain(domain).results_section if domain in domain_names() else None
+    title, thesis = section or (domain, "")
     parts = ["", f"## {title}", "", thesis, "", _provenance(runs_dir), ""]
     outcomes = outcome_table(groups)
     returns = return_table(groups)
@@ -518,10 +395,12 @@ def results_page(
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
-    ``intro``: a hand-written markdown file put first instead of ``DIFFERENCES``;
+    ``intro``: a hand-written markdown file put first instead of the comparison's
+    ``differences``;
     ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's.
     """
-    groups = [g for g in load_groups(runs_dir) if g.env.startswith(("BabyAI-", "MiniGrid-"))]
+    domain, comparison = thesis_domain()
+    groups = [g for g in load_groups(runs_dir) if domain.owns_env(g.env)]
     figures = markdown.parent / markdown.stem
     figures.mkdir(parents=True, exist_ok=True)
     rel = figures.name
@@ -539,7 +418,10 @@ def results_page(
         _provenance(runs_dir),
         "",
     ]
-    parts += [intro.read_text().strip() if intro is not None else DIFFERENCES.strip(), ""]
+    parts += [
+        intro.read_text().strip() if intro is not None else comparison.differences.strip(),
+        "",
+    ]
     parts += [
         "## Final success and frames to thresholds (thesis Tables 5.4-5.6)",
         "",
@@ -559,9 +441,9 @@ def results_page(
             "",
             f"![{env} learning curves]({rel}/{curves.name})",
         ]
-        thesis = THESIS.get(env)
+        thesis = thesis_env(env)
         if thesis is not None:
-            base = THESIS_FIGURES + thesis.figures
+            base = thesis_domain()[1].figures + thesis.figures
             parts += [
                 "",
                 f"The thesis's own plots for {env} ({thesis.budget / 1e6:.0f}M frames, seed 42): "

@@ -237,6 +237,13 @@ DOMAIN = TrainerDomain(
     hint_encoders=HINT_ENCODERS,
     graded_return=True,
     evaluator="rl_trainer.domains.dond.evaluate:run_dond",
+    results_section=(
+        "Deal-or-No-Deal (thesis section 5.3.2)",
+        "The thesis reports learning curves only (its Figures 5.8 and 5.9): limited gains "
+        "from LLM hints, moderate cadences on par with the baseline, frequent hints neutral "
+        "or mildly distracting. Success here is a deal; the return is the deal's worth to "
+        "the agent (0 to 10).",
+    ),
     eval_options=DondEvalOptions,
 )
 

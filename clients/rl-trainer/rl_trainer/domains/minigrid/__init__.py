@@ -358,5 +358,6 @@ DOMAIN = TrainerDomain(
     hint_inputs=("flat", "embedding"),
     method_label=method_label,
     evaluator="rl_trainer.domains.minigrid.evaluate:run",
+    thesis="rl_trainer.domains.minigrid.thesis:COMPARISON",
     eval_options=MinigridEvalOptions,
 )

@@ -119,5 +119,12 @@ DOMAIN = TrainerDomain(
     env_options=TicTacToeOptions,
     has_action_masks=True,
     evaluator="rl_trainer.domains.tictactoe.evaluate:run_tictactoe",
+    results_section=(
+        "TicTacToe (thesis section 5.3.1)",
+        "The thesis reports no table here, only that hints help little: DQN with masking "
+        "learns competent play without them, the horizon is a few moves, and the ceiling is "
+        "high (its Figure 5.7: one-hot and index encodings of the hint give similar curves "
+        "and final returns; very frequent hints can interfere).",
+    ),
     eval_options=TicTacToeEvalOptions,
 )
