@@ -192,6 +192,8 @@ class TrainerDomain:
     the hint keys as they are, is every domain's."""
     method_label: Callable[[Any], str] = field(default=lambda options: "")
     """What a run's env options add to its method's label in reports (e.g. " +text")."""
+    short_env: Callable[[str], str] = field(default=lambda env_id: env_id)
+    """An env id as a report's tables and titles write it (e.g. without a family prefix)."""
     graded_return: bool = False
     """Its episodes' return is graded, not only success (reports add a return table)."""
     evaluator: str | None = None

@@ -21,7 +21,17 @@ from typing import Any
 
 import numpy as np
 
+from rl_trainer.domains import domain_for_env
+
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+
+
+def short_env(env: str) -> str:
+    """The env's name in a table or a title (``TrainerDomain.short_env``)."""
+    try:
+        return domain_for_env(env).short_env(env)
+    except ValueError:  # no registered domain owns it: as it is
+        return env
 
 
 @dataclass(frozen=True)
@@ -87,7 +97,7 @@ def table(methods: list[Method]) -> str:
         f1 = _reference(methods, m.env, m.source)
         share = np.mean(m.hints) / np.mean(f1.hints) if f1 else float("nan")
         lines.append(
-            f"| {m.env.removeprefix('BabyAI-').removesuffix('-v0')} | {m.source} | {m.schedule} "
+            f"| {short_env(m.env)} | {m.source} | {m.schedule} "
             f"| {len(m.hints)} | {np.mean(m.hints):,.0f} | {share:.2f} "
             f"| {np.mean(m.success):.2f} ± {np.std(m.success):.2f} | {verdict(m, f1)} |"
         )
@@ -113,7 +123,7 @@ def plot(methods: list[Method], path: Path) -> Path:
                 capsize=3,
                 label=m.schedule,
             )
-        ax.set_title(f"{env.removeprefix('BabyAI-').removesuffix('-v0')}, {source}")
+        ax.set_title(f"{short_env(env)}, {source}")
         ax.set_xlabel("hints asked (thousands)")
         ax.set_ylabel("final success (rolling)")
         ax.grid(alpha=0.3)

@@ -359,5 +359,6 @@ DOMAIN = TrainerDomain(
     method_label=method_label,
     evaluator="rl_trainer.domains.minigrid.evaluate:run",
     thesis="rl_trainer.domains.minigrid.thesis:COMPARISON",
+    short_env=lambda env_id: env_id.removeprefix("BabyAI-").removesuffix("-v0"),
     eval_options=MinigridEvalOptions,
 )
