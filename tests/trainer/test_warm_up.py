@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from rl_trainer.core.local_server import local_hint_server
-from rl_trainer.core.warm_up import choose_deadline_ms, warm_up, warm_up_requests
-from rl_trainer.train import TrainArgs, make_vec_env, train
+from rl_trainer.core.warm_up import choose_deadline_ms, warm_up
+from rl_trainer.train import TrainArgs, make_vec_env, train, warm_up_requests
 
 pytestmark = pytest.mark.slow
 

@@ -10,7 +10,7 @@ import platform
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -18,7 +18,9 @@ import numpy as np
 import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
+from hintrl_schemas.base import MAX_DEADLINE_MS
 from rl_trainer.algos.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
+from rl_trainer.config import with_domain_options
 from rl_trainer.core.client import ClientStats, HintClient
 from rl_trainer.core.hint_quality import SAMPLE as quality_sample
 from rl_trainer.core.hint_sources import (
@@ -37,9 +39,14 @@ from rl_trainer.core.schedule import (
     ScheduleKind,
     sb3_policy_entropy,
 )
-from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS, WarmUp, warmed_up
+from rl_trainer.core.warm_up import (
+    DEFAULT_DEADLINE_MS,
+    WarmUp,
+    choose_deadline_ms,
+    warm_up,
+)
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
-from rl_trainer.domains.minigrid import Observation
+from rl_trainer.domains.base import wire_request
 from rl_trainer.running import threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
 
@@ -144,20 +151,10 @@ class TrainArgs:
     """The share of episodes whose hints --hint-quality compares, for LLM and random hints
     (1: every hint, at the bot's cost at every step: about a fifth of an LLM-hinted run's
     frames/s)."""
-    mission_tokens: bool = False
-    """Minigrid: add the mission as word ids to the observation (the thesis's "+Text")."""
-    observation: Observation = "view"
-    """Minigrid: view (the 7×7 egocentric view) or full (the whole grid, FullyObsWrapper's
-    raw integers, the thesis's); the hint server reads either."""
     hint_input: Literal["flat", "embedding"] = "flat"
     """Minigrid's network: flat (the hint's encoding and the availability bit, concatenated)
     or embedding (the thesis's: a learned 32-d hint and 16-d availability embedding, zeros
     when no hint is shown, concatenated after the CNN); ppo, a2c and dqn."""
-    opponent: Literal["random", "heuristic", "minimax", "self"] = "random"
-    """Two-player games (tictactoe): random, heuristic (win, block, centre, corner), minimax
-    (perfect) or self (a frozen copy of the agent, refreshed every --self-play-every games)."""
-    seat: Literal["random", "first", "second"] = "random"
-    """Two-player games: the agent's seat, drawn at every reset by default."""
     self_play_every: int = 500
     """Games between two refreshes of the self-play opponent (--opponent self)."""
     dqn_hidden: tuple[int, ...] = (128,)
@@ -234,6 +231,16 @@ class TrainArgs:
     the table."""
 
 
+if not TYPE_CHECKING:  # the type checker knows the core's fields only: see train_args
+    TrainArgs = with_domain_options(TrainArgs)
+
+
+def train_args(**settings: Any) -> TrainArgs:
+    """``TrainArgs`` with any of the registered domains' options among ``settings``
+    (``rl_trainer.config``), which its static type does not list."""
+    return TrainArgs(**settings)
+
+
 def resolved(args: TrainArgs) -> TrainArgs:
     """``args`` with the domain and the env filled in."""
     if args.domain is not None:
@@ -304,17 +311,24 @@ def method_label(args: TrainArgs) -> str:
         label += f" {args.hint_encoding}"
     if args.hints != "none" and args.hint_use != "observation":
         label += f" {args.hint_use}"
-    return label + (" +text" if args.mission_tokens else "")
+    domain = domain_of(args)
+    return label + domain.method_label(domain.options_from(args))
+
+
+def opponent_of(args: TrainArgs) -> str | None:
+    """A two-player game's opponent (its domain's ``opponent`` option); None otherwise."""
+    opponent = getattr(domain_of(args).options_from(args), "opponent", None)
+    return None if opponent is None else str(opponent)
 
 
 def has_opponent(args: TrainArgs) -> bool:
-    return "opponent" in {f.name for f in fields(domain_of(args).env_options)}
+    return opponent_of(args) is not None
 
 
 def env_label(args: TrainArgs) -> str:
     """The env id, and the opponent where the domain has one: runs group by it."""
     env = str(resolved(args).env)
-    return f"{env}-vs-{args.opponent}" if has_opponent(args) else env
+    return f"{env}-vs-{opponent_of(args)}" if has_opponent(args) else env
 
 
 def run_dir_for(args: TrainArgs, seed: int) -> Path:
@@ -418,9 +432,9 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
     }
     if args.net_arch is not None:
         policy_kwargs["net_arch"] = list(args.net_arch)
-    if args.hint_input != "flat":  # only Minigrid's network takes it
-        if domain.name != "minigrid":
-            raise ValueError(f"--hint-input {args.hint_input} is Minigrid's; not {domain.name}")
+    if args.hint_input != "flat":
+        if args.hint_input not in domain.hint_inputs:
+            raise ValueError(f"--hint-input {args.hint_input} is not one of {domain.name}'s")
         policy_kwargs["features_extractor_kwargs"] = {"hint_input": args.hint_input}
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
     common["device"] = "cpu"
@@ -634,7 +648,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     summary["config"].pop("api_key", None)  # summaries are committed: never a secret
     summary["domain"] = args.domain
     if has_opponent(args):
-        summary["opponent"] = args.opponent
+        summary["opponent"] = opponent_of(args)
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
     summary |= summarize(episodes.episodes, args.metrics_window)
@@ -717,7 +731,7 @@ def _learn(
     from rl_trainer.algos.reinforce import Reinforce
     from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
 
-    self_play = has_opponent(args) and args.opponent == "self"
+    self_play = opponent_of(args) == "self"
     if isinstance(model, Reinforce | MaskedDQN):
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
@@ -752,3 +766,34 @@ def _learn(
         progress_bar=args.progress,
         tb_log_name=args.algo,
     )
+
+
+def warm_up_requests(args: TrainArgs) -> list[dict[str, Any]]:
+    """The run's first hint batch: its first seed's first state in each of its envs."""
+    domain = domain_of(args)
+    venv = make_vec_env(replace(args, vec="dummy"), args.seeds[0], oracle=False)
+    try:
+        obs = venv.reset()
+        infos = venv.reset_infos
+    finally:
+        venv.close()
+    batch = {k: np.asarray(v) for k, v in obs.items()}
+    return [
+        wire_request(
+            domain.name,
+            domain.state_of(batch, i),
+            domain.goal_of(infos[i]),
+            options=prompt_options(args),
+            deadline_ms=MAX_DEADLINE_MS,
+        )
+        for i in range(args.n_envs)
+    ]
+
+
+def warmed_up(args: TrainArgs, url: str) -> tuple[TrainArgs, WarmUp]:
+    """``args`` with the deadline set from the warm-up batch (unless given), and the batch."""
+    requests = warm_up_requests(args)
+    latency = warm_up(url, requests, api_key=args.api_key)
+    given = args.deadline_ms is not None
+    deadline = args.deadline_ms if args.deadline_ms is not None else choose_deadline_ms(latency)
+    return replace(args, deadline_ms=deadline), WarmUp(len(requests), latency, deadline, given)

@@ -14,18 +14,13 @@ training starts, which the warm-up batch does not meet.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import httpx
-import numpy as np
 
 from hintrl_schemas.base import MAX_DEADLINE_MS
 from rl_trainer.core.local_server import ServerDidNotStart
-from rl_trainer.domains.base import wire_request
-
-if TYPE_CHECKING:
-    from rl_trainer.train import TrainArgs
 
 DEFAULT_DEADLINE_MS = 2500
 """The deadline of a run whose server is not its own, unless ``--deadline-ms`` says."""
@@ -74,30 +69,6 @@ def choose_deadline_ms(latency_s: float) -> int:
     return int(min(MAX_AUTO_DEADLINE_MS, max(MIN_DEADLINE_MS, wanted)))
 
 
-def warm_up_requests(args: TrainArgs) -> list[dict[str, Any]]:
-    """The run's first hint batch: its first seed's first state in each of its envs."""
-    from rl_trainer.train import domain_of, make_vec_env, prompt_options
-
-    domain = domain_of(args)
-    venv = make_vec_env(replace(args, vec="dummy"), args.seeds[0], oracle=False)
-    try:
-        obs = venv.reset()
-        infos = venv.reset_infos
-    finally:
-        venv.close()
-    batch = {k: np.asarray(v) for k, v in obs.items()}
-    return [
-        wire_request(
-            domain.name,
-            domain.state_of(batch, i),
-            domain.goal_of(infos[i]),
-            options=prompt_options(args),
-            deadline_ms=MAX_DEADLINE_MS,
-        )
-        for i in range(args.n_envs)
-    ]
-
-
 def warm_up(url: str, requests: list[dict[str, Any]], *, api_key: str | None = None) -> float:
     """Sends the batch and waits for every hint; returns the seconds it took.
 
@@ -128,12 +99,3 @@ def warm_up(url: str, requests: list[dict[str, Any]], *, api_key: str | None = N
             f"within {MAX_DEADLINE_MS / 1000:.0f} s"
         )
     return latency
-
-
-def warmed_up(args: TrainArgs, url: str) -> tuple[TrainArgs, WarmUp]:
-    """``args`` with the deadline set from the warm-up batch (unless given), and the batch."""
-    requests = warm_up_requests(args)
-    latency = warm_up(url, requests, api_key=args.api_key)
-    given = args.deadline_ms is not None
-    deadline = args.deadline_ms if args.deadline_ms is not None else choose_deadline_ms(latency)
-    return replace(args, deadline_ms=deadline), WarmUp(len(requests), latency, deadline, given)

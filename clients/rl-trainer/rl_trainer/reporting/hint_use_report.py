@@ -158,27 +158,32 @@ def targets(rows: list[Row]) -> list[str]:
         reached: list[float] = [f for f in r.frames_to_50 if f is not None]
         base_reached = [] if base is None else [f for f in base.frames_to_50 if f is not None]
         if len(reached) < len(r.frames_to_50):
-            verdict = f"not met: 50% not reached by every seed in {budget:,} frames"
-        elif base_reached and len(base_reached) == len(base.frames_to_50):  # type: ignore[union-attr]
-            ratio = np.mean(reached) / np.mean(base_reached)
+            out.append(
+                f"- Oracle f=5 on PickupLoc, {r.mode}: 50% not reached by every seed in "
+                f"{budget:,} frames (not met: target ≤ 1/5 of the baseline's frames)."
+            )
+            continue
+        if base is not None and base_reached and len(base_reached) == len(base.frames_to_50):
+            ratio = float(np.mean(reached) / np.mean(base_reached))
             verdict = f"{'met' if ratio <= 0.2 else 'not met'}: {ratio:.2f} of the baseline's"
-        else:
+        else:  # the baseline (or a seed of it) never got there: a bound on the ratio
+            bound = float(np.mean(reached) / budget)
             verdict = (
-                f"the baseline never reached 50% in {budget:,} frames, so the ratio is below "
-                f"{np.mean(reached) / budget:.2f}"
+                f"{'met' if bound <= 0.2 else 'not known'}: the baseline did not reach 50% "
+                f"in {budget:,} frames on every seed, so the ratio is below {bound:.2f}"
             )
         out.append(
-            f"- Oracle f=5 on PickupLoc, {r.mode}: 50% at {np.mean(reached or [np.nan]):,.0f} "
-            f"frames ({verdict}; target ≤ 1/5 of the baseline's)."
+            f"- Oracle f=5 on PickupLoc, {r.mode}: 50% at {np.mean(reached):,.0f} frames "
+            f"({verdict}; target ≤ 1/5 of the baseline's frames)."
         )
     for r in _find(rows, "BabyAI-GoToObj", "noisy q=1.0"):
         base = baseline.get(r.env)
         if base is None:
             continue
-        cost = (np.mean(base.success) - np.mean(r.success)) * 100
+        cost = round(float(np.mean(base.success) - np.mean(r.success)) * 100, 1)
         out.append(
-            f"- Always-wrong hints (noisy q=1.0) on GoToObj, {r.mode}: {cost:+.1f} points "
-            f"against the baseline ({'met' if cost < 10 else 'not met'}: < 10)."
+            f"- Always-wrong hints (noisy q=1.0) on GoToObj, {r.mode}: it costs {cost:.1f} "
+            f"points against the baseline ({'met' if cost < 10 else 'not met'}: < 10)."
         )
     for r in _find(rows, "BabyAI-GoToObj", "random"):
         base = baseline.get(r.env)
@@ -234,6 +239,28 @@ def llm_table(groups: list[Group]) -> str:
     return "\n".join(lines)
 
 
+def llm_targets(groups: list[Group]) -> list[str]:
+    """Whether the LLM's runs beat the baseline beside them by more than the seeds' spread."""
+    out: list[str] = []
+    for env in sorted({g.env for g in groups}):
+        base = next((g for g in groups if g.env == env and g.method == "baseline"), None)
+        if base is None:
+            continue
+        b = [float(x["final_success"] or 0.0) for x in base.summaries]
+        for g in (g for g in groups if g.env == env and g is not base):
+            m = [float(x["final_success"] or 0.0) for x in g.summaries]
+            gap = (np.mean(m) - np.mean(b)) * 100
+            allowed = max(spread(b), spread(m)) * 100
+            beats = gap > allowed
+            out.append(
+                f"- The embedded LLM ({g.method}) on {env.removeprefix('BabyAI-')}: "
+                f"{np.mean(m):.0%} final success against the baseline's {np.mean(b):.0%}, "
+                f"{gap:+.1f} points ({'met' if beats else 'not met'}: beyond the seeds' "
+                f"spread, {allowed:.1f} points; {len(m)} seeds)."
+            )
+    return out
+
+
 def write(runs_dir: Path, reference_dir: Path, doc: Path, llm_dir: Path | None = None) -> str:
     rows = load(runs_dir, reference_dir)
     if not rows:
@@ -247,7 +274,8 @@ def write(runs_dir: Path, reference_dir: Path, doc: Path, llm_dir: Path | None =
     llm = load_groups(llm_dir) if llm_dir is not None and llm_dir.exists() else []
     if llm:
         parts.append(f"### The embedded LLM with the prior\n\n{llm_table(llm)}")
-    body = "\n\n".join([*parts, "### Targets", "\n".join(targets(rows))])
+    lines = targets(rows) + llm_targets(llm)
+    body = "\n\n".join([*parts, "### Targets", "\n".join(lines)])
     text = doc.read_text() if doc.exists() else f"# How the agent takes a hint\n\n{BEGIN}\n{END}\n"
     head, rest = text.split(BEGIN, 1)
     doc.write_text(f"{head}{BEGIN}\n{body}\n{END}{rest.split(END, 1)[1]}")
