@@ -112,8 +112,8 @@ def test_a_sweep_runs_its_grid_once_and_the_report_tabulates_it(tmp_path: Path) 
     assert [(r / "summary.json").stat().st_mtime_ns for r in runs] == stamps
 
     text = report(tmp_path / "runs")
-    assert "| BabyAI-GoToObj-v0 | ppo | baseline | 2 |" in text
-    assert "| BabyAI-GoToObj-v0 | ppo | oracle f=5 | 2 |" in text
+    assert "| BabyAI-GoToObj-v0 | ppo | baseline | – | 2 |" in text
+    assert "| BabyAI-GoToObj-v0 | ppo | oracle f=5 | observation | 2 |" in text
     assert "frames to 90%" in text
     assert (tmp_path / "runs" / "BabyAI-GoToObj-v0_curves.png").stat().st_size > 0
     assert (tmp_path / "runs" / "BabyAI-GoToObj-v0_frames.png").stat().st_size > 0

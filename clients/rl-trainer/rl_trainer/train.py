@@ -654,7 +654,8 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     summary |= summarize(episodes.episodes, args.metrics_window)
     if args.hints != "none":
         summary["hint_use"] = args.hint_use
-        summary |= {"hint_prior": trust} if (trust := hint_modules(model.policy)) else {}
+        policy = getattr(model, "policy", None)  # our REINFORCE and masked DQN have none
+        summary |= {"hint_prior": trust} if (trust := hint_modules(policy)) else {}
     if withheld is not None:
         summary["withheld"] = withheld.summary()
     if hinted is not None:

@@ -382,7 +382,7 @@ def check_hint_use(
         raise ValueError("--kickstart-weight and --kickstart-decay must be at least 0")
 
 
-def hint_modules(policy: nn.Module) -> dict[str, float]:
+def hint_modules(policy: nn.Module | None) -> dict[str, float]:
     """The prior's trust parameters, for the run's summary (empty without a prior)."""
     head = getattr(policy, "action_net", None)
     if head is None or not hasattr(head, "trust0"):
