@@ -25,6 +25,7 @@ from rl_trainer.reporting.report import (
     SAME_NOTE,
     Group,
     graded,
+    hint_use,
     load_groups,
     outcome_table,
     plot_learning_curves,
@@ -140,8 +141,8 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
     lines = [
         f"| method | frames | seeds | final success % (last {WINDOW}) | (last {THESIS_WINDOW:,})"
         f" | {budget} | {heads} | to 50% / 75% (last {THESIS_WINDOW:,})"
-        " | thesis frames to 50% / 75% | hint = bot % | hint followed % |",
-        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|---:|---:|",
+        " | thesis frames to 50% / 75% | hint = bot % | hint followed % | hint use |",
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(THRESHOLDS) + "---:|---|---:|---:|---|",
     ]
     for g in sorted(groups, key=lambda g: _method_order(g.method)):
         finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
@@ -165,7 +166,7 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
             f"| {'–' if theirs is None else f'{theirs:.1f}'} | "
             + " | ".join(cells)
             + f" | {wide_frames} | {frames_text if their_frames else '–'} | {_matched(g)} "
-            f"| {_followed(g)} |"
+            f"| {_followed(g)} | {hint_use(g.summaries[0])} |"
         )
     return "\n".join(lines)
 
