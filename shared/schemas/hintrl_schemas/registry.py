@@ -25,6 +25,10 @@ TRAINER = "hintrl.domains.trainer"
 """An ``rl_trainer.domains.TrainerDomain``: envs, oracle, wire state, features."""
 
 T = TypeVar("T")
+DEFAULT_DOMAIN = "minigrid"
+"""Listed first wherever domains are listed (the prompt lab opens on it, errors name it
+first), and the trainer's domain when a run names neither a domain nor an env. Entry points
+come in the installer's order, which is alphabetical for hatch."""
 
 
 class RegistryError(RuntimeError):
@@ -32,7 +36,8 @@ class RegistryError(RuntimeError):
 
 
 def registered(group: str) -> dict[str, EntryPoint]:
-    """The entry points of ``group`` by domain name, in the order they were installed."""
+    """The entry points of ``group`` by domain name: ``DEFAULT_DOMAIN`` first, then the
+    others in the order they were installed."""
     found: dict[str, EntryPoint] = {}
     for entry in entry_points(group=group):
         if entry.name in found and found[entry.name].value != entry.value:
@@ -41,6 +46,8 @@ def registered(group: str) -> dict[str, EntryPoint]:
                 f"{found[entry.name].value} and {entry.value}"
             )
         found.setdefault(entry.name, entry)
+    if DEFAULT_DOMAIN in found:
+        found = {DEFAULT_DOMAIN: found[DEFAULT_DOMAIN]} | found
     if not found:
         raise RegistryError(
             f"no domains are registered in {group}: install hintrl (pip install -e .) so that "

@@ -11,7 +11,7 @@ from __future__ import annotations
 from hintrl_schemas import registry
 from rl_trainer.domains.base import TrainerDomain, is_success
 
-DEFAULT_DOMAIN = "minigrid"
+DEFAULT_DOMAIN = registry.DEFAULT_DOMAIN
 """The domain of a run that names neither a domain nor an env."""
 
 
