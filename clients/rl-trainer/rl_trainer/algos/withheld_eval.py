@@ -18,6 +18,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from rl_trainer.core.wrappers import hinted_space, with_neutral_hints
 from rl_trainer.domains.base import HintEncoder, is_success
 
 
@@ -28,22 +29,12 @@ class WithheldHints(VecEnvWrapper):
     def __init__(self, venv: VecEnv, encoder: HintEncoder) -> None:
         inner = venv.observation_space
         assert isinstance(inner, spaces.Dict)
-        observation_space = spaces.Dict(
-            {
-                **inner.spaces,
-                "hint": encoder.space,
-                "hint_available": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
-            }
-        )
-        super().__init__(venv, observation_space=observation_space)
+        super().__init__(venv, observation_space=hinted_space(inner, encoder))
         self.encoder = encoder
 
     def _neutral(self, obs: VecEnvObs) -> dict[str, np.ndarray]:
         assert isinstance(obs, dict)
-        out = dict(obs)
-        out["hint"] = self.encoder.encode([None] * self.num_envs)
-        out["hint_available"] = np.zeros((self.num_envs, 1), dtype=np.float32)
-        return out
+        return with_neutral_hints(obs, self.encoder, self.num_envs)
 
     def reset(self) -> VecEnvObs:
         return self._neutral(self.venv.reset())

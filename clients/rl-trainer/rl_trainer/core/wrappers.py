@@ -30,7 +30,7 @@ from rl_trainer.core.hint_quality import HintQuality
 from rl_trainer.core.hint_sources import HintProvider, HintQuery
 from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, get_domain
-from rl_trainer.domains.base import encode_hints, is_success
+from rl_trainer.domains.base import HintEncoder, encode_hints, is_success
 
 log = logging.getLogger(__name__)
 
@@ -66,13 +66,7 @@ class HintObservation(VecEnvWrapper):
         self.domain = domain or get_domain(DEFAULT_DOMAIN)
         self.n_actions = len(self.domain.actions)
         self.encoder = self.domain.hint_encoder(encoding)
-        observation_space = spaces.Dict(
-            {
-                **inner.spaces,
-                "hint": self.encoder.space,
-                "hint_available": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
-            }
-        )
+        observation_space = hinted_space(inner, self.encoder)
         super().__init__(venv, observation_space=observation_space)
         self.provider = provider
         self.hint_every = hint_every
@@ -221,10 +215,7 @@ class HintObservation(VecEnvWrapper):
         return np.stack(rows)
 
     def _neutral_batch(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        out = dict(obs)
-        out["hint"] = self.encoder.encode([None] * self.num_envs)
-        out["hint_available"] = np.zeros((self.num_envs, 1), dtype=np.float32)
-        return out
+        return with_neutral_hints(obs, self.encoder, self.num_envs)
 
     def _terminal_one(
         self, observation: dict[str, Any], shown: int | None, confidence: float | None
@@ -237,3 +228,19 @@ class HintObservation(VecEnvWrapper):
         out["hint"] = encode_hints(self.encoder, [shown], [confidence])[0]
         out["hint_available"] = np.array([0.0 if shown is None else 1.0], dtype=np.float32)
         return out
+
+
+def hinted_space(inner: spaces.Dict, encoder: HintEncoder) -> spaces.Dict:
+    """``inner`` with the ``hint`` and ``hint_available`` keys a hinted policy reads."""
+    hint_available = spaces.Box(0.0, 1.0, (1,), dtype=np.float32)
+    return spaces.Dict({**inner.spaces, "hint": encoder.space, "hint_available": hint_available})
+
+
+def with_neutral_hints(
+    obs: dict[str, np.ndarray], encoder: HintEncoder, n: int
+) -> dict[str, np.ndarray]:
+    """A batch of ``n`` observations with the neutral hint shown in each."""
+    out = dict(obs)
+    out["hint"] = encoder.encode([None] * n)
+    out["hint_available"] = np.zeros((n, 1), dtype=np.float32)
+    return out
