@@ -28,23 +28,28 @@ pytestmark = pytest.mark.slow
 
 
 class RecordingClient(HintClient):
-    """The trainer's client, noting when each call returned and how many hints it carried."""
+    """The trainer's client, noting when each call began and returned, and how many hints it
+    carried: ``calls`` holds (returned, available, n), ``began`` each call's start."""
 
     made: ClassVar[list[RecordingClient]] = []
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.calls: list[tuple[float, int, int]] = []
+        self.began: list[float] = []
         self.returned: list[Hint] = []
         RecordingClient.made.append(self)
 
     def hints(self, requests: Sequence[dict[str, Any]]) -> list[Hint]:
-        return self._record(super().hints(requests))
+        began = time.monotonic()
+        return self._record(began, super().hints(requests))
 
     def skip(self, n: int) -> list[Hint]:
-        return self._record(super().skip(n))
+        began = time.monotonic()
+        return self._record(began, super().skip(n))
 
-    def _record(self, hints: list[Hint]) -> list[Hint]:
+    def _record(self, began: float, hints: list[Hint]) -> list[Hint]:
+        self.began.append(began)
         self.calls.append((time.monotonic(), sum(h.available for h in hints), len(hints)))
         self.returned.extend(hints)
         return hints
@@ -104,7 +109,8 @@ def test_the_server_killed_mid_training_and_restarted(
         server.kill()
         killed = time.monotonic()
         calls_at_kill = len(client.calls)
-        wait_until(lambda: len(client.calls) >= calls_at_kill + 20, 30, "steps in the outage")
+        wait_until(lambda: len(client.calls) >= calls_at_kill + 21, 30, "steps in the outage")
+        restarting = time.monotonic()
         server.start()  # the same port; returns once /readyz is 200
         ready = time.monotonic()
         training.join(timeout=120)
@@ -113,7 +119,14 @@ def test_the_server_killed_mid_training_and_restarted(
     assert training.error is None
     assert training.result is not None
     assert training.result.summary["frames"] == 8192
-    outage = [c for c in client.calls if killed < c[0] < ready]
+    # A call in the outage began after the kill (an answer already in the socket may still
+    # arrive after it) and returned before the restart began (the new server answers before
+    # its /readyz is seen).
+    outage = [
+        c
+        for b, c in zip(client.began, client.calls, strict=True)
+        if killed < b and c[0] < restarting
+    ]
     assert len(outage) >= 20
     assert all(available == 0 for _, available, _ in outage)  # neutral hints only
     back = next(t for t, available, _ in client.calls if t > ready and available)
