@@ -34,6 +34,7 @@ from hintrl_schemas.domains.dond import (
 )
 from rl_trainer.domains.dond import StructuredHints, features_extractor, make_env, state_of
 from rl_trainer.domains.dond.dataset import state_json
+from rl_trainer.domains.dond.env import OBSERVATION_SIZE
 from rl_trainer.domains.dond.scenarios import value_vectors
 
 SPEC = DOMAINS["dond"]
@@ -201,14 +202,14 @@ def test_structured_hint_features_and_an_illegal_one_as_none() -> None:
     assert not hint[2].any()
     space = spaces.Dict(
         {
-            "negotiation": spaces.Box(0.0, 1.0, (18,), np.float32),
+            "negotiation": spaces.Box(0.0, 1.0, (OBSERVATION_SIZE,), np.float32),
             "hint": encoder.space,
             "hint_available": spaces.Box(0.0, 1.0, (1,), np.float32),
         }
     )
     features = features_extractor()(space)
-    assert features.features_dim == 18 + 10
-    negotiation = np.zeros((4, 18), dtype=np.float32)
+    assert features.features_dim == 22 + 10
+    negotiation = np.zeros((4, OBSERVATION_SIZE), dtype=np.float32)
     negotiation[:, 0:3] = np.array([1, 2, 3]) / 4  # counts (1, 2, 3)
     out = features(
         {
@@ -217,7 +218,7 @@ def test_structured_hint_features_and_an_illegal_one_as_none() -> None:
             "hint_available": torch.tensor([[1.0], [1.0], [0.0], [1.0]]),
         }
     )
-    hints = out[:, 18:].numpy()
+    hints = out[:, OBSERVATION_SIZE:].numpy()
     assert np.allclose(hints[0], [1, 0, 0, 0, 0, 1, 0, 2 / 3, 1, 1])  # ÷ the counts
     assert np.allclose(hints[1], [0, 0, 1, 0, 0, 0, 0, 0, 1, 1])
     assert not hints[2].any()

@@ -518,7 +518,7 @@ def build_masked_model(
             learning_rate=args.dqn_lr,
             learning_starts=min(1_000, args.frames // 10),  # short runs update too
         )
-        return MaskedDQN(venv, seed=seed, config=config)
+        return MaskedDQN(venv, seed=seed, config=config, leave_out=domain_of(args).wire_only_keys)
     if args.algo == "ppo":
         from sb3_contrib import MaskablePPO
         from sb3_contrib.common.maskable.policies import MaskableMultiInputActorCriticPolicy

@@ -78,9 +78,12 @@ class Flattener:
         self.dim = sum(f.size for f in self.fields)
 
     @classmethod
-    def for_space(cls, space: spaces.Dict) -> Flattener:
+    def for_space(cls, space: spaces.Dict, leave_out: Sequence[str] = ()) -> Flattener:
+        """Every key of ``space`` but those in ``leave_out`` (a domain's wire-only keys)."""
         fields = []
         for key, sub in space.spaces.items():
+            if key in leave_out:
+                continue
             if isinstance(sub, spaces.Discrete):
                 fields.append(Field(key, int(sub.n), discrete=True))
             elif isinstance(sub, spaces.Box):
@@ -239,7 +242,16 @@ def _layer_order(key: str) -> int:
 
 
 class MaskedDQN:
-    def __init__(self, env: VecEnv, *, seed: int, config: DQNConfig = DQNConfig()) -> None:
+    def __init__(
+        self,
+        env: VecEnv,
+        *,
+        seed: int,
+        config: DQNConfig = DQNConfig(),
+        leave_out: Sequence[str] = (),
+    ) -> None:
+        """``leave_out``: observation keys the network does not read (the domain's
+        ``wire_only_keys``)."""
         set_random_seed(seed)
         if not isinstance(env.observation_space, spaces.Dict):
             raise TypeError(f"the masked DQN needs a Dict observation, got {env.observation_space}")
@@ -248,7 +260,7 @@ class MaskedDQN:
         self.env = env
         self.config = config
         self.n_actions = int(env.action_space.n)
-        self.flatten = Flattener.for_space(env.observation_space)
+        self.flatten = Flattener.for_space(env.observation_space, leave_out)
         self.q = q_network(self.flatten.dim, config.hidden, self.n_actions)
         self.target = q_network(self.flatten.dim, config.hidden, self.n_actions)
         self.target.load_state_dict(self.q.state_dict())

@@ -211,6 +211,9 @@ class TrainerDomain:
     the command line or in a sweep's YAML. An option named ``opponent`` makes the domain a
     two-player game: runs group by their opponent, and ``self`` means self-play."""
     has_action_masks: bool = False
+    wire_only_keys: tuple[str, ...] = ()
+    """Observation keys that carry the state for the hint request only (exact integers, not
+    scaled for a network): no policy reads them, whatever the algorithm."""
     hint_encoders: Mapping[str, HintEncoderFactory] = field(
         default_factory=lambda: dict(DEFAULT_HINT_ENCODERS)
     )

@@ -12,17 +12,20 @@ set; ten turns are counted over both agents' moves. The action is one flat ``Dis
 - The last step's info holds ``return_raw``, ``return_normalised`` (the raw return over the
   best deal the partner would accept or offer in this episode's turns, given who opened)
   and ``deal`` (the agent's share or None).
-- The observation is the thesis's 18 values in [0, 1], under ``"negotiation"``: the counts
-  ÷ 4, my values ÷ 10, the partner's values ÷ 10 (zeros unless ``reveal_partner_values``),
-  the partner's last act one-hot (zeros before it has moved), its last offer to me ÷ the
-  counts, and the turns remaining ÷ ``max_turns`` (10, the thesis's, by default).
+- The observation is 22 values in [0, 1], under ``"negotiation"``: the thesis's 18 (the
+  counts ÷ 4, my values ÷ 10, the partner's values ÷ 10 (zeros unless
+  ``reveal_partner_values``), the partner's last act one-hot (zeros before it has moved), its
+  last offer to me ÷ the counts, and the turns remaining ÷ ``max_turns``, 10 by default),
+  then my own last offer ÷ the counts and whether I have made one. The thesis left my last
+  offer out, yet INSIST repeats it and the partner answers it: without it the state is not
+  Markov (two histories with the same 18 values call for different acts).
 - ``info["state"]`` is the ``NegotiationState`` at the agent's move (what a hint request
   needs); with ``oracle=True``, ``info["oracle_action"]`` is the expert's action.
 
 >>> env = DondEnv(partner="heuristic", agent_starts=True, oracle=True)
 >>> obs, info = env.reset(seed=3)
 >>> obs["negotiation"].shape, int(info["action_mask"].sum()) == len(legal_actions(info["state"]))
-((18,), True)
+((22,), True)
 >>> obs, reward, terminated, truncated, info = env.step(info["oracle_action"])
 >>> terminated, info["is_success"], reward == info["return_raw"] > 0
 (True, True, True)
@@ -63,13 +66,15 @@ from rl_trainer.domains.dond.partners import (
 )
 from rl_trainer.domains.dond.scenarios import Scenario, check_scenario, sample_scenario
 
-OBSERVATION_SIZE = 18
+THESIS_OBSERVATION_SIZE = 18
+"""The thesis's observation; ours appends my last offer (3) and whether there is one (1)."""
+OBSERVATION_SIZE = THESIS_OBSERVATION_SIZE + 4
 
 
 def observe(
     state: NegotiationState, partner_values: Allocation | None, max_turns: int = MAX_TURNS
 ) -> np.ndarray:
-    """The 18 observation values of a state (partner values None: not revealed)."""
+    """The 22 observation values of a state (partner values None: not revealed)."""
     out = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
     out[0:3] = np.asarray(state.counts) / MAX_COUNT
     out[3:6] = np.asarray(state.my_values) / TOTAL_VALUE
@@ -80,6 +85,9 @@ def observe(
     if state.partner_offer is not None:
         out[14:17] = np.asarray(state.partner_offer) / np.asarray(state.counts)
     out[17] = state.turns_remaining / max_turns
+    if state.my_last_offer is not None:
+        out[18:21] = np.asarray(state.my_last_offer) / np.asarray(state.counts)
+        out[21] = 1.0
     return out
 
 
