@@ -32,10 +32,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
+from hintrl_schemas.domains.dond import OFFER_ACTS, Act, action_index  # noqa: E402
 from rl_trainer.domains.dond.env import DondEnv  # noqa: E402
 from rl_trainer.domains.dond.partners import PartnerName  # noqa: E402
 
 TARGET = 0.95
+EXPLOIT = "propose, then AGREE"
+"""A fixed policy: ask for everything, then AGREE to whatever the partner offers."""
 
 
 @dataclass(frozen=True)
@@ -58,8 +61,15 @@ def play(partner: PartnerName, policy: str, episodes: int) -> Row:
         _, info = env.reset(seed=seed)
         terminated = False
         while not terminated:
+            state = info["state"]
             if policy == "expert":
                 action = int(info["oracle_action"])
+            elif policy == EXPLOIT:
+                # The heuristic partner's exploit: any proposal, then AGREE to its counter.
+                agree = state.partner_last_act in OFFER_ACTS
+                action = (
+                    action_index(Act.AGREE) if agree else action_index(Act.PROPOSE, state.counts)
+                )
             else:
                 action = int(rng.choice(np.flatnonzero(info["action_mask"])))
             _, _, terminated, _, info = env.step(action)
@@ -269,7 +279,7 @@ def main() -> None:
     rows = [
         play(partner, policy, args.episodes)
         for partner in get_args(PartnerName)
-        for policy in ("expert", "random legal")
+        for policy in ("expert", EXPLOIT, "random legal")
     ]
     expert = next(r for r in rows if r.partner == "heuristic" and r.policy == "expert")
     lines = [
@@ -292,7 +302,9 @@ def main() -> None:
             "episode i; who opens drawn by the seed). The normalised return divides by the "
             "best deal the partner would accept or offer within the episode's turns (who "
             "opens decides whether its last answer comes with 1 turn left or 2, where a "
-            "bargainer asks more); the heuristic's best needs an INSIST "
+            f"bargainer asks more). `{EXPLOIT}` asks for everything, then takes the "
+            "partner's counter-offer: against the thesis's heuristic that is (1, 1, 1), "
+            "whatever its values. The heuristic's best needs an INSIST "
             "(0.5 instead of 0.55), which the expert plans a round ahead. Against `random`, "
             "acceptance is luck: the expert asks for everything.",
             "",

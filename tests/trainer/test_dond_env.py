@@ -39,6 +39,7 @@ from rl_trainer.domains.dond.partners import (
     HeuristicPartner,
     PartnerView,
     RandomPartner,
+    ValueAwarePartner,
     expert_action,
 )
 from rl_trainer.domains.dond.scenarios import (
@@ -199,12 +200,15 @@ def test_an_illegal_action_ends_the_episode_without_a_deal() -> None:
     assert (reward, terminated, info["illegal_action"]) == (0.0, True, True)
 
 
-def test_the_observation_is_the_eighteen_normalised_values() -> None:
+def test_the_observation_is_the_thesis_s_eighteen_values_and_my_last_offer() -> None:
     env = DondEnv(agent_starts=False)
     obs, _ = env.reset(seed=0, options={"scenario": S})
-    # The heuristic partner opened with one of each item for me.
-    expected = [1 / 4, 2 / 4, 3 / 4, 0.4, 0.0, 0.2, 0, 0, 0, 1, 0, 0, 0, 0, 1, 1 / 2, 1 / 3, 0.9]
-    assert np.allclose(obs["negotiation"], expected)
+    # The heuristic partner opened with one of each item for me; I have not offered yet.
+    thesis = [1 / 4, 2 / 4, 3 / 4, 0.4, 0.0, 0.2, 0, 0, 0, 1, 0, 0, 0, 0, 1, 1 / 2, 1 / 3, 0.9]
+    assert np.allclose(obs["negotiation"], [*thesis, 0, 0, 0, 0])
+    obs, *_ = env.step(propose(1, 1, 3))  # worth 3 to it, refused: it counters again
+    assert np.allclose(obs["negotiation"][18:], [1, 1 / 2, 1, 1])
+    assert env.observation_space.contains(obs)
     assert env.observation_space.contains(obs)
     revealed = DondEnv(agent_starts=False, reveal_partner_values=True)
     obs, _ = revealed.reset(seed=0, options={"scenario": S})
@@ -214,9 +218,24 @@ def test_the_observation_is_the_eighteen_normalised_values() -> None:
 def test_observe_before_the_partner_has_moved() -> None:
     state = NegotiationState(S.counts, S.my_values, None, None, None, 10)
     values = observe(state, None)
-    assert values.shape == (18,)
+    assert values.shape == (22,)
     assert not values[6:17].any()
     assert values[17] == 1.0
+    assert not values[18:].any()
+
+
+def test_two_histories_that_call_for_different_acts_look_different() -> None:
+    # The same counts, values, partner offer and turn; only my last offer differs, and with
+    # it whether INSIST gets a deal: the thesis's 18 values cannot tell them apart.
+    partner = HeuristicPartner(S)
+    insist_wins = NegotiationState(S.counts, S.my_values, Act.PROPOSE, (1, 1, 1), (0, 1, 2), 7)
+    insist_loses = NegotiationState(S.counts, S.my_values, Act.PROPOSE, (1, 1, 1), (1, 2, 0), 7)
+    wins = partner.accepts(remainder(S.counts, (0, 1, 2)), insisted=True, turns_remaining=6)
+    loses = partner.accepts(remainder(S.counts, (1, 2, 0)), insisted=True, turns_remaining=6)
+    assert (wins, loses) == (True, False)
+    a, b = observe(insist_wins, None), observe(insist_loses, None)
+    assert np.array_equal(a[:18], b[:18])
+    assert not np.array_equal(a, b)
 
 
 def test_gymnasium_accepts_the_env() -> None:
@@ -312,6 +331,51 @@ def test_the_heuristic_partner_thresholds_and_counter_offer() -> None:
     opening = p.respond(PartnerView(None, None, 10), rng)
     assert (opening.act, opening.offer_to_agent) == (Act.PROPOSE, (1, 1, 1))
     assert p.respond(PartnerView(Act.INSIST, (1, 1, 1), 7), rng).act is Act.AGREE
+
+
+def test_the_value_aware_partner_keeps_what_it_values() -> None:
+    p = ValueAwarePartner(S)  # its values (1, 3, 1): the hats are what it wants
+    assert p.counter_offer() == (1, 0, 1)  # it keeps both hats and two balls: 8 of its 10
+    rng = np.random.default_rng(0)
+    refused = p.respond(PartnerView(Act.PROPOSE, (1, 2, 3), 9), rng)
+    assert (refused.act, refused.offer_to_agent) == (Act.PROPOSE, p.counter_offer())
+    # It accepts as the thesis's partner does.
+    assert p.accepts((0, 2, 0), insisted=False, turns_remaining=9)
+    assert not p.accepts((0, 1, 2), insisted=False, turns_remaining=9)
+
+
+def exploit_score(partner: Any, episodes: int = 300) -> float:
+    """The mean raw return of "ask for everything, then AGREE to the partner's offer"."""
+    env = DondEnv(partner=partner)
+    total = 0.0
+    for seed in range(episodes):
+        _, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            state = info["state"]
+            agree = state.partner_last_act in (Act.PROPOSE, Act.INSIST)
+            _, _, done, _, info = env.step(AGREE if agree else propose(*state.counts))
+        total += info["return_raw"]
+    return total / episodes
+
+
+def expert_score(partner: Any, episodes: int = 300) -> float:
+    env = DondEnv(partner=partner, oracle=True)
+    total = 0.0
+    for seed in range(episodes):
+        _, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, done, _, info = env.step(info["oracle_action"])
+        total += info["return_raw"]
+    return total / episodes
+
+
+def test_the_value_aware_partner_cannot_be_exploited_by_agreeing() -> None:
+    # Against the thesis's partner the exploit comes within 2 points of the expert; against
+    # the value-aware one it falls far behind, so only real offers pay.
+    assert expert_score("heuristic") - exploit_score("heuristic") < 2.5
+    assert expert_score("value-aware") - exploit_score("value-aware") > 3.0
 
 
 def best_reached(scenario: Scenario, *, agent_starts: bool, max_turns: int = 10) -> float:

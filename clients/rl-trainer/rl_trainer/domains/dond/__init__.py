@@ -2,7 +2,8 @@
 expert as oracle, the wire state of an observation, and the policy's features.
 
 The env ids name the partner: ``DoND-heuristic-v0`` (the thesis's), ``DoND-bargainer-v0``
-and ``DoND-random-v0``. The observation is the thesis's 18 values (``negotiation``) plus
+and ``DoND-random-v0``. The observation is the thesis's 18 values and my last offer (22,
+``negotiation``) plus
 ``wire``, the same state as exact integers for the hint request, which the policy's features
 leave out. The hint enters as the thesis's structured features with ``--hint-encoding
 structured``: the act one-hot (5), the proposal (3) and the confidence (1) in ``hint``, and
@@ -15,7 +16,7 @@ serve too.
 >>> env = make_env("DoND-heuristic-v0", oracle=True)
 >>> obs, info = env.reset(seed=0)
 >>> sorted(obs), obs["negotiation"].shape, info["oracle_action"] in legal_actions(info["state"])
-(['negotiation', 'wire'], (18,), True)
+(['negotiation', 'wire'], (22,), True)
 >>> single = {k: v[None] for k, v in obs.items()}
 >>> state_of(single, 0) == state_json(info["state"])
 True
@@ -184,8 +185,9 @@ HINT_ENCODERS: Mapping[str, HintEncoderFactory] = {
 
 @cache
 def features_extractor() -> type[BaseFeaturesExtractor]:
-    """The policy's input: the 18 observation values and, with hints, the hint's features
-    and availability (the thesis's 18 + 10 with structured hints). ``wire`` is left out.
+    """The policy's input: the 22 observation values and, with hints, the hint's features
+    and availability (22 + 10 with structured hints; the thesis's 18 + 10). ``wire`` is left
+    out.
     Built on first use, so that torch is imported only with a model."""
     import torch
     from stable_baselines3.common.preprocessing import get_flattened_obs_dim
@@ -195,7 +197,8 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
         def __init__(self, observation_space: spaces.Dict) -> None:
             hinted = "hint" in observation_space.spaces
             hint_dim = get_flattened_obs_dim(observation_space["hint"]) + 1 if hinted else 0
-            super().__init__(observation_space, 18 + hint_dim)
+            size = get_flattened_obs_dim(observation_space["negotiation"])
+            super().__init__(observation_space, size + hint_dim)
             self.hinted = hinted
             self.structured = hinted and observation_space["hint"].shape == (STRUCTURED_SIZE,)
 
@@ -238,6 +241,7 @@ DOMAIN = TrainerDomain(
     goal_of=goal_of,
     features_extractor=features_extractor,
     has_action_masks=True,
+    wire_only_keys=("wire",),
     hint_encoders=HINT_ENCODERS,
     graded_return=True,
     evaluator="rl_trainer.domains.dond.evaluate:run_dond",

@@ -3,7 +3,15 @@
 Partners:
 
 - ``heuristic``, the thesis's: it accepts an offer worth at least 0.55 of its maximum to it,
-  or 0.5 after an INSIST; otherwise it proposes to keep all but one of each item.
+  or 0.5 after an INSIST; otherwise it proposes to keep all but one of each item, whatever
+  its values. That counter-offer can be exploited: "propose anything, then AGREE" takes
+  (1, 1, 1), on average 6.2 of 10 points with a deal every time, and PPO learns just that
+  (``benchmarks/dond.py``'s exploit row).
+- ``value-aware``, the results' partner: it accepts as the thesis's does, but its
+  counter-offer weighs its own values: it keeps the cheapest share worth at least 0.8 of
+  its maximum to it (fewest items on ties) and leaves the agent the rest. Agreeing to it
+  takes what the partner does not want; more needs an offer the partner accepts, which only
+  its (hidden) values decide.
 - ``bargainer``: a target and a bottom line (shares of its maximum); what it asks for falls
   linearly from the target at the first turn to the bottom line at the last; it accepts an
   offer worth at least what it currently asks, proposes the cheapest share that is, and
@@ -47,8 +55,8 @@ from hintrl_schemas.domains.dond import (
 )
 from rl_trainer.domains.dond.scenarios import Scenario
 
-PartnerName = Literal["heuristic", "bargainer", "random"]
-PARTNERS: tuple[PartnerName, ...] = ("heuristic", "bargainer", "random")
+PartnerName = Literal["heuristic", "value-aware", "bargainer", "random"]
+PARTNERS: tuple[PartnerName, ...] = ("heuristic", "value-aware", "bargainer", "random")
 
 
 @dataclass(frozen=True)
@@ -161,6 +169,45 @@ class HeuristicPartner:
         return max(values, default=0)
 
 
+def cheapest_share(scenario: Scenario, points: float) -> Allocation:
+    """The share worth least to the partner among those worth at least ``points`` to it,
+    the fewest items on ties (the whole of the items is always among them)."""
+    values = scenario.partner_values
+    return min(
+        (a for a in allocations_within(scenario.counts) if worth(values, a) >= points),
+        key=lambda a: (worth(values, a), sum(a), a),
+    )
+
+
+class ValueAwarePartner(HeuristicPartner):
+    """The thesis's acceptance rule; its counter-offer keeps the cheapest share worth at
+    least ``ask`` of its maximum to it.
+
+    >>> from rl_trainer.domains.dond.scenarios import Scenario
+    >>> s = Scenario(counts=(1, 2, 3), my_values=(4, 0, 2), partner_values=(0, 2, 2))
+    >>> ValueAwarePartner(s).counter_offer()  # it keeps a hat and the balls, 8 of its 10
+    (1, 1, 0)
+    """
+
+    name: PartnerName = "value-aware"
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        threshold: float = 0.55,
+        after_insist: float = 0.5,
+        ask: float = 0.8,
+    ):
+        super().__init__(scenario, threshold, after_insist)
+        if not threshold <= ask <= 1.0:
+            raise ValueError(f"need threshold <= ask <= 1, got {threshold} and {ask}")
+        self.ask = ask
+
+    def counter_offer(self) -> Allocation:
+        s = self.scenario
+        return remainder(s.counts, cheapest_share(s, self.ask * worth(s.partner_values, s.counts)))
+
+
 class BargainerPartner:
     """Asks for ``target`` of its maximum at the first turn, conceding linearly to ``bottom``
     at the last; never accepts less than it asks."""
@@ -200,12 +247,7 @@ class BargainerPartner:
         ):
             return PartnerMove(Act.AGREE)
         # The cheapest share that meets its ask, leaving the agent as many items as it can.
-        asked = self.asking(view.turns_remaining)
-        share = min(
-            (a for a in allocations_within(s.counts) if worth(s.partner_values, a) >= asked),
-            key=lambda a: (worth(s.partner_values, a), sum(a), a),
-        )
-        offer = remainder(s.counts, share)
+        offer = remainder(s.counts, cheapest_share(s, self.asking(view.turns_remaining)))
         act = Act.INSIST if offer == self._last_offer else Act.PROPOSE
         self._last_offer = offer
         return PartnerMove(act, offer)
@@ -263,6 +305,8 @@ def make_partner(name: PartnerName, scenario: Scenario, *, max_turns: int = MAX_
     """``max_turns``: the episode's, over which a bargainer spreads its concessions."""
     if name == "heuristic":
         return HeuristicPartner(scenario)
+    if name == "value-aware":
+        return ValueAwarePartner(scenario)
     if name == "bargainer":
         return BargainerPartner(scenario, max_turns=max_turns)
     if name == "random":
@@ -323,6 +367,8 @@ __all__ = [
     "PartnerName",
     "PartnerView",
     "RandomPartner",
+    "ValueAwarePartner",
+    "cheapest_share",
     "decode_action",
     "expert_action",
     "make_partner",
