@@ -19,7 +19,8 @@ from rl_trainer.usage import UsageError, check_train_args
 
 @dataclass
 class SweepArgs:
-    """Run a grid of env × method × seed from a YAML config (finished runs are skipped)."""
+    """Run a grid of env × method × seed from a YAML config (finished runs are skipped;
+    half-finished ones resume from their last checkpoint)."""
 
     config: tyro.conf.Positional[Path]
     server: str | None = None

@@ -47,7 +47,7 @@ from rl_trainer.core.warm_up import (
 )
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 from rl_trainer.domains.base import wire_request
-from rl_trainer.running import threads
+from rl_trainer.running import checkpoints, threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
 
 if TYPE_CHECKING:
@@ -215,6 +215,16 @@ class TrainArgs:
     ``Abstraction`` enumeration, as for ``encoding``); always mapped to an action."""
     out: Path = Path("runs")
     """Each run gets a folder under it."""
+    checkpoint_every: int | None = None
+    """Frames between two checkpoints of a run (in its folder's checkpoints/, the last two
+    kept), so that a run killed at any moment loses fewer than this many frames of work
+    (rl_trainer.running.checkpoints). Unset: by budget, none below 100,000 frames (such a run
+    is minutes to redo), else every 5% of the frames or every 50,000 frames if sooner (a
+    twentieth of the run, at most about a minute of CPU training, lost); 0: none."""
+    resume: bool = False
+    """Continue the run in its folder from its newest checkpoint (same settings; the
+    episodes after the checkpoint are dropped from episodes.csv and played again), or start
+    afresh, saying so, where it has none. Without it a run always starts afresh."""
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
     torch_threads: int | None = None
@@ -605,6 +615,12 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
     config["method"] = method_label(args)
     config["python"] = platform.python_version()
+    resume_from: checkpoints.Checkpoint | None = None
+    if args.resume:
+        resume_from, how = checkpoints.resumable(run_dir, config)
+        print(f"{run_dir}: {how}", file=sys.stderr)
+    if resume_from is None:
+        checkpoints.clear(run_dir / checkpoints.FOLDER)  # an earlier run's must not mix in
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 
     started = time.perf_counter()
@@ -627,13 +643,23 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
             schedule=schedule,
         )
     venv = VecMonitor(venv)
-    episodes = EpisodeLog(run_dir / "episodes.csv")
+    keep = None if resume_from is None else resume_from.episodes
+    episodes = EpisodeLog(run_dir / "episodes.csv", keep=keep)
+    resumed = [] if resume_from is None else [*resume_from.resumed_from, resume_from.frames]
     try:
         model = build_model(args, venv, seed, run_dir / "tb")
+        if resume_from is not None:
+            model = checkpoints.restored_model(model, resume_from, venv)
         if hinted is not None and schedule.needs_policy:
             schedule.set_policy(sb3_policy_entropy(model))
         withheld = withheld_eval_for(args, seed, model)
-        _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld])
+        parts = {"hints": hinted, "provider": provider, "withheld": withheld}
+        stateful = {k: v for k, v in parts.items() if isinstance(v, checkpoints.Stateful)}
+        every = checkpoints.every_for(args.checkpoint_every, args.frames)
+        run = checkpoints.RunCheckpoints(run_dir, every, episodes, stateful, config, resumed)
+        if resume_from is not None:
+            run.restore(resume_from, venv, seed)
+        _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld], run)
         from rl_trainer.algos.masked_dqn import MaskedDQN
 
         if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
@@ -651,6 +677,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["opponent"] = opponent_of(args)
     summary["torch_threads"] = threads.current()  # what the run really used
     summary |= {"algo": args.algo, "seed": seed, "frames": args.frames}
+    summary["resumed_from"] = resumed  # the checkpoints' frames, one per resumption
     summary |= summarize(episodes.episodes, args.metrics_window)
     if args.hints != "none":
         summary["hint_use"] = args.hint_use
@@ -727,7 +754,10 @@ def _learn(
     episodes: EpisodeLog,
     run_dir: Path,
     extra_callbacks: list[Any] | None = None,
+    run: checkpoints.RunCheckpoints | None = None,
 ) -> None:
+    """Trains ``model`` up to ``args.frames`` frames, from its own count (a resumed model's
+    goes on), taking ``run``'s checkpoints at the algorithm's boundaries."""
     from rl_trainer.algos.masked_dqn import MaskedDQN
     from rl_trainer.algos.reinforce import Reinforce
     from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
@@ -737,11 +767,14 @@ def _learn(
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
-        writer = SummaryWriter(str(run_dir / "tb" / args.algo))
+        start = model.num_timesteps
+        # A resumed run hides the events its killed run logged after the checkpoint.
+        writer = SummaryWriter(str(run_dir / "tb" / args.algo), purge_step=start or None)
         refresh = SelfPlayRefresh(model.env, model, args.self_play_every) if self_play else None
         if refresh is not None:
             refresh.on_step([])
-        with tqdm(total=args.frames, disable=not args.progress, unit="frames") as bar:
+        bar = tqdm(total=args.frames, initial=start, disable=not args.progress, unit="frames")
+        with bar:
 
             def on_step(frames: int, infos: list[dict[str, Any]]) -> None:
                 episodes.on_step(frames, infos)
@@ -753,19 +786,29 @@ def _learn(
                 for key, value in scalars.items():
                     writer.add_scalar(key, value, model.num_timesteps)
 
-            model.learn(args.frames, on_step=on_step, on_update=on_update)
+            def on_checkpoint(frames: int) -> None:
+                if run is not None:
+                    run.at_boundary(model)
+
+            model.learn(
+                args.frames, on_step=on_step, on_update=on_update, on_checkpoint=on_checkpoint
+            )
         writer.close()
         return
-    from rl_trainer.algos.callbacks import EpisodeLogCallback
+    from rl_trainer.algos.callbacks import CheckpointRunCallback, EpisodeLogCallback
 
     callbacks: list[Any] = [EpisodeLogCallback(episodes), *(extra_callbacks or [])]
     if self_play:
         callbacks.append(SelfPlayCallback(args.self_play_every))
+    if run is not None:
+        callbacks.append(CheckpointRunCallback(run))
+    done = model.num_timesteps  # a resumed model's: SB3 counts the rest on from it
     model.learn(
-        total_timesteps=args.frames,
+        total_timesteps=args.frames - done,
         callback=callbacks,
         progress_bar=args.progress,
         tb_log_name=args.algo,
+        reset_num_timesteps=done == 0,
     )
 
 

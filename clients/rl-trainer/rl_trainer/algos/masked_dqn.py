@@ -34,6 +34,10 @@ from torch.nn import functional as F
 StepCallback = Callable[[int, list[dict[str, Any]]], None]
 """Called after every vector step with the frames so far and the step's infos."""
 
+BoundaryCallback = Callable[[int], None]
+"""Called with the frames so far wherever the agent's state is whole, so that the caller
+may take a checkpoint (``state_dict``)."""
+
 LOG_EVERY = 100
 """Updates between two ``on_update`` calls."""
 
@@ -177,6 +181,22 @@ class ReplayBuffer:
             self.pos = (self.pos + 1) % self.size
             self.full = self.full or self.pos == 0
 
+    _ARRAYS = ("obs", "next_obs", "actions", "rewards", "next_masks", "terminated")
+
+    def state_dict(self) -> dict[str, Any]:
+        """The transitions stored so far (the filled part of the ring) and its position."""
+        n = len(self)
+        state: dict[str, Any] = {k: getattr(self, k)[:n] for k in self._ARRAYS}
+        return state | {"pos": self.pos, "full": self.full}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        n = len(state["actions"])
+        if n > self.size:
+            raise ValueError(f"a replay buffer of {n} transitions does not fit in {self.size}")
+        for k in self._ARRAYS:
+            getattr(self, k)[:n] = state[k]
+        self.pos, self.full = int(state["pos"]), bool(state["full"])
+
     def sample(self, n: int, rng: np.random.Generator) -> Batch:
         idx = rng.integers(len(self), size=n)
         return Batch(
@@ -269,6 +289,8 @@ class MaskedDQN:
         self.rng = np.random.default_rng(seed)
         self.num_timesteps = 0
         self.updates = 0
+        self.last_target_copy = 0
+        """The frames at which the target network was last copied from the online one."""
 
     # Acting ---------------------------------------------------------------------------------
 
@@ -297,6 +319,30 @@ class MaskedDQN:
 
     def save(self, path: Path) -> None:
         self.frozen_policy().save(path)
+
+    def state_dict(self) -> dict[str, Any]:
+        """All that learning goes on from, for a checkpoint: both networks, the optimiser,
+        the replay buffer, the counters (ε follows from the frames) and the exploration RNG."""
+        return {
+            "q": self.q.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "num_timesteps": self.num_timesteps,
+            "updates": self.updates,
+            "last_target_copy": self.last_target_copy,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.q.load_state_dict(state["q"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.num_timesteps = int(state["num_timesteps"])
+        self.updates = int(state["updates"])
+        self.last_target_copy = int(state["last_target_copy"])
+        self.rng.bit_generator.state = dict(state["rng"])
 
     # Learning -------------------------------------------------------------------------------
 
@@ -334,12 +380,16 @@ class MaskedDQN:
         total_timesteps: int,
         on_step: StepCallback | None = None,
         on_update: Callable[[dict[str, float]], None] | None = None,
+        on_checkpoint: BoundaryCallback | None = None,
     ) -> MaskedDQN:
+        """Trains until ``total_timesteps`` frames (counting those of an earlier call or a
+        checkpoint's). ``on_checkpoint`` is called after every vector step and its update,
+        where ``state_dict`` holds all of it."""
         cfg = self.config
         obs = self.env.reset()
         assert isinstance(obs, dict)
         masks = self._masks()
-        vector_steps, last_target = 0, self.num_timesteps
+        vector_steps = 0
         losses: list[float] = []
         while self.num_timesteps < total_timesteps:
             epsilon = self.epsilon(total_timesteps)
@@ -370,7 +420,9 @@ class MaskedDQN:
                 if on_update is not None and len(losses) >= LOG_EVERY:
                     on_update({"train/loss": float(np.mean(losses)), "train/epsilon": epsilon})
                     losses.clear()
-            if self.num_timesteps - last_target >= cfg.target_update_every:
+            if self.num_timesteps - self.last_target_copy >= cfg.target_update_every:
                 self.target.load_state_dict(self.q.state_dict())
-                last_target = self.num_timesteps
+                self.last_target_copy = self.num_timesteps
+            if on_checkpoint is not None:
+                on_checkpoint(self.num_timesteps)
         return self

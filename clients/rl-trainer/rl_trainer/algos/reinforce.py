@@ -13,7 +13,7 @@ and the logging are the same as for PPO, A2C and DQN.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,6 +28,9 @@ from torch import nn
 
 StepCallback = Callable[[int, list[dict[str, Any]]], None]
 """Called after every vector step with the frames so far and the step's infos."""
+BoundaryCallback = Callable[[int], None]
+"""Called with the frames so far after each update, where the agent's state is whole (no
+rollout under way), so that the caller may take a checkpoint (``state_dict``)."""
 
 
 @dataclass(frozen=True)
@@ -94,6 +97,22 @@ class Reinforce:
         self.updates = 0
         self.masked = masked
 
+    def state_dict(self) -> dict[str, Any]:
+        """The policy and baseline, the optimiser and the counters, for a checkpoint taken
+        between two updates (the actions are sampled from torch's global RNG)."""
+        return {
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "num_timesteps": self.num_timesteps,
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.num_timesteps = int(state["num_timesteps"])
+        self.updates = int(state["updates"])
+
     def _masks(self) -> torch.Tensor | None:
         if not self.masked:
             return None
@@ -138,7 +157,10 @@ class Reinforce:
         total_timesteps: int,
         on_step: StepCallback | None = None,
         on_update: Callable[[dict[str, float]], None] | None = None,
+        on_checkpoint: BoundaryCallback | None = None,
     ) -> Reinforce:
+        """Trains until ``total_timesteps`` frames (counting those of an earlier call or a
+        checkpoint's); ``on_checkpoint`` after each update."""
         cfg = self.config
         n_envs = self.env.num_envs
         obs = self.env.reset()
@@ -185,4 +207,6 @@ class Reinforce:
                         "train/entropy": entropy.item(),
                     }
                 )
+            if on_checkpoint is not None:
+                on_checkpoint(self.num_timesteps)
         return self

@@ -9,7 +9,7 @@ policy only. Kickstarting exists to make this number grow.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -107,6 +107,14 @@ class WithheldHintEval(BaseCallback):
     def _on_training_end(self) -> None:
         if not self.results or self.results[-1][0] != self.num_timesteps:
             self.evaluate()
+
+    def state_dict(self) -> dict[str, Any]:
+        """The curve so far and the next evaluation's frames, for a checkpoint."""
+        return {"results": list(self.results), "next": self._next}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.results = [(int(f), float(s)) for f, s in state["results"]]
+        self._next = int(state["next"])
 
     def summary(self) -> dict[str, Any]:
         return {

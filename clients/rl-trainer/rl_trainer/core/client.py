@@ -39,6 +39,7 @@
 
 from __future__ import annotations
 
+import copy
 import http.client
 import logging
 import queue
@@ -47,7 +48,7 @@ import time
 import urllib.parse
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Literal, NamedTuple, Protocol
 
 import msgspec
@@ -178,6 +179,15 @@ class ClientStats:
     """The servers' reported model usage: prompt_tokens, completion_tokens, model_ms."""
     models: Counter[str] = field(default_factory=Counter)
     """Prompts computed, by the model that computed them."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Every count, copied, for a checkpoint."""
+        return {f.name: copy.deepcopy(getattr(self, f.name)) for f in fields(self)}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        for f in fields(self):
+            if f.name in state:
+                setattr(self, f.name, copy.deepcopy(state[f.name]))
 
     @property
     def cache_hit_rate(self) -> float:

@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -82,7 +82,21 @@ class OracleHints(_Local):
         return out
 
 
-class NoisyOracleHints(_Local):
+class _Drawn(_Local):
+    """A local source that draws from its own RNG, which a checkpoint keeps."""
+
+    def __init__(self, actions: Sequence[str], seed: int) -> None:
+        super().__init__(actions)
+        self._rng = np.random.default_rng(seed)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"rng": self._rng.bit_generator.state}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self._rng.bit_generator.state = dict(state["rng"])
+
+
+class NoisyOracleHints(_Drawn):
     """The oracle, but with probability ``q`` another legal action, drawn uniformly."""
 
     needs_oracle = True
@@ -90,9 +104,8 @@ class NoisyOracleHints(_Local):
     def __init__(self, actions: Sequence[str], q: float, seed: int) -> None:
         if not 0 <= q <= 1:
             raise ValueError(f"the noise q must be in [0, 1], got {q}")
-        super().__init__(actions)
+        super().__init__(actions, seed)
         self.q = q
-        self._rng = np.random.default_rng(seed)
         self._oracle = OracleHints(actions)
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
@@ -106,12 +119,8 @@ class NoisyOracleHints(_Local):
         return out
 
 
-class RandomHints(_Local):
+class RandomHints(_Drawn):
     needs_oracle = False
-
-    def __init__(self, actions: Sequence[str], seed: int) -> None:
-        super().__init__(actions)
-        self._rng = np.random.default_rng(seed)
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
         return [
@@ -135,6 +144,14 @@ class ServerHints:
         self.client = client
         self.options = options
         self.deadline_ms = deadline_ms
+
+    def state_dict(self) -> dict[str, Any]:
+        """The client's counts (the ledger's inputs), for a checkpoint; not its near cache
+        or its breakers, which a resumed run builds afresh."""
+        return {"client": self.client.stats.state_dict()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.client.stats.load_state_dict(state["client"])
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
         if self.client.resting() and self.client.near is None:

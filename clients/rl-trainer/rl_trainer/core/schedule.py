@@ -192,6 +192,29 @@ class HintSchedule:
         self.threshold_now = float(np.quantile(np.fromiter(self._entropies, float), 1 - budget))
         return self.threshold_now
 
+    def state_dict(self) -> dict[str, Any]:
+        """Its counters and what it has seen (the success and entropy windows, its RNG), for
+        a checkpoint; the aligned cadence restarts with the envs."""
+        return {
+            "rng": self._rng.bit_generator.state,
+            "successes": list(self._successes),
+            "entropies": list(self._entropies),
+            "threshold_now": self.threshold_now,
+            "asked": self.asked,
+            "calls": self.calls,
+            "skipped": dict(self.skipped),
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self._rng.bit_generator.state = dict(state["rng"])
+        self._successes.clear()
+        self._successes.extend(state["successes"])
+        self._entropies.clear()
+        self._entropies.extend(state["entropies"])
+        self.threshold_now = state["threshold_now"]
+        self.asked, self.calls = int(state["asked"]), int(state["calls"])
+        self.skipped = Counter(state["skipped"])
+
     def summary(self) -> dict[str, Any]:
         """What the run's summary.json records of the schedule."""
         c = self.config

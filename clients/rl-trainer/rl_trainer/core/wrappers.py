@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 from collections import Counter, deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -87,6 +87,20 @@ class HintObservation(VecEnvWrapper):
         self.quality = HintQuality()
         """Shown hints against the oracle, where the envs compute it (never shown)."""
         self._actions: np.ndarray | None = None
+
+    def state_dict(self) -> dict[str, Any]:
+        """The run's counts, for a checkpoint: hints not shown, the hint quality's pairs and
+        the schedule's state (the per-env episode state restarts with the envs)."""
+        return {
+            "unavailable": dict(self.unavailable),
+            "quality": dict(self.quality.pairs),
+            "schedule": self.schedule.state_dict(),
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.unavailable = Counter(state["unavailable"])
+        self.quality.pairs = Counter(state["quality"])
+        self.schedule.load_state_dict(state["schedule"])
 
     # VecEnv ----------------------------------------------------------------------------------
 

@@ -12,6 +12,7 @@ success, and with a positive reward.
 from __future__ import annotations
 
 import csv
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -43,12 +44,20 @@ FIELDS = [f for f in Episode.__dataclass_fields__]
 
 
 class EpisodeLog:
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, *, keep: int | None = None) -> None:
+        """A new log at ``path``; or, with ``keep``, the log of a resumed run: its first
+        ``keep`` episodes (those its checkpoint counted) stay, the rest go, and new ones
+        follow them."""
         self.path = path
         self.episodes: list[Episode] = []
-        self._file: TextIO = path.open("w", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
-        self._writer.writeheader()
+        if keep is None:
+            self._file: TextIO = path.open("w", newline="")
+            self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
+            self._writer.writeheader()
+        else:
+            self.episodes = truncate(path, keep)
+            self._file = path.open("a", newline="")
+            self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
 
     def on_step(self, frames: int, infos: Iterable[dict[str, Any]]) -> None:
         """Records the episodes that ``infos`` end (VecMonitor's ``episode``); success is
@@ -69,8 +78,26 @@ class EpisodeLog:
             self.episodes.append(row)
             self._writer.writerow(asdict(row))
 
+    def flush(self) -> None:
+        """Every row so far on disk (a checkpoint counts them: a kill must not lose any)."""
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
     def close(self) -> None:
         self._file.close()
+
+
+def truncate(path: Path, keep: int) -> list[Episode]:
+    """Keeps the header and the first ``keep`` rows of an episode log (atomically), and
+    returns them; raises ``ValueError`` when it has fewer."""
+    from rl_trainer.running.checkpoints import save_atomically
+
+    lines = path.read_bytes().splitlines(keepends=True)
+    kept = lines[: 1 + keep]
+    if len(kept) < 1 + keep or not kept[-1].endswith(b"\n"):
+        raise ValueError(f"{path} has fewer than {keep} whole episodes")
+    save_atomically(path, lambda tmp: tmp.write_bytes(b"".join(kept)))
+    return read_episodes(path)
 
 
 def read_episodes(path: Path) -> list[Episode]:

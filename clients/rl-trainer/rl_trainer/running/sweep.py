@@ -6,7 +6,8 @@ methods (each a label and the ``TrainArgs`` fields it changes; a method may name
 of env ids, or a mapping of env id to the settings of that env alone (a budget of frames
 per env, say); a method's own settings come last. A run whose ``summary.json`` exists for
 the same budget of frames is skipped, so a stopped sweep goes on where it stopped, and a
-changed budget reruns what it changed. Runs go to
+changed budget reruns what it changed; a run stopped half-way resumes from its last
+checkpoint (``--resume``, on unless the config sets ``resume: false``). Runs go to
 several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.running.ray_sweep``); the
 LLM runs share one hint server (the config's ``server``, or a local one started for the
 sweep). Every env and method runs its first seed before any runs its second. A run that
@@ -80,7 +81,8 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     shared = {k: v for k, v in config.items() if k not in _SWEEP_KEYS} | overrides
     _check(set(shared), str(path))
     shared = _with_paths(shared)
-    base = replace(TrainArgs(), **shared, progress=False)
+    # A half-finished run goes on from its last checkpoint (it starts afresh without one).
+    base = replace(TrainArgs(), **({"resume": True} | shared), progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
     envs = config.get("envs") or [base.env]
     # None (no envs named): the domain's default env, resolved by the trainer.
