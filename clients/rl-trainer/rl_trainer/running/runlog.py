@@ -50,13 +50,14 @@ class EpisodeLog:
         follow them."""
         self.path = path
         self.episodes: list[Episode] = []
+        # Line-buffered: a run killed at any moment leaves every episode it finished.
         if keep is None:
-            self._file: TextIO = path.open("w", newline="")
+            self._file: TextIO = path.open("w", newline="", buffering=1)
             self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
             self._writer.writeheader()
         else:
             self.episodes = truncate(path, keep)
-            self._file = path.open("a", newline="")
+            self._file = path.open("a", newline="", buffering=1)
             self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
 
     def on_step(self, frames: int, infos: Iterable[dict[str, Any]]) -> None:
