@@ -107,6 +107,13 @@ def main() -> None:
             for case in ("without", "with")
         ),
     ]
+    spread = max(max(v) - min(v) for v in fps.values()) / without
+    verdict = (
+        "within the rounds' spread, so the other work on the cores decides it; the writes' own "
+        "time below is the figure to read"
+        if abs(with_ / without - 1) < spread
+        else "beyond the rounds' spread"
+    )
     interval = f"{every:,} frames" + ("" if default else " (5%; no default below 100,000)")
     body = "\n\n".join(
         [
@@ -117,9 +124,9 @@ def main() -> None:
             f"which runs first. Load average before: {load_before}; after: {load()} (the "
             "machine is shared with other sessions' work, which shows here).",
             "\n".join(rows),
-            f"Frames/s with checkpoints: {with_ / without - 1:+.1%} against without "
-            f"(the rounds' spread: {min(fps['without']):,.0f} to {max(fps['without']):,.0f} "
-            f"without). The writes themselves: {per_run:.0f} checkpoints a run of "
+            f"Frames/s with checkpoints: {with_ / without - 1:+.1%} against without, "
+            f"{verdict} ({spread:.0%} of the mean without). The writes themselves: "
+            f"{per_run:.0f} checkpoints a run of "
             f"{statistics.mean(saves.sizes) / 1e6:.2f} MB each, {1000 * write_s:.0f} ms each "
             f"(mean; {1000 * max(saves.seconds):.0f} ms at most): "
             f"{per_run * write_s / run_s:.2%} of a run's {run_s:.0f} s with them.",
