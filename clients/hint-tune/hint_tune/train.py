@@ -10,8 +10,14 @@ left-padded, so every answer ends in the last column and ``logits_to_keep`` cove
 Held-out agreement is measured through ``TransformersBackend`` itself (scoring every
 allowed answer, as the server does) on env seeds never trained on; training stops early
 when it has not improved for ``--patience`` evaluations. A checkpoint (adapter, optimizer,
-step) is written every ``--checkpoint-every`` steps, and a run with the same ``--out``
-resumes from it. The output folder is the adapter (safetensors) and ``manifest.json``.
+step, the RNG states) is written every ``--checkpoint-every`` steps into ``checkpoints/``
+of the output folder, each one atomically (a temp folder renamed into place; the last two
+kept, as the trainer's: ``rl_trainer.running.checkpoints``), and a run with the same
+``--out`` resumes from the newest (it is not HF's ``Trainer``, whose
+``resume_from_checkpoint`` does the same for its own loop). The examples' order follows
+from the step, and dropout's RNG is restored, so a resumed run takes the steps an
+uninterrupted one would have. The output folder is the adapter (safetensors) and
+``manifest.json``.
 """
 
 from __future__ import annotations
@@ -19,9 +25,12 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import random
+import re
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -36,6 +45,7 @@ from hint_server.prompts import render
 from hint_tune.data import Example, deduplicated, read_examples, split_by_seed
 from hintrl_schemas import DOMAINS
 from hintrl_schemas.base import HintRequestBase
+from rl_trainer.running import checkpoints
 from rl_trainer.running.threads import use_threads
 
 if TYPE_CHECKING:
@@ -44,7 +54,11 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 MANIFEST = "manifest.json"
-CHECKPOINT = "checkpoint"
+CHECKPOINTS = "checkpoints"
+"""The checkpoints' folder in the output folder: ``step-<step>`` folders."""
+STEP = re.compile(r"step-(\d+)")
+LEGACY_CHECKPOINT = "checkpoint"
+"""The one checkpoint folder earlier versions rewrote in place; still resumed from."""
 
 
 @dataclass
@@ -83,6 +97,8 @@ class TuneArgs:
     patience: int = 3
     """Evaluations without a better held-out agreement before stopping."""
     checkpoint_every: int = 25
+    """Steps between two checkpoints (in the output folder's checkpoints/, the last two
+    kept); a run with the same --out resumes from the newest."""
     max_minutes: float | None = None
     """Stop (keeping the best adapter) after this long."""
     seed: int = 0
@@ -235,6 +251,30 @@ def agreement(backend: Any, items: Sequence[Encoded], batch_size: int = 16) -> f
     return hits / len(items)
 
 
+RNG_FILE = "rng.pt"
+
+
+def last_checkpoint(out: Path) -> Path | None:
+    """The newest whole checkpoint in ``out`` (a folder with its progress), or the folder an
+    earlier version kept, or None."""
+    for folder in reversed(checkpoints.all_checkpoints(out / CHECKPOINTS, STEP)):
+        if (folder / "progress.json").exists() and (folder / "adapter_config.json").exists():
+            return folder
+    legacy = out / LEGACY_CHECKPOINT
+    return legacy if (legacy / "progress.json").exists() else None
+
+
+def save_adapter(model: Any, out: Path) -> None:
+    """``model.save_pretrained(out)``, each file replaced in one step: a kill mid-write
+    leaves the last best adapter whole."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".adapter-", dir=out) as scratch:
+        model.save_pretrained(scratch)
+        for written in Path(scratch).iterdir():
+            if written.is_file():
+                os.replace(written, out / written.name)
+
+
 def _load_adapter(model: Any, folder: Path) -> None:
     from peft import set_peft_model_state_dict
     from safetensors.torch import load_file
@@ -303,12 +343,12 @@ def train(args: TuneArgs) -> dict[str, Any]:
     if not train_set:
         raise SystemExit("no training example has an answer in this abstraction")
 
-    checkpoint = args.out / CHECKPOINT
+    checkpoint = last_checkpoint(args.out)
     progress = Progress()
-    if (checkpoint / "adapter_config.json").exists():
+    if checkpoint is not None:
         model: Any = PeftModel.from_pretrained(base, checkpoint, is_trainable=True)
         progress = Progress(**json.loads((checkpoint / "progress.json").read_text()))
-        log.info("resuming", extra={"step": progress.step})
+        log.info("resuming", extra={"step": progress.step, "checkpoint": str(checkpoint)})
     else:
         config = LoraConfig(
             r=args.rank,
@@ -321,7 +361,7 @@ def train(args: TuneArgs) -> dict[str, Any]:
         model = get_peft_model(base, config)
     trainable = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(trainable, lr=args.lr, weight_decay=args.weight_decay)
-    if (checkpoint / "optimizer.pt").exists():
+    if checkpoint is not None and (checkpoint / "optimizer.pt").exists():
         optimizer.load_state_dict(torch.load(checkpoint / "optimizer.pt", weights_only=True))
 
     steps_per_epoch = math.ceil(len(train_set) / args.batch_size)
@@ -348,13 +388,23 @@ def train(args: TuneArgs) -> dict[str, Any]:
         base_agreement = progress.history[0]["held_out_agreement"]
 
     def save_checkpoint() -> None:
-        model.save_pretrained(checkpoint)
-        torch.save(optimizer.state_dict(), checkpoint / "optimizer.pt")
-        (checkpoint / "progress.json").write_text(json.dumps(asdict(progress)))
+        def write(folder: Path) -> None:
+            model.save_pretrained(folder)
+            torch.save(optimizer.state_dict(), folder / "optimizer.pt")
+            torch.save(checkpoints.rng_state(), folder / RNG_FILE)
+            (folder / "progress.json").write_text(json.dumps(asdict(progress)))
+
+        folder = args.out / CHECKPOINTS
+        checkpoints.save_atomically(folder / f"step-{progress.step:09d}", write)
+        checkpoints.prune(folder, name=STEP)
 
     def save_best() -> None:
-        model.save_pretrained(args.out)
+        save_adapter(model, args.out)
 
+    if checkpoint is not None and (checkpoint / RNG_FILE).exists():
+        # Last: loading the model and evaluating drew from them. Dropout then draws as the
+        # uninterrupted run's did.
+        checkpoints.set_rng_state(torch.load(checkpoint / RNG_FILE, weights_only=False))
     model.train()
     resumed_seconds = progress.seconds
     loop_started = time.perf_counter()

@@ -79,7 +79,8 @@ RESUME_NEUTRAL = frozenset(
     }
 )
 """Settings a resumed run may change: how it runs or reports, not what it learns."""
-_NAME = re.compile(r"frame-(\d+)\.ckpt")
+NAME = re.compile(r"frame-(\d+)\.ckpt")
+"""A checkpoint's name; its number orders them (another tool's may differ: ``hint-tune``)."""
 
 
 def default_every(frames: int) -> int | None:
@@ -139,8 +140,9 @@ class Checkpoint:
 
 def save_atomically(path: Path, write: Callable[[Path], object]) -> Path:
     """``write`` a file (or a folder) at a temp path beside ``path``, then move it there in
-    one step: a reader sees the old ``path`` or the whole new one, never part of it. The temp
-    path is removed if ``write`` fails."""
+    one step: a reader sees the old ``path`` or the whole new one, never part of it (a
+    folder already at ``path`` is moved aside first, so for that moment there is none). The
+    temp path is removed if ``write`` fails."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     target = tmp / path.name
@@ -149,6 +151,8 @@ def save_atomically(path: Path, write: Callable[[Path], object]) -> Path:
         if target.is_file():
             with target.open("rb") as f:
                 os.fsync(f.fileno())  # on disk before the rename makes it the checkpoint
+        elif path.is_dir():
+            os.replace(path, tmp / ".replaced")  # a rename cannot replace a full folder
         os.replace(target, path)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -165,24 +169,31 @@ def path_for(folder: Path, frames: int) -> Path:
     return folder / f"frame-{frames:012d}.ckpt"
 
 
-def all_checkpoints(folder: Path) -> list[Path]:
+def all_checkpoints(folder: Path, name: re.Pattern[str] = NAME) -> list[Path]:
     """The checkpoints in ``folder``, oldest first (temp files left by a kill are not)."""
     if not folder.is_dir():
         return []
-    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := _NAME.fullmatch(p.name))]
+    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := name.fullmatch(p.name))]
     return [p for _, p in sorted(found)]
 
 
-def latest(folder: Path) -> Path | None:
+def latest(folder: Path, name: re.Pattern[str] = NAME) -> Path | None:
     """The newest checkpoint in ``folder``, if any."""
-    found = all_checkpoints(folder)
+    found = all_checkpoints(folder, name)
     return found[-1] if found else None
 
 
-def prune(folder: Path, keep: int = KEEP) -> None:
-    """Removes all but the newest ``keep`` checkpoints, and temp files left by a kill."""
-    for old in all_checkpoints(folder)[:-keep] if keep > 0 else all_checkpoints(folder):
-        old.unlink(missing_ok=True)
+def prune(folder: Path, keep: int = KEEP, name: re.Pattern[str] = NAME) -> None:
+    """Removes all but the newest ``keep`` checkpoints (files or folders), and the temp
+    files left by a kill."""
+    found = all_checkpoints(folder, name)
+    for old in found[:-keep] if keep > 0 else found:
+        if old.is_dir():  # out of the way in one step, then removed: never half a checkpoint
+            trash = Path(tempfile.mkdtemp(prefix=f".{old.name}.", suffix=".tmp", dir=folder))
+            os.replace(old, trash / old.name)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            old.unlink(missing_ok=True)
     for tmp in folder.glob(".*.tmp"):
         shutil.rmtree(tmp, ignore_errors=True)
 
