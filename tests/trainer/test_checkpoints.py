@@ -20,17 +20,21 @@ from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
+from hintrl_schemas.domains.minigrid import ACTIONS
 from rl_trainer.algos.hint_use import KickstartSchedule, kickstart_class, prior_policy_class
 from rl_trainer.algos.masked_dqn import DQNConfig, MaskedDQN
 from rl_trainer.algos.reinforce import Reinforce, ReinforceConfig
 from rl_trainer.core.client import ClientStats
+from rl_trainer.core.hint_sources import HintQuery, NoisyOracleHints
 from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
+from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.domains.tictactoe.env import TicTacToeEnv
 from rl_trainer.running import checkpoints
 from rl_trainer.running.checkpoints import Checkpoint, CheckpointClock
 from rl_trainer.running.runlog import Episode, EpisodeLog, read_episodes
 from tests.trainer.test_hint_use import HintedToy, K
+from tests.trainer.toy_env import ToyGrid
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -326,6 +330,34 @@ def test_the_runs_counters_round_trip() -> None:
     assert restored == stats
     assert restored.sources is not stats.sources  # a copy: the next counts are its own
     assert restored.cache_hit_rate == 1.0
+
+
+def test_the_hint_wrappers_counts_and_its_sources_rng_round_trip() -> None:
+    def wrapped(seed: int) -> HintObservation:
+        venv = DummyVecEnv([ToyGrid] * 2)
+        venv.seed(0)
+        schedule = HintSchedule(ScheduleConfig(every=2, probability=0.7), len(ACTIONS), seed)
+        return HintObservation(
+            venv, NoisyOracleHints(ACTIONS, 0.5, seed), hint_every=2, schedule=schedule
+        )
+
+    ran = wrapped(seed=0)
+    ran.reset()
+    for _ in range(9):
+        ran.step(np.zeros(2, dtype=np.int64))
+    ran.unavailable["timeout"] += 3
+    resumed = wrapped(seed=1)
+    resumed.load_state_dict(through_a_file(ran.state_dict()))
+    assert isinstance(resumed.provider, NoisyOracleHints)
+    assert isinstance(ran.provider, NoisyOracleHints)
+    resumed.provider.load_state_dict(through_a_file(ran.provider.state_dict()))
+    assert resumed.unavailable == ran.unavailable
+    assert resumed.quality.summary(ACTIONS) == ran.quality.summary(ACTIONS) is not None
+    assert resumed.schedule.summary() == ran.schedule.summary()
+    assert resumed.schedule.summary()["asked"] > 0
+    # the noise and the schedule's draws go on as the killed run's would have
+    queries = [HintQuery(0, "minigrid", {}, "go", (), oracle_action=2)] * 20
+    assert resumed.provider.hints(queries) == ran.provider.hints(queries)
 
 
 # A run --------------------------------------------------------------------------------------
