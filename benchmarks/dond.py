@@ -5,7 +5,8 @@ MaskablePPO.
    reference, a uniformly random legal policy, against each partner, on the same seeded
    scenarios (seed i for episode i, who opens drawn by the seed). The target: against the
    thesis's heuristic partner the expert reaches a deal in at least 95% of 1,000 scenarios.
-2. Trains sb3-contrib's MaskablePPO against the heuristic partner with the thesis's network
+2. Trains sb3-contrib's MaskablePPO against a partner (``--env``: the value-aware one by
+   default; the thesis's heuristic can be exploited, see ``references``) with the thesis's network
    and step size (one hidden layer of 64, lr 3e-4, 128 steps × 8 envs per update, minibatch
    64, 4 epochs): the baseline, expert hints (structured, the thesis's 10 features; and
    one-hot over the 129 actions), the noisy expert (q = 0.2) and random hints, every step,
@@ -27,65 +28,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import get_args
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
-from hintrl_schemas.domains.dond import OFFER_ACTS, Act, action_index  # noqa: E402
-from rl_trainer.domains.dond.env import DondEnv  # noqa: E402
 from rl_trainer.domains.dond.partners import PartnerName  # noqa: E402
+from rl_trainer.domains.dond.references import EXPERT, EXPLOIT, RANDOM, play  # noqa: E402
 
 TARGET = 0.95
-EXPLOIT = "propose, then AGREE"
-"""A fixed policy: ask for everything, then AGREE to whatever the partner offers."""
-
-
-@dataclass(frozen=True)
-class Row:
-    partner: str
-    policy: str
-    deal_rate: float
-    raw: float
-    normalised: float
-    moves: float
-    seconds: float
-
-
-def play(partner: PartnerName, policy: str, episodes: int) -> Row:
-    env = DondEnv(partner=partner, oracle=policy == "expert")
-    rng = np.random.default_rng(0)
-    deals, raws, normalised, moves = [], [], [], 0
-    started = time.perf_counter()
-    for seed in range(episodes):
-        _, info = env.reset(seed=seed)
-        terminated = False
-        while not terminated:
-            state = info["state"]
-            if policy == "expert":
-                action = int(info["oracle_action"])
-            elif policy == EXPLOIT:
-                # The heuristic partner's exploit: any proposal, then AGREE to its counter.
-                agree = state.partner_last_act in OFFER_ACTS
-                action = (
-                    action_index(Act.AGREE) if agree else action_index(Act.PROPOSE, state.counts)
-                )
-            else:
-                action = int(rng.choice(np.flatnonzero(info["action_mask"])))
-            _, _, terminated, _, info = env.step(action)
-            moves += 1
-        deals.append(info["is_success"])
-        raws.append(info["return_raw"])
-        normalised.append(info["return_normalised"])
-    return Row(
-        partner,
-        policy,
-        statistics.fmean(deals),
-        statistics.fmean(raws),
-        statistics.fmean(normalised),
-        moves / episodes,
-        time.perf_counter() - started,
-    )
 
 
 @dataclass(frozen=True)
@@ -116,7 +65,7 @@ class Run:
     seconds: float
 
 
-def train(method: Method, seed: int, frames: int) -> Run:
+def train(method: Method, seed: int, frames: int, env_id: str) -> Run:
     import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -134,7 +83,7 @@ def train(method: Method, seed: int, frames: int) -> Run:
     torch.set_num_threads(1)
     domain = get_domain("dond")
     oracle = method.hints in ("expert", "noisy")
-    venv: VecEnv = DummyVecEnv([lambda: domain.make_env("DoND-heuristic-v0", oracle=oracle)] * 8)
+    venv: VecEnv = DummyVecEnv([lambda: domain.make_env(env_id, oracle=oracle)] * 8)
     venv.seed(seed)
     provider: HintProvider | None = {
         "none": None,
@@ -201,7 +150,7 @@ def train(method: Method, seed: int, frames: int) -> Run:
     )
 
 
-def _train(job: tuple[Method, int, int]) -> Run:
+def _train(job: tuple[Method, int, int, str]) -> Run:
     return train(*job)
 
 
@@ -273,13 +222,14 @@ def main() -> None:
         choices=[m.label for m in METHODS],
         help="which hint sources to train with",
     )
+    parser.add_argument("--env", default="DoND-value-aware-v0", help="the training partner")
     parser.add_argument("--processes", type=int, default=2, help="training runs at once")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
     rows = [
         play(partner, policy, args.episodes)
         for partner in get_args(PartnerName)
-        for policy in ("expert", EXPLOIT, "random legal")
+        for policy in (EXPERT, EXPLOIT, RANDOM)
     ]
     expert = next(r for r in rows if r.partner == "heuristic" and r.policy == "expert")
     lines = [
@@ -313,13 +263,18 @@ def main() -> None:
         ]
     )
     if args.frames:
-        jobs = [(m, s, args.frames) for m in METHODS if m.label in args.methods for s in args.seeds]
+        jobs = [
+            (m, s, args.frames, args.env)
+            for m in METHODS
+            if m.label in args.methods
+            for s in args.seeds
+        ]
         with concurrent.futures.ProcessPoolExecutor(args.processes) as pool:
             runs = list(pool.map(_train, jobs))
         target = training_target(runs, args.frames)
         body += "\n\n" + "\n".join(
             [
-                "### MaskablePPO against the heuristic partner",
+                f"### MaskablePPO on {args.env}",
                 "",
                 target,
                 "",
@@ -335,6 +290,7 @@ def main() -> None:
     body += "\n\n" + machine() + "\n"
     body += (
         f"Command: `python benchmarks/dond.py --episodes {args.episodes} --frames {args.frames}"
+        f" --env {args.env}"
         f" --seeds {' '.join(map(str, args.seeds))} --methods "
         + " ".join(f"'{m}'" for m in args.methods)
         + "`."

@@ -1,5 +1,7 @@
 # Deal-or-No-Deal (thesis section 5.3.2): MaskablePPO (algo ppo on a masked domain) against
-# the thesis's heuristic partner; the baseline against expert hints (every step and every
+# the value-aware partner (the thesis's heuristic can be exploited by "propose, then AGREE",
+# 6.2 of 10, which every agent learnt whatever its hints; results/dond/DoND-heuristic-v0
+# keeps those runs); the baseline against expert hints (every step and every
 # 5th), the noisy expert, random hints and LLM hints (the mock backend: the expert without the
 # partner's values), three seeds. Hints enter as the thesis's structured features (act
 # one-hot, proposal ÷ counts, confidence, availability). 18 runs of 30,000 frames (some
@@ -9,7 +11,7 @@
 # benchmarks/dond.py); the report gives the 100-episode rolling return and deal rate.
 out: results/dond
 domain: dond
-env: DoND-heuristic-v0
+env: DoND-value-aware-v0
 algo: ppo
 net_arch: [64]
 learning_rate: 3.0e-4

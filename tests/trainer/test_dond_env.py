@@ -372,10 +372,11 @@ def expert_score(partner: Any, episodes: int = 300) -> float:
 
 
 def test_the_value_aware_partner_cannot_be_exploited_by_agreeing() -> None:
-    # Against the thesis's partner the exploit comes within 2 points of the expert; against
-    # the value-aware one it falls far behind, so only real offers pay.
-    assert expert_score("heuristic") - exploit_score("heuristic") < 2.5
-    assert expert_score("value-aware") - exploit_score("value-aware") > 3.0
+    # Against the thesis's partner the exploit keeps three quarters of the expert's return;
+    # against the value-aware one under two thirds (4.9 of 8.0): offers that the partner's
+    # hidden values accept are what pays.
+    assert exploit_score("heuristic") > 0.72 * expert_score("heuristic")
+    assert exploit_score("value-aware") < 0.65 * expert_score("value-aware")
 
 
 def best_reached(scenario: Scenario, *, agent_starts: bool, max_turns: int = 10) -> float:

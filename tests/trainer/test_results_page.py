@@ -181,3 +181,53 @@ def test_methods_that_are_the_same_experiment_are_marked(tmp_path: Path) -> None
     }
     assert rows == {"llm f=5 (mock) (= oracle f=5)", "oracle f=5 (= llm f=5 (mock))", "oracle f=1"}
     assert "is the same experiment as that one" in text
+
+
+def deal_run(root: Path, method: str, seed: int, returns: list[float]) -> None:
+    """A finished DoND run against the value-aware partner with these episode returns."""
+    run = root / "DoND-value-aware-v0" / f"ppo-{method.replace(' ', '_')}" / f"seed{seed}"
+    run.mkdir(parents=True)
+    rows = [Episode((i + 1) * 3, r, 3, r > 0, None, None) for i, r in enumerate(returns)]
+    lines = [",".join(FIELDS)] + [",".join(str(v) for v in asdict(e).values()) for e in rows]
+    (run / "episodes.csv").write_text("\n".join(lines) + "\n")
+    summary = {
+        "env": "DoND-value-aware-v0",
+        "domain": "dond",
+        "algo": "ppo",
+        "method": method,
+        "seed": seed,
+        "frames": 3 * len(returns),
+    }
+    (run / "summary.json").write_text(json.dumps(summary))
+
+
+def test_dond_returns_are_judged_against_the_spread_and_set_beside_fixed_policies(
+    tmp_path: Path,
+) -> None:
+    deals = tmp_path / "dond"
+    for seed, (base, expert, near) in enumerate([(4.0, 8.0, 4.5), (5.0, 9.0, 5.0)]):
+        deal_run(deals, "baseline", seed, [base] * 100)
+        deal_run(deals, "expert f=1", seed, [expert] * 100)
+        deal_run(deals, "random f=1", seed, [near] * 100)
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[deals])
+    verdict = next(line for line in text.splitlines() if "the best hinted method" in line)
+    assert "expert f=1, ends at 8.50 against the baseline's 4.50 (+4.00), beyond" in verdict
+    references = [  # | env | fixed policy | return | success % |
+        line
+        for line in text.splitlines()
+        if line.startswith("| DoND-value-aware-v0 |") and line.count("|") == 5
+    ]
+    policies = {line.split("|")[2].strip(): float(line.split("|")[3]) for line in references}
+    assert set(policies) >= {"expert", "propose, then AGREE"}
+    assert policies["propose, then AGREE"] < 0.65 * policies["expert"]
+
+
+def test_a_gap_inside_the_seeds_spread_is_said_to_be_inside(tmp_path: Path) -> None:
+    deals = tmp_path / "dond"
+    for seed, (base, hinted) in enumerate([(4.0, 6.0), (7.0, 6.0)]):
+        deal_run(deals, "baseline", seed, [base] * 100)
+        deal_run(deals, "expert f=1", seed, [hinted] * 100)
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[deals])
+    assert "(+0.50), inside the seeds' spread (2.12" in text

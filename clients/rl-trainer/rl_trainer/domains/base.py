@@ -234,6 +234,10 @@ class TrainerDomain:
     """The results page's comparison with the thesis for this domain's envs, a
     ``rl_trainer.reporting.thesis.ThesisComparison`` named "module:attribute" (data,
     imported when a page is written); one domain has it."""
+    references: str | None = None
+    """Fixed policies' scores on an env, for a results page to read the learnt ones
+    against: a function named "module:function", env id → [(policy, mean return, success
+    rate)]; imported when a page is written. None: no such yardsticks."""
     results_section: tuple[str, str] | None = None
     """A results page's section of this domain's runs: its title and what the thesis says."""
     eval_options: type[Any] = NoOptions
@@ -253,6 +257,14 @@ class TrainerDomain:
             return None
         evaluator: Evaluator = pkgutil.resolve_name(self.evaluator)
         return evaluator
+
+    def reference_scores(self, env_id: str) -> list[tuple[str, float, float]]:
+        """What ``references`` gives for ``env_id`` ([] without one)."""
+        if self.references is None:
+            return []
+        scores: Callable[[str], list[tuple[str, float, float]]]
+        scores = pkgutil.resolve_name(self.references)
+        return scores(env_id)
 
     def comparison(self) -> ThesisComparison | None:
         """The ``ThesisComparison`` that ``thesis`` names; None for a domain without one."""

@@ -202,6 +202,56 @@ def graded(group: Group) -> bool:
     return name in domain_names() and get_domain(name).graded_return
 
 
+def final_returns(group: Group) -> list[float | None]:
+    """Each seed's final rolling return (None for a run without episodes)."""
+    finals = []
+    for run in group.runs:
+        _, rolling = rolling_return(read_episodes(run / "episodes.csv"))
+        finals.append(float(rolling[-1]) if len(rolling) else None)
+    return finals
+
+
+def reference_table(groups: Sequence[Group]) -> str:
+    """The domain's fixed policies on each env of ``groups`` (``TrainerDomain.references``):
+    what a learnt return is read against; "" when the domain has none."""
+    lines = [
+        "| env | fixed policy | return | success % |",
+        "|---|---|---:|---:|",
+    ]
+    for env in sorted({g.env for g in groups if graded(g)}):
+        name = next(g.summaries[0]["domain"] for g in groups if g.env == env)
+        for policy, mean, success in get_domain(name).reference_scores(env):
+            lines.append(f"| {env} | {policy} | {mean:.2f} | {100 * success:.1f} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
+def beats_baseline(groups: Sequence[Group], baseline: str = "baseline") -> list[str]:
+    """Per env, whether the hinted method with the best mean final return beats the
+    baseline's by more than the larger of the two seeds' spreads (sample sd)."""
+    out = []
+    for env in sorted({g.env for g in groups if graded(g)}):
+        mine = [g for g in groups if g.env == env and graded(g)]
+        base = next((g for g in mine if g.method == baseline), None)
+        others = [g for g in mine if g.method != baseline]
+        if base is None or not others:
+            continue
+        known = {g.method: [f for f in final_returns(g) if f is not None] for g in mine}
+        best = max(others, key=lambda g: float(np.mean(known[g.method] or [-np.inf])))
+        b, m = known[baseline], known[best.method]
+        if len(b) < 2 or len(m) < 2:
+            out.append(f"{env}: fewer than two seeds, so no spread to judge against.")
+            continue
+        gap = float(np.mean(m) - np.mean(b))
+        spread = max(float(seed_sd(b)), float(seed_sd(m)))
+        verdict = "beyond" if gap > spread else "inside"
+        out.append(
+            f"{env}: the best hinted method, {best.method}, ends at {np.mean(m):.2f} "
+            f"against the baseline's {np.mean(b):.2f} ({gap:+.2f}), {verdict} the seeds' "
+            f"spread ({spread:.2f}, the larger sample sd)."
+        )
+    return out
+
+
 def return_table(groups: Sequence[Group]) -> str:
     """The final rolling return and success (DoND: the deal rate) over seeds."""
     lines = [
@@ -210,13 +260,9 @@ def return_table(groups: Sequence[Group]) -> str:
     ]
     same = same_experiments(groups)
     for g in (g for g in groups if graded(g)):
-        finals = []
-        for run in g.runs:
-            _, rolling = rolling_return(read_episodes(run / "episodes.csv"))
-            finals.append(float(rolling[-1]) if len(rolling) else None)
         lines.append(
             f"| {g.env} | {g.algo} | {_method_cell(g, same)} | {len(g.runs)} "
-            f"| {_mean_std(finals, 1, 2)} "
+            f"| {_mean_std(final_returns(g), 1, 2)} "
             f"| {_mean_std([x['final_success'] for x in g.summaries], 100)} |"
         )
     return "\n".join(lines) if len(lines) > 2 else ""

@@ -24,12 +24,14 @@ from rl_trainer.reporting.report import (
     OUTCOME_GAMES,
     SAME_NOTE,
     Group,
+    beats_baseline,
     graded,
     hint_use,
     load_groups,
     outcome_table,
     plot_learning_curves,
     plot_return_curves,
+    reference_table,
     return_table,
     same_experiments,
     success_table,
@@ -374,6 +376,15 @@ def extended_section(runs_dir: Path, figures: Path) -> list[str]:
         parts += ["", outcomes]
     if returns:
         parts += ["", "Final rolling return and deal rate:", "", returns]
+        parts += [""] + [f"- {line}" for line in beats_baseline(groups)]
+        references = reference_table(groups)
+        if references:
+            parts += [
+                "",
+                "Fixed policies on the same envs, not learnt (the yardsticks above):",
+                "",
+                references,
+            ]
     if not (outcomes or returns):
         parts.append(success_table(groups))
     if same_experiments(groups):

@@ -245,12 +245,22 @@ DOMAIN = TrainerDomain(
     hint_encoders=HINT_ENCODERS,
     graded_return=True,
     evaluator="rl_trainer.domains.dond.evaluate:run_dond",
+    references="rl_trainer.domains.dond.references:references",
     results_section=(
         "Deal-or-No-Deal (thesis section 5.3.2)",
         "The thesis reports learning curves only (its Figures 5.8 and 5.9): limited gains "
         "from LLM hints, moderate cadences on par with the baseline, frequent hints neutral "
         "or mildly distracting. Success here is a deal; the return is the deal's worth to "
-        "the agent (0 to 10).",
+        "the agent (0 to 10). The thesis's heuristic partner (DoND-heuristic-v0) counters "
+        "every refused offer with one of each item, whatever its values, so 'propose, then "
+        "AGREE' takes 6.2 points with a deal every time, and every agent trained against it "
+        "learnt that, whatever its hints: those runs cannot tell hint sources apart. The "
+        "results' partner is DoND-value-aware-v0: the same acceptance (0.55 of its maximum, "
+        "0.5 after an INSIST), but a counter-offer that keeps the cheapest share worth 0.8 "
+        "to it. The yardsticks: the expert knows the partner's values and rule; 'propose, "
+        "then AGREE' asks for everything and takes the counter-offer (1,000 seeded "
+        "scenarios each). The observation adds the agent's own last offer to the thesis's "
+        "18 values (runs before commit f37c4d5 lack it).",
     ),
     eval_options=DondEvalOptions,
 )
