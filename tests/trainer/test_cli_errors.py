@@ -99,13 +99,10 @@ def test_a_sweep_config_that_is_not_there(cli: Cli, tmp_path: Path) -> None:
     assert "no such sweep config" in cli("sweep", str(tmp_path / "nope.yaml"))
 
 
-def test_an_unknown_algorithm_on_the_command_line_is_tyros_usage_error(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    monkeypatch.setattr(sys, "argv", ["rl-trainer", "train", "--algo", "sac"])
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    assert exit_.value.code == 2
-    err = capsys.readouterr().err
-    assert "invalid choice 'sac' for argument '--algo'" in " ".join(err.split())
-    assert "Traceback" not in err
+def test_an_unknown_algorithm_on_the_command_line(cli: Cli) -> None:
+    assert "--algo 'sac' is not one of ppo, a2c, dqn, reinforce" in cli("train", "--algo", "sac")
+
+
+def test_an_unknown_choice_given_with_an_equals_sign(cli: Cli) -> None:
+    line = cli("train", "--hint-use=teacher")
+    assert "--hint-use 'teacher' is not one of observation, prior, kickstart" in line

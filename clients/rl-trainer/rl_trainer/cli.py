@@ -14,7 +14,7 @@ import tyro
 from rl_trainer.core.hint_quality import describe
 from rl_trainer.core.local_server import ServerDidNotStart
 from rl_trainer.train import RunResult, TrainArgs, train
-from rl_trainer.usage import UsageError, check_train_args
+from rl_trainer.usage import UsageError, check_choice_flags, check_train_args
 
 
 @dataclass
@@ -68,13 +68,15 @@ def _bare_ray_flag(argv: list[str]) -> list[str]:
 
 def main() -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    command = tyro.cli(
-        Annotated[TrainArgs, tyro.conf.subcommand("train")]
-        | Annotated[SweepArgs, tyro.conf.subcommand("sweep")]
-        | Annotated[ReportArgs, tyro.conf.subcommand("report")],
-        args=_bare_ray_flag(sys.argv[1:]),
-    )
+    argv = _bare_ray_flag(sys.argv[1:])
     try:
+        check_choice_flags(argv)
+        command = tyro.cli(
+            Annotated[TrainArgs, tyro.conf.subcommand("train")]
+            | Annotated[SweepArgs, tyro.conf.subcommand("sweep")]
+            | Annotated[ReportArgs, tyro.conf.subcommand("report")],
+            args=argv,
+        )
         run(command)
     except UsageError as exc:
         # The user's input: one line, and the status argparse gives a bad flag.

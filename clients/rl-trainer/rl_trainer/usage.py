@@ -10,7 +10,7 @@ from __future__ import annotations
 import types
 import typing
 import urllib.parse
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from enum import Enum
 from functools import cache
 from typing import Any, Literal
@@ -37,6 +37,27 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
             raise UsageError(f"--adapter {args.adapter}: no such folder")
     except ValueError as exc:  # resolved()'s own checks say what is known
         raise UsageError(f"{prefix}{exc}") from None
+
+
+def check_choice_flags(argv: Sequence[str]) -> None:
+    """``rl-trainer train``'s choice flags (``--algo``, ``--hint-use``, ...), checked before
+    tyro parses them, so that a bad value is one line like every other usage error here
+    (tyro would draw a box over several)."""
+    if not argv or argv[0] != "train":
+        return
+    flags = {}
+    for name, hint in _field_types().items():
+        enum = _enum_of(hint)
+        choices = _choices(hint) or (tuple(m.value for m in enum) if enum else None)
+        if choices is not None:
+            flags[f"--{_flag(name)}"] = choices
+    for i, arg in enumerate(argv):
+        flag, equals, value = arg.partition("=")
+        if flag not in flags:
+            continue
+        given = value if equals else (argv[i + 1] if i + 1 < len(argv) else None)
+        if given is not None and given not in {str(c) for c in flags[flag]}:
+            raise UsageError(f"{flag} {given!r} is not one of {_listed(flags[flag])}")
 
 
 @cache

@@ -1,8 +1,9 @@
 """Deal-or-No-Deal on the trainer's side: the negotiation env against a chosen partner, the
 expert as oracle, the wire state of an observation, and the policy's features.
 
-The env ids name the partner: ``DoND-heuristic-v0`` (the thesis's), ``DoND-bargainer-v0``
-and ``DoND-random-v0``. The observation is the thesis's 18 values and my last offer (22,
+The env ids name the partner: ``DoND-value-aware-v0`` (the default), ``DoND-heuristic-v0``
+(the thesis's, which "propose, then AGREE" exploits), ``DoND-bargainer-v0`` and
+``DoND-random-v0``. The observation is the thesis's 18 values and my last offer (22,
 ``negotiation``) plus
 ``wire``, the same state as exact integers for the hint request, which the policy's features
 leave out. The hint enters as the thesis's structured features with ``--hint-encoding
@@ -234,7 +235,7 @@ class DondEvalOptions:
 DOMAIN = TrainerDomain(
     name="dond",
     actions=ACTIONS,
-    default_env="DoND-heuristic-v0",
+    default_env="DoND-value-aware-v0",
     owns_env=owns_env,
     env_factory=env_factory,
     state_of=state_of,
