@@ -72,3 +72,11 @@ def test_the_default_hint_use_is_the_recorded_choice() -> None:
     choices = HINT_USE_RECORD.findall(HINT_USE_DOC.read_text())
     assert len(choices) == 1, f"{HINT_USE_DOC.name} must record one default-hint-use line"
     assert TrainArgs().hint_use == choices[0]
+
+
+def test_the_first_run_benchmark_times_the_readme_s_main_job() -> None:
+    from benchmarks.first_run import MAIN_JOB
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    main_job = next(line for line in readme.splitlines() if "rl-trainer train" in line)
+    assert main_job.split(".venv/bin/rl-trainer ", 1)[1].split() == MAIN_JOB
