@@ -1,8 +1,9 @@
 """Deal-or-No-Deal on the trainer's side: the negotiation env against a chosen partner, the
 expert as oracle, the wire state of an observation, and the policy's features.
 
-The env ids name the partner: ``DoND-heuristic-v0`` (the thesis's), ``DoND-bargainer-v0``
-and ``DoND-random-v0``. The observation is the thesis's 18 values and my last offer (22,
+The env ids name the partner: ``DoND-value-aware-v0`` (the default), ``DoND-heuristic-v0``
+(the thesis's, which "propose, then AGREE" exploits), ``DoND-bargainer-v0`` and
+``DoND-random-v0``. The observation is the thesis's 18 values and my last offer (22,
 ``negotiation``) plus
 ``wire``, the same state as exact integers for the hint request, which the policy's features
 leave out. The hint enters as the thesis's structured features with ``--hint-encoding
@@ -234,7 +235,7 @@ class DondEvalOptions:
 DOMAIN = TrainerDomain(
     name="dond",
     actions=ACTIONS,
-    default_env="DoND-heuristic-v0",
+    default_env="DoND-value-aware-v0",
     owns_env=owns_env,
     env_factory=env_factory,
     state_of=state_of,
@@ -245,12 +246,22 @@ DOMAIN = TrainerDomain(
     hint_encoders=HINT_ENCODERS,
     graded_return=True,
     evaluator="rl_trainer.domains.dond.evaluate:run_dond",
+    references="rl_trainer.domains.dond.references:references",
     results_section=(
         "Deal-or-No-Deal (thesis section 5.3.2)",
         "The thesis reports learning curves only (its Figures 5.8 and 5.9): limited gains "
         "from LLM hints, moderate cadences on par with the baseline, frequent hints neutral "
         "or mildly distracting. Success here is a deal; the return is the deal's worth to "
-        "the agent (0 to 10).",
+        "the agent (0 to 10). The thesis's heuristic partner (DoND-heuristic-v0) counters "
+        "every refused offer with one of each item, whatever its values, so 'propose, then "
+        "AGREE' takes 6.2 points with a deal every time, and every agent trained against it "
+        "learnt that, whatever its hints: those runs cannot tell hint sources apart. The "
+        "results' partner is DoND-value-aware-v0: the same acceptance (0.55 of its maximum, "
+        "0.5 after an INSIST), but a counter-offer that keeps the cheapest share worth 0.8 "
+        "to it. The yardsticks: the expert knows the partner's values and rule; 'propose, "
+        "then AGREE' asks for everything and takes the counter-offer (1,000 seeded "
+        "scenarios each). The observation adds the agent's own last offer to the thesis's "
+        "18 values (runs before commit f37c4d5 lack it).",
     ),
     eval_options=DondEvalOptions,
 )
