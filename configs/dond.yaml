@@ -30,3 +30,12 @@ methods:
   - {name: noisy expert q=0.2, hints: noisy, hint_every: 1, noise: 0.2}
   - {name: random f=1, hints: random, hint_every: 1}
   - {name: llm f=1 (mock), hints: llm, hint_every: 1}
+  # The hint as a policy prior (--hint-use prior, docs/hint-use.md): an observation alone
+  # must be learnt before it helps, and at this budget every agent above settles for taking
+  # the partner's counter-offer; the prior follows the hint from the first update. The
+  # prior reads the hinted action, so these hints enter as the one-hot over the 129 actions.
+  - {name: expert f=1 prior, hints: oracle, hint_every: 1, hint_encoding: onehot, hint_use: prior}
+  - {name: expert f=5 prior, hints: oracle, hint_every: 5, hint_encoding: onehot, hint_use: prior}
+  - {name: noisy expert q=0.2 prior, hints: noisy, hint_every: 1, noise: 0.2, hint_encoding: onehot, hint_use: prior}
+  - {name: random f=1 prior, hints: random, hint_every: 1, hint_encoding: onehot, hint_use: prior}
+  - {name: llm f=1 (mock) prior, hints: llm, hint_every: 1, hint_encoding: onehot, hint_use: prior}
