@@ -42,6 +42,7 @@ from rl_trainer.domains.dond.partners import (
     ValueAwarePartner,
     expert_action,
 )
+from rl_trainer.domains.dond.references import EXPERT, EXPLOIT, play
 from rl_trainer.domains.dond.scenarios import (
     Scenario,
     check_scenario,
@@ -344,31 +345,12 @@ def test_the_value_aware_partner_keeps_what_it_values() -> None:
     assert not p.accepts((0, 1, 2), insisted=False, turns_remaining=9)
 
 
-def exploit_score(partner: Any, episodes: int = 300) -> float:
-    """The mean raw return of "ask for everything, then AGREE to the partner's offer"."""
-    env = DondEnv(partner=partner)
-    total = 0.0
-    for seed in range(episodes):
-        _, info = env.reset(seed=seed)
-        done = False
-        while not done:
-            state = info["state"]
-            agree = state.partner_last_act in (Act.PROPOSE, Act.INSIST)
-            _, _, done, _, info = env.step(AGREE if agree else propose(*state.counts))
-        total += info["return_raw"]
-    return total / episodes
+def exploit_score(partner: Any) -> float:
+    return play(partner, EXPLOIT, episodes=300).raw
 
 
-def expert_score(partner: Any, episodes: int = 300) -> float:
-    env = DondEnv(partner=partner, oracle=True)
-    total = 0.0
-    for seed in range(episodes):
-        _, info = env.reset(seed=seed)
-        done = False
-        while not done:
-            _, _, done, _, info = env.step(info["oracle_action"])
-        total += info["return_raw"]
-    return total / episodes
+def expert_score(partner: Any) -> float:
+    return play(partner, EXPERT, episodes=300).raw
 
 
 def test_the_value_aware_partner_cannot_be_exploited_by_agreeing() -> None:

@@ -183,9 +183,9 @@ def test_methods_that_are_the_same_experiment_are_marked(tmp_path: Path) -> None
     assert "is the same experiment as that one" in text
 
 
-def deal_run(root: Path, method: str, seed: int, returns: list[float]) -> None:
+def deal_run(root: Path, method: str, seed: int, returns: list[float], algo: str = "ppo") -> None:
     """A finished DoND run against the value-aware partner with these episode returns."""
-    run = root / "DoND-value-aware-v0" / f"ppo-{method.replace(' ', '_')}" / f"seed{seed}"
+    run = root / "DoND-value-aware-v0" / f"{algo}-{method.replace(' ', '_')}" / f"seed{seed}"
     run.mkdir(parents=True)
     rows = [Episode((i + 1) * 3, r, 3, r > 0, None, None) for i, r in enumerate(returns)]
     lines = [",".join(FIELDS)] + [",".join(str(v) for v in asdict(e).values()) for e in rows]
@@ -193,7 +193,7 @@ def deal_run(root: Path, method: str, seed: int, returns: list[float]) -> None:
     summary = {
         "env": "DoND-value-aware-v0",
         "domain": "dond",
-        "algo": "ppo",
+        "algo": algo,
         "method": method,
         "seed": seed,
         "frames": 3 * len(returns),
@@ -231,3 +231,22 @@ def test_a_gap_inside_the_seeds_spread_is_said_to_be_inside(tmp_path: Path) -> N
     fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
     text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[deals])
     assert "(+0.50), inside the seeds' spread (2.12" in text
+
+
+def test_each_algorithm_is_judged_against_its_own_baseline(tmp_path: Path) -> None:
+    deals = tmp_path / "dond"
+    for seed, (ppo, dqn) in enumerate([(4.0, 1.0), (5.0, 1.5)]):
+        deal_run(deals, "baseline", seed, [ppo] * 100)
+        deal_run(deals, "expert f=1", seed, [8.0 + seed] * 100)
+        deal_run(deals, "baseline", seed, [dqn] * 100, algo="dqn")
+        deal_run(deals, "expert f=1", seed, [2.0] * 100, algo="dqn")
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", extended=[deals])
+    assert (
+        "(ppo): the best hinted method, expert f=1, ends at 8.50 against the baseline's 4.50"
+        in text
+    )
+    assert (
+        "(dqn): the best hinted method, expert f=1, ends at 2.00 against the baseline's 1.25"
+        in text
+    )

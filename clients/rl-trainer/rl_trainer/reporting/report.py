@@ -219,18 +219,20 @@ def reference_table(groups: Sequence[Group]) -> str:
         "|---|---|---:|---:|",
     ]
     for env in sorted({g.env for g in groups if graded(g)}):
-        name = next(g.summaries[0]["domain"] for g in groups if g.env == env)
+        name = next(g.summaries[0].get("domain") for g in groups if g.env == env)
+        if name not in domain_names():
+            continue
         for policy, mean, success in get_domain(name).reference_scores(env):
             lines.append(f"| {env} | {policy} | {mean:.2f} | {100 * success:.1f} |")
     return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def beats_baseline(groups: Sequence[Group], baseline: str = "baseline") -> list[str]:
-    """Per env, whether the hinted method with the best mean final return beats the
-    baseline's by more than the larger of the two seeds' spreads (sample sd)."""
+    """Per env and algorithm, whether the hinted method with the best mean final return
+    beats the baseline's by more than the larger of the two seeds' spreads (sample sd)."""
     out = []
-    for env in sorted({g.env for g in groups if graded(g)}):
-        mine = [g for g in groups if g.env == env and graded(g)]
+    for env, algo in sorted({(g.env, g.algo) for g in groups if graded(g)}):
+        mine = [g for g in groups if (g.env, g.algo) == (env, algo) and graded(g)]
         base = next((g for g in mine if g.method == baseline), None)
         others = [g for g in mine if g.method != baseline]
         if base is None or not others:
@@ -239,13 +241,13 @@ def beats_baseline(groups: Sequence[Group], baseline: str = "baseline") -> list[
         best = max(others, key=lambda g: float(np.mean(known[g.method] or [-np.inf])))
         b, m = known[baseline], known[best.method]
         if len(b) < 2 or len(m) < 2:
-            out.append(f"{env}: fewer than two seeds, so no spread to judge against.")
+            out.append(f"{env} ({algo}): fewer than two seeds, so no spread to judge against.")
             continue
         gap = float(np.mean(m) - np.mean(b))
         spread = max(float(seed_sd(b)), float(seed_sd(m)))
         verdict = "beyond" if gap > spread else "inside"
         out.append(
-            f"{env}: the best hinted method, {best.method}, ends at {np.mean(m):.2f} "
+            f"{env} ({algo}): the best hinted method, {best.method}, ends at {np.mean(m):.2f} "
             f"against the baseline's {np.mean(b):.2f} ({gap:+.2f}), {verdict} the seeds' "
             f"spread ({spread:.2f}, the larger sample sd)."
         )
