@@ -108,8 +108,8 @@ def test_the_server_killed_mid_training_and_restarted(
         client = recording.made[0]
         server.kill()
         killed = time.monotonic()
-        calls_at_kill = len(client.calls)
-        wait_until(lambda: len(client.calls) >= calls_at_kill + 21, 30, "steps in the outage")
+        # The calls the assertions count: begun after the kill, and returned.
+        wait_until(lambda: sum(b > killed for b in client.began) >= 20, 30, "steps in the outage")
         restarting = time.monotonic()
         server.start()  # the same port; returns once /readyz is 200
         ready = time.monotonic()

@@ -44,7 +44,7 @@ CASES = {
         ("--domain", "tictactoe", "--algo", "ppo", "--hints", "random"), 128 * N_ENVS, True
     ),
     "masked-dqn": Case(("--domain", "tictactoe", "--algo", "dqn"), step=N_ENVS),
-    "sb3-dqn": Case(("--env", "BabyAI-GoToObj-v0", "--algo", "dqn"), step=N_ENVS),
+    "sb3-dqn": Case(("--env", "BabyAI-GoToObj-v0", "--algo", "dqn"), step=4 * N_ENVS),
     "reinforce": Case(("--env", "BabyAI-GoToObj-v0", "--algo", "reinforce"), 128 * N_ENVS),
 }
 
@@ -103,7 +103,7 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path: Path, name: str
     checkpoint, _ = found
     before = whole_rows(run / "episodes.csv")
     assert before[-1].frames > checkpoint.frames  # episodes the resumed run must drop
-    assert before[-1].frames - checkpoint.frames < EVERY  # the work lost
+    assert before[-1].frames - checkpoint.frames <= EVERY  # the work lost: at most N frames
 
     done = subprocess.run(
         command(tmp_path, case, "--resume"), capture_output=True, text=True, timeout=300

@@ -5,7 +5,6 @@ state and of the run's counters. The SIGKILL tests of real runs are tests/e2e/te
 from __future__ import annotations
 
 import io
-import json
 import random
 from collections import Counter
 from dataclasses import replace
@@ -374,9 +373,32 @@ def test_resume_without_a_checkpoint_starts_afresh_and_says_so(
     result = run_one(replace(args, resume=True, checkpoint_every=256), 0, None)
     assert "no checkpoint" in capsys.readouterr().err
     assert result.summary["resumed_from"] == []
-    assert checkpoints.latest(result.run_dir / checkpoints.FOLDER) is not None
-    # A run without --resume starts afresh: the earlier run's checkpoints go first.
-    run_one(replace(args, checkpoint_every=0), 0, None)
-    assert checkpoints.latest(result.run_dir / checkpoints.FOLDER) is None
-    summary = json.loads((result.run_dir / "summary.json").read_text())
-    assert summary["config"]["checkpoint_every"] == 0
+    # Finished, it keeps no checkpoints: a finished run resumes as finished.
+    assert not (result.run_dir / checkpoints.FOLDER).exists()
+
+
+def test_a_run_starting_afresh_sets_the_earlier_checkpoints_aside(tmp_path: Path) -> None:
+    checkpoints.save(tmp_path / checkpoints.FOLDER, small(1_000))
+    (tmp_path / "episodes.csv").write_text("frames\n1\n")
+    stale = checkpoints.set_aside(tmp_path)
+    assert stale == tmp_path / checkpoints.STALE
+    assert checkpoints.latest(tmp_path / checkpoints.FOLDER) is None  # none to resume from
+    assert checkpoints.latest(stale) is not None  # nor lost
+    assert (stale / "episodes.csv").read_text() == "frames\n1\n"
+    assert checkpoints.set_aside(tmp_path) is None  # nothing new to set aside
+    assert checkpoints.latest(stale) is not None  # the set aside stays
+
+
+def test_resuming_a_finished_run_returns_it_untouched(tmp_path: Path) -> None:
+    from rl_trainer.train import TrainArgs, run_dir_for, run_one
+
+    args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
+    first = run_one(args, 0, None)
+    episodes = (first.run_dir / "episodes.csv").read_text()
+    assert not (first.run_dir / checkpoints.FOLDER).exists()  # finished: none kept
+    again = run_one(replace(args, resume=True, progress=True), 0, None)
+    assert again.run_dir == run_dir_for(args, 0)
+    assert again.summary == first.summary
+    assert (first.run_dir / "episodes.csv").read_text() == episodes
+    other = run_one(replace(args, resume=True, frames=512), 0, None)  # another budget
+    assert other.summary["frames"] == 512

@@ -106,3 +106,17 @@ def test_an_unknown_algorithm_on_the_command_line(cli: Cli) -> None:
 def test_an_unknown_choice_given_with_an_equals_sign(cli: Cli) -> None:
     line = cli("train", "--hint-use=teacher")
     assert "--hint-use 'teacher' is not one of observation, prior, kickstart" in line
+
+
+def test_an_unknown_choice_spelt_with_underscores(cli: Cli) -> None:
+    assert "--hint-use 'teacher' is not one of" in cli("train", "--hint_use", "teacher")
+
+
+def test_a_negative_checkpoint_interval(cli: Cli) -> None:
+    assert "--checkpoint-every -5 is below 0" in cli("train", "--checkpoint-every", "-5")
+
+
+def test_none_is_a_choice_of_an_optional_flag() -> None:
+    from rl_trainer.usage import check_choice_flags
+
+    check_choice_flags(["train", "--prompting", "None"])  # tyro's spelling of unset

@@ -115,6 +115,7 @@ def test_a_short_run_never_tries_an_illegal_move_and_learns_from_full_games(
 
 def test_on_dond_the_network_reads_the_observation_not_the_wire_integers(tmp_path: Path) -> None:
     from rl_trainer.domains import get_domain
+    from rl_trainer.domains.dond.env import OBSERVATION_SIZE
     from rl_trainer.train import TrainArgs, build_model
 
     domain = get_domain("dond")
@@ -122,4 +123,4 @@ def test_on_dond_the_network_reads_the_observation_not_the_wire_integers(tmp_pat
     args = TrainArgs(env="DoND-value-aware-v0", algo="dqn", frames=1_000, out=tmp_path)
     agent = build_model(args, venv, 0, tmp_path)
     assert [f.key for f in agent.flatten.fields] == ["negotiation"]
-    assert agent.flatten.dim == venv.observation_space["negotiation"].shape[0]
+    assert agent.flatten.dim == OBSERVATION_SIZE

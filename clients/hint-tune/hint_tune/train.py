@@ -28,6 +28,7 @@ import math
 import os
 import random
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -268,6 +269,8 @@ def save_adapter(model: Any, out: Path) -> None:
     """``model.save_pretrained(out)``, each file replaced in one step: a kill mid-write
     leaves the last best adapter whole."""
     out.mkdir(parents=True, exist_ok=True)
+    for left in out.glob(".adapter-*"):  # a killed save's scratch: not part of the adapter
+        shutil.rmtree(left, ignore_errors=True)
     with tempfile.TemporaryDirectory(prefix=".adapter-", dir=out) as scratch:
         model.save_pretrained(scratch)
         for written in Path(scratch).iterdir():

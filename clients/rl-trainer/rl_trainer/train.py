@@ -217,14 +217,17 @@ class TrainArgs:
     """Each run gets a folder under it."""
     checkpoint_every: int | None = None
     """Frames between two checkpoints of a run (in its folder's checkpoints/, the last two
-    kept), so that a run killed at any moment loses fewer than this many frames of work
+    kept), so that a run killed at any moment loses at most this many frames of work
     (rl_trainer.running.checkpoints). Unset: by budget, none below 100,000 frames (such a run
     is minutes to redo), else every 5% of the frames or every 50,000 frames if sooner (a
     twentieth of the run, at most about a minute of CPU training, lost); 0: none."""
     resume: bool = False
     """Continue the run in its folder from its newest checkpoint (same settings; the
-    episodes after the checkpoint are dropped from episodes.csv and played again), or start
-    afresh, saying so, where it has none. Without it a run always starts afresh."""
+    episodes after the checkpoint are dropped from episodes.csv and played again); a run
+    that finished with these settings is left as it is; otherwise it starts afresh, saying
+    why. A run starting afresh moves an earlier run's checkpoints to checkpoints.stale/.
+    A checkpoint unpickles (SB3's zip and buffers do): resume only runs of your own.
+    SB3's TensorBoard events logged after the checkpoint stay in its log (ours drop them)."""
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
     torch_threads: int | None = None
@@ -609,18 +612,24 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
-    # A summary means a finished run: one left by an earlier budget goes before the new
-    # episodes.csv replaces that run's episodes.
-    (run_dir / "summary.json").unlink(missing_ok=True)
     config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
     config["method"] = method_label(args)
     config["python"] = platform.python_version()
+    finished = checkpoints.finished_summary(run_dir, config) if args.resume else None
+    if finished is not None:  # resuming a finished run: nothing to train, nothing to lose
+        print(f"{run_dir}: finished already, nothing to resume", file=sys.stderr)
+        return RunResult(run_dir, finished, 0.0, None)
+    # A summary means a finished run: one left by an earlier budget goes before the new
+    # episodes.csv replaces that run's episodes.
+    (run_dir / "summary.json").unlink(missing_ok=True)
     resume_from: checkpoints.Checkpoint | None = None
     if args.resume:
         resume_from, how = checkpoints.resumable(run_dir, config)
         print(f"{run_dir}: {how}", file=sys.stderr)
     if resume_from is None:
-        checkpoints.clear(run_dir / checkpoints.FOLDER)  # an earlier run's must not mix in
+        # An earlier run's must not mix in; kept aside, not deleted (a mistyped flag on
+        # --resume must not cost a long run its checkpoints).
+        checkpoints.set_aside(run_dir)
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 
     started = time.perf_counter()
@@ -715,6 +724,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     if hinted is not None:
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    checkpoints.clear(run_dir / checkpoints.FOLDER)  # a finished run resumes as finished
     if args.plot:
         from rl_trainer.reporting.report import plot_run
 

@@ -31,6 +31,8 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         args = resolved(args)
         _check_env(str(args.domain), str(args.env))
         _check_server_urls(server_urls(args))
+        if args.checkpoint_every is not None and args.checkpoint_every < 0:
+            raise UsageError(f"--checkpoint-every {args.checkpoint_every} is below 0")
         if not 0 <= args.hint_quality_sample <= 1:
             raise UsageError(f"--hint-quality-sample {args.hint_quality_sample} is not in [0, 1]")
         if args.adapter is not None and not args.adapter.is_dir():
@@ -45,19 +47,22 @@ def check_choice_flags(argv: Sequence[str]) -> None:
     (tyro would draw a box over several)."""
     if not argv or argv[0] != "train":
         return
-    flags = {}
+    flags: dict[str, tuple[object, ...]] = {}
     for name, hint in _field_types().items():
         enum = _enum_of(hint)
         choices = _choices(hint) or (tuple(m.value for m in enum) if enum else None)
         if choices is not None:
-            flags[f"--{_flag(name)}"] = choices
+            optional = type(None) in typing.get_args(hint)
+            flags[f"--{_flag(name)}"] = (*choices, "None") if optional else choices
     for i, arg in enumerate(argv):
         flag, equals, value = arg.partition("=")
+        flag = "--" + _flag(flag[2:]) if flag.startswith("--") else flag  # tyro takes both
         if flag not in flags:
             continue
         given = value if equals else (argv[i + 1] if i + 1 < len(argv) else None)
         if given is not None and given not in {str(c) for c in flags[flag]}:
-            raise UsageError(f"{flag} {given!r} is not one of {_listed(flags[flag])}")
+            known = _listed(c for c in flags[flag] if c != "None")
+            raise UsageError(f"{flag} {given!r} is not one of {known}")
 
 
 @cache

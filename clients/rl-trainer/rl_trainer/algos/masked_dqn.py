@@ -389,7 +389,9 @@ class MaskedDQN:
         obs = self.env.reset()
         assert isinstance(obs, dict)
         masks = self._masks()
-        vector_steps = 0
+        # From the frames, not from this call's start: a resumed run updates at the same
+        # vector steps as an uninterrupted one.
+        vector_steps = self.num_timesteps // self.env.num_envs
         losses: list[float] = []
         while self.num_timesteps < total_timesteps:
             epsilon = self.epsilon(total_timesteps)

@@ -76,6 +76,8 @@ RESUME_NEUTRAL = frozenset(
         "client_id",
         "deadline_ms",
         "python",
+        "metrics_window",
+        "price_per_mtok",
     }
 )
 """Settings a resumed run may change: how it runs or reports, not what it learns."""
@@ -199,8 +201,42 @@ def prune(folder: Path, keep: int = KEEP, name: re.Pattern[str] = NAME) -> None:
 
 
 def clear(folder: Path) -> None:
-    """No checkpoints at all: a run starting afresh must not resume from an earlier one's."""
+    """No checkpoints at all (a finished run's: it resumes as finished)."""
     shutil.rmtree(folder, ignore_errors=True)
+
+
+STALE = "checkpoints.stale"
+"""Where a run starting afresh puts an earlier run's checkpoints and episodes (one set)."""
+
+
+def set_aside(run_dir: Path) -> Path | None:
+    """Moves an earlier run's checkpoints, with the ``episodes.csv`` they count, to
+    ``STALE`` (replacing an older set there), so that a run starting afresh neither resumes
+    from them nor destroys them; None when there were none."""
+    folder = run_dir / FOLDER
+    if not all_checkpoints(folder):
+        clear(folder)
+        return None
+    stale = run_dir / STALE
+    clear(stale)
+    os.replace(folder, stale)
+    episodes = run_dir / "episodes.csv"
+    if episodes.exists():
+        shutil.copy2(episodes, stale / episodes.name)
+    return stale
+
+
+def finished_summary(run_dir: Path, config: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The run's summary when it finished with these settings (but ``RESUME_NEUTRAL``'s)."""
+    import json
+
+    path = run_dir / "summary.json"
+    if not path.exists():
+        return None
+    summary: dict[str, Any] = json.loads(path.read_text())
+    if differences(summary.get("config", {}), saved_config(config)):
+        return None
+    return summary
 
 
 def save(folder: Path, checkpoint: Checkpoint, keep: int = KEEP) -> Path:
@@ -241,13 +277,15 @@ def newest_loadable(folder: Path) -> tuple[Checkpoint, Path] | None:
 
 
 def rng_state() -> dict[str, Any]:
-    """Python's, NumPy's global and torch's RNG states."""
+    """Python's, NumPy's global and torch's RNG states, CUDA's too where there is one (a
+    tuning run on a GPU draws its dropout there)."""
     import torch
 
     return {
         "python": random.getstate(),
         "numpy": np.random.get_state(),
         "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
     }
 
 
@@ -257,6 +295,8 @@ def set_rng_state(state: Mapping[str, Any]) -> None:
     random.setstate(state["python"])
     np.random.set_state(state["numpy"])
     torch.set_rng_state(state["torch"])
+    if state.get("cuda") is not None and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
 
 
 # Models ----------------------------------------------------------------------------------------
@@ -347,7 +387,7 @@ def _episode_rows(path: Path) -> int:
 class CheckpointClock:
     """Which boundaries (where the agent's state is whole: after an update) get a
     checkpoint: the last before ``every`` frames have passed since the previous one, so that
-    a kill loses fewer than ``every`` frames (every boundary gets one if they are further
+    a kill loses at most ``every`` frames (every boundary gets one if they are further
     apart). The frames between boundaries are taken from the last two seen."""
 
     def __init__(self, every: int, start: int = 0) -> None:
