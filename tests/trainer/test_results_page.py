@@ -250,3 +250,17 @@ def test_each_algorithm_is_judged_against_its_own_baseline(tmp_path: Path) -> No
         "(dqn): the best hinted method, expert f=1, ends at 2.00 against the baseline's 1.25"
         in text
     )
+
+
+def test_the_thesis_budget_runs_get_their_section_with_those_under_way(tmp_path: Path) -> None:
+    budget = tmp_path / "thesis"
+    fake_run(budget, "oracle f=1", 42, [True] * 1_200, env="BabyAI-PickupLoc-v0")
+    fake_run(budget, "baseline", 42, [False] * 300, env="BabyAI-PickupLoc-v0")
+    (budget / "BabyAI-PickupLoc-v0" / "ppo-baseline" / "seed42" / "summary.json").unlink()
+    fake_run(tmp_path / "minigrid", "baseline", 0, [True] * 120)
+    text = results_page(tmp_path / "minigrid", tmp_path / "results.md", thesis_budget=budget)
+    section = text.split("## The thesis's settings at the thesis's budget", 1)[1]
+    row = next(line for line in section.splitlines() if line.startswith("| oracle f=1 |"))
+    assert "| 99.4 |" in row  # the thesis's own Table 5.4 figure beside ours
+    assert "ppo-baseline/seed42`: 30,000 frames so far" in section
+    assert "--thesis-budget" in text.splitlines()[2]

@@ -52,6 +52,9 @@ class ReportArgs:
     """With --markdown: hand-written markdown put first (how our settings differ)."""
     extended: tuple[Path, ...] = ()
     """With --markdown: folders of TicTacToe or Deal-or-No-Deal runs, a section each."""
+    thesis_budget: Path | None = None
+    """With --markdown: a folder of Minigrid runs at the thesis's own settings and budget
+    (configs/thesis_budget.yaml's), a section of their own beside Tables 5.4-5.6."""
 
 
 LOCAL_RAY = "local"
@@ -121,6 +124,7 @@ def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
                 command.configs,
                 command.intro,
                 command.extended,
+                command.thesis_budget,
             )
             print(f"results page: {command.markdown}")
 

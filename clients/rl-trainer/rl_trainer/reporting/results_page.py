@@ -360,6 +360,46 @@ def _provenance(runs_dir: Path) -> str:
     )
 
 
+def thesis_budget_section(runs_dir: Path, figures: Path) -> list[str]:
+    """The thesis's settings at the thesis's budget: the same table as Tables 5.4-5.6's,
+    with banded curves, from the finished runs of ``runs_dir``; runs still under way are
+    named with the frames they reached."""
+    domain, _ = thesis_domain()
+    groups = [g for g in load_groups(runs_dir) if domain.owns_env(g.env)]
+    parts = [
+        "",
+        "## The thesis's settings at the thesis's budget",
+        "",
+        "Its own settings (configs/thesis_budget.yaml: the full grid, the hint as a learned "
+        "embedding, torch-ac's PPO hyperparameters) at its own budget, beside its figures. "
+        + _provenance(runs_dir),
+    ]
+    for env in sorted({g.env for g in groups}):
+        env_groups = [g for g in groups if g.env == env]
+        name = f"{env}_thesis_budget_curves.png"
+        curves = plot_banded_curves(env, env_groups, figures / name)
+        parts += ["", f"### {env}", "", env_table(env, env_groups), ""]
+        parts += [f"![{env} at the thesis's budget]({figures.name}/{curves.name})"]
+    running = under_way(runs_dir)
+    if running:
+        parts += ["", "Under way (`rl-trainer sweep configs/thesis_budget.yaml` resumes them):", ""]
+        parts += [f"- `{run}`: {frames:,} frames so far" for run, frames in running]
+    if not groups and not running:
+        parts += ["", f"No runs in `{runs_dir}` yet."]
+    return parts
+
+
+def under_way(runs_dir: Path) -> list[tuple[Path, int]]:
+    """Runs with episodes but no summary yet, and the frames of their last episode."""
+    out = []
+    for episodes in sorted(runs_dir.rglob("episodes.csv")):
+        if (episodes.parent / "summary.json").exists():
+            continue
+        rows = read_episodes(episodes)
+        out.append((episodes.parent, rows[-1].frames if rows else 0))
+    return out
+
+
 def extended_section(runs_dir: Path, figures: Path) -> list[str]:
     """A compact domain's section: its runs' outcome or return table and its curves."""
     groups = load_groups(runs_dir)
@@ -414,12 +454,14 @@ def results_page(
     configs: Sequence[Path] = (),
     intro: Path | None = None,
     extended: Sequence[Path] = (),
+    thesis_budget: Path | None = None,
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
     ``intro``: a hand-written markdown file put first instead of the comparison's
     ``differences``;
-    ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's.
+    ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's;
+    ``thesis_budget``: a folder of Minigrid runs at the thesis's settings and budget.
     """
     domain, comparison = thesis_domain()
     groups = [g for g in load_groups(runs_dir) if domain.owns_env(g.env)]
@@ -431,6 +473,8 @@ def results_page(
         command += " --configs " + " ".join(str(c) for c in configs)
     if extended:
         command += " --extended " + " ".join(str(e) for e in extended)
+    if thesis_budget is not None:
+        command += f" --thesis-budget {thesis_budget}"
     parts = [
         "# Results",
         "",
@@ -473,6 +517,8 @@ def results_page(
                 f"[with text]({base}/with_text_comparisons.png), "
                 f"[frames to thresholds]({base}/frames_to_thresholds_no_text.png).",
             ]
+    if thesis_budget is not None:
+        parts += thesis_budget_section(thesis_budget, figures)
     data = robustness(groups)
     plot = plot_robustness(data, figures / "robustness.png")
     parts += [
