@@ -128,7 +128,8 @@ class HintObservation(VecEnvWrapper):
             followed = shown is not None and action == shown
             info["hint"] = {"available": shown is not None, "followed": followed}
             self._episode[i] += (1, shown is not None, followed)
-            self._history[i].append(self.actions[action])
+            # A domain whose action names are slots (text) says what was played.
+            self._history[i].append(str(info.get("action_text") or self.actions[action]))
             if dones[i]:
                 self.schedule.episode_ended(is_success(info))
                 steps, hinted, n_followed = self._episode[i]

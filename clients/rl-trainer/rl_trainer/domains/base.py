@@ -9,7 +9,9 @@ A domain's env keeps a few promises about its ``info`` dicts, so that they also 
   every reset and non-final step, when the env was made with ``oracle=True`` (with an
   ``oracle_sample`` below 1, in that share of the episodes only: the others have no key);
 - ``info["action_mask"]`` (bool array over ``actions``) and an ``action_masks()`` method on
-  the env, when ``has_action_masks``.
+  the env, when ``has_action_masks``;
+- optionally ``info["action_text"]`` on every step: how the action just played is written in
+  a request's ``history`` (the text domain's command; without it, the action's name).
 """
 
 from __future__ import annotations

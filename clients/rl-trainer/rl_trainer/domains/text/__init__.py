@@ -1,0 +1,106 @@
+"""The generic text domain on the trainer's side: any text env (``wrapper``'s docstring says
+what one gives) as ``Discrete(MAX_COMMANDS)`` slots over its admissible commands, masked.
+
+``--env`` names the env:
+
+- ``TextKeyDoor-v0``: the domain's own small game (``demo``), the default;
+- ``textworld:PATH``: TextWorld games, a file or a folder (``text-games`` makes them);
+- ``module:function``: a user's function returning a text env (``examples/own_env.py``).
+  Its ``info["oracle_command"]``, where it gives one, is the oracle.
+
+>>> env = DOMAIN.make_env(oracle=True)
+>>> obs, info = env.reset(seed=0)
+>>> state = state_of({"wire": obs["wire"][None]}, 0)
+>>> state["admissible"], info["oracle_action"], int(info["action_mask"].sum())
+(['go to the study', 'inventory', 'look'], 0, 3)
+"""
+
+from __future__ import annotations
+
+import pkgutil
+from dataclasses import dataclass
+from functools import cache
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+
+from hintrl_schemas.domains.text import ACTIONS, NAME
+from rl_trainer.domains.base import EnvSettings, TrainerDomain
+from rl_trainer.domains.text import demo
+from rl_trainer.domains.text.textworld import PREFIX, TextWorldEnv, game_files
+from rl_trainer.domains.text.wrapper import TextCommands, goal_of, state_of
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+
+@dataclass(frozen=True)
+class TextEnvOptions:
+    """The text domain's env options (``TrainArgs`` fields of the same names)."""
+
+    text_step_limit: int = 50
+    """Steps before a text episode is cut short."""
+
+
+def base_env(env_id: str, limit: int) -> gym.Env[Any, str]:
+    """The text env ``env_id`` names (the module docstring's three forms)."""
+    if env_id == demo.ENV_ID:
+        return demo.KeyDoorEnv()
+    if env_id.startswith(PREFIX):
+        return TextWorldEnv(game_files(env_id.removeprefix(PREFIX)), max_steps=limit + 1)
+    factory = pkgutil.resolve_name(env_id)
+    env: gym.Env[Any, str] = factory()
+    return env
+
+
+def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
+    options = settings.options or TextEnvOptions()
+    return TextCommands(
+        base_env(settings.env_id, options.text_step_limit),
+        limit=options.text_step_limit,
+        oracle=settings.oracle,
+        oracle_sample=settings.oracle_sample,
+    )
+
+
+def owns_env(env_id: str) -> bool:
+    """The demo, TextWorld games, and any ``module:function``: no other domain's ids have a
+    colon."""
+    return env_id == demo.ENV_ID or ":" in env_id
+
+
+@cache
+def features_extractor() -> type[BaseFeaturesExtractor]:
+    """The policy's input: the hashed n-grams of the text and of each command slot, and the
+    hint keys as they are; ``wire`` is left out. Built on first use (torch)."""
+    import torch
+    from stable_baselines3.common.preprocessing import get_flattened_obs_dim
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    class TextFeatures(BaseFeaturesExtractor):
+        def __init__(self, observation_space: gym.spaces.Dict) -> None:
+            self.keys = [k for k in observation_space.spaces if k != "wire"]
+            size = sum(get_flattened_obs_dim(observation_space[k]) for k in self.keys)
+            super().__init__(observation_space, size)
+
+        def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+            return torch.cat([observations[k].float().flatten(1) for k in self.keys], dim=1)
+
+    return TextFeatures
+
+
+DOMAIN = TrainerDomain(
+    name=NAME,
+    actions=ACTIONS,
+    default_env=demo.ENV_ID,
+    owns_env=owns_env,
+    env_factory=env_factory,
+    state_of=state_of,
+    goal_of=goal_of,
+    features_extractor=features_extractor,
+    env_options=TextEnvOptions,
+    has_action_masks=True,
+    wire_only_keys=("wire",),
+)
+
+__all__ = ["DOMAIN", "TextEnvOptions", "base_env", "env_factory", "state_of"]

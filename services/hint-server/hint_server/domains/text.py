@@ -1,0 +1,117 @@
+"""The generic text domain on the server: a prompt of the observation and the request's own
+admissible commands, an answer read back as one of them, and the mock's word-overlap rule.
+
+The candidates are the request's ``state.admissible``, so the parser, the scoring backend
+and the prompt lab all work from the request's list; an answer that is none of them is not
+an action (the neutral hint, ``invalid_output``).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from functools import cache
+from typing import ClassVar
+
+from hint_server.domains.base import ServerDomain
+from hintrl_schemas.domains.text import NAME, TextHintRequest, slot
+
+_WORD = re.compile(r"[a-z0-9]+")
+STOP_WORDS = frozenset(
+    "a an the and or of to in on at for from with into onto then than this that these those "
+    "you your it its is are be there here".split()
+)
+"""Words the mock ignores: they say nothing about which command serves the goal."""
+
+
+def words(text: str) -> frozenset[str]:
+    """The content words of ``text``, lower-cased (the mock rule's unit)."""
+    return frozenset(w for w in _WORD.findall(text.lower()) if w not in STOP_WORDS)
+
+
+def overlap_rule(goal: str, commands: Sequence[str]) -> str:
+    """The command sharing the most content words with ``goal``; ties (and an empty goal)
+    go to the earliest in ``commands``. Deterministic, and a yardstick any model should
+    beat: it knows nothing of the state."""
+    wanted = words(goal)
+    scores = [len(words(c) & wanted) for c in commands]
+    return commands[scores.index(max(scores))]
+
+
+class TextDomain(ServerDomain[TextHintRequest]):
+    name: ClassVar[str] = NAME
+    rule_version: ClassVar[str] = "1"
+    history_label: ClassVar[str] = "Earlier commands (oldest first)"
+    question_text: ClassVar[str] = "Which command should the agent type next?"
+
+    def task(self, request: TextHintRequest) -> str:
+        return (
+            "An agent plays a text game: it reads what it sees and types one command a turn. "
+            "Only the commands listed as admissible can be typed in the current state; they "
+            "change from turn to turn. Choose the command that brings the agent closest to "
+            "its goal."
+        )
+
+    def encode(self, request: TextHintRequest) -> str:
+        state = request.state
+        lines = [state.observation.strip() or "(no description)"]
+        if state.inventory:
+            lines.append(f"Inventory: {state.inventory.strip()}")
+        lines.append("Admissible commands:")
+        lines += [f"- {command}" for command in state.admissible]
+        return "\n".join(lines)
+
+    def answer_format(self, request: TextHintRequest, answers: Sequence[str]) -> str:
+        return "exactly one of the admissible commands, written as listed"
+
+    def cot_steps(self, request: TextHintRequest) -> str:
+        return (
+            "say what the goal still needs, which listed command makes progress on it, and "
+            "why the others do not"
+        )
+
+    def candidates(self, request: TextHintRequest) -> list[str]:
+        return list(request.state.admissible)
+
+    def to_action(self, request: TextHintRequest, answer: str) -> str | None:
+        wanted = self.normalise(request, answer)
+        for index, command in enumerate(request.state.admissible):
+            if self.normalise(request, command) == wanted:
+                return slot(index)
+        return None
+
+    def mock_rule(self, request: TextHintRequest) -> str:
+        return overlap_rule(request.goal, request.state.admissible)
+
+    def examples(self) -> Sequence[TextHintRequest]:
+        return _examples()
+
+
+@cache
+def _examples() -> tuple[TextHintRequest, ...]:
+    """Two worked states for few-shot prompts (answered there by the mock's rule)."""
+    bodies = [
+        {
+            "domain": NAME,
+            "goal": "Open the red door.",
+            "state": {
+                "observation": "You are in a hallway. A red door is to the east, a blue door "
+                "to the west.",
+                "admissible": ["go west", "open red door", "open blue door", "look"],
+            },
+        },
+        {
+            "domain": NAME,
+            "goal": "Put the apple on the counter.",
+            "state": {
+                "observation": "You are in a pantry. You hold an apple. A counter is here.",
+                "admissible": ["eat apple", "put apple on counter", "drop apple", "go south"],
+                "inventory": "You are carrying: an apple.",
+            },
+            "history": ["take apple"],
+        },
+    ]
+    return tuple(TextHintRequest.model_validate(body) for body in bodies)
+
+
+DOMAIN = TextDomain()
