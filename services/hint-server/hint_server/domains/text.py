@@ -18,8 +18,38 @@ from hintrl_schemas.domains.text import NAME, TextHintRequest, slot
 
 _WORD = re.compile(r"[a-z0-9]+")
 STOP_WORDS = frozenset(
-    "a an the and or of to in on at for from with into onto then than this that these those "
-    "you your it its is are be there here".split()
+    [
+        "a",
+        "an",
+        "the",
+        "and",
+        "or",
+        "of",
+        "to",
+        "in",
+        "on",
+        "at",
+        "for",
+        "from",
+        "with",
+        "into",
+        "onto",
+        "then",
+        "than",
+        "this",
+        "that",
+        "these",
+        "those",
+        "you",
+        "your",
+        "it",
+        "its",
+        "is",
+        "are",
+        "be",
+        "there",
+        "here",
+    ]
 )
 """Words the mock ignores: they say nothing about which command serves the goal."""
 

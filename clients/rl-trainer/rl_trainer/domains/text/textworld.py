@@ -8,6 +8,7 @@ env is made.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -75,14 +76,18 @@ class TextWorldEnv(gym.Env[str, str]):
         k = int(self.np_random.integers(len(self._ids)))
         self.game = self._games[k]
         if self._ids[k] not in self._envs:
-            self._envs[self._ids[k]] = self._make(self._ids[k])
+            with warnings.catch_warnings():
+                # jericho warns that a generated game is not one of the classic games it
+                # scores; the score comes from TextWorld's infos instead.
+                warnings.filterwarnings("ignore", message=".*is not fully supported")
+                self._envs[self._ids[k]] = self._make(self._ids[k])
         self._env = self._envs[self._ids[k]]
         _, infos = self._env.reset()
         info = self._info(infos)
         return info["description"], info
 
     def step(self, action: str) -> tuple[str, float, bool, bool, dict[str, Any]]:
-        _, score, done, infos = self._env.step(action)
+        _, _score, done, infos = self._env.step(action)
         info = self._info(infos)
         info["is_success"] = info["won"]
         # TextWorld's score is cumulative; the reward is winning (1) or not (0).

@@ -22,6 +22,7 @@ tell the commands apart wherever they sit in the list.
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import zlib
@@ -52,7 +53,7 @@ WASTED_TURN = "(no command: an empty slot)"
 def hashed_ngrams(text: str, size: int) -> np.ndarray:
     """Which of ``size`` buckets the words and word pairs of ``text`` fall into (0 or 1)."""
     tokens = _WORD.findall(text.lower())
-    grams = tokens + [f"{a} {b}" for a, b in zip(tokens, tokens[1:], strict=False)]
+    grams = tokens + [f"{a} {b}" for a, b in itertools.pairwise(tokens)]
     out = np.zeros(size, dtype=np.float32)
     for gram in grams:
         out[zlib.crc32(gram.encode()) % size] = 1.0
@@ -87,9 +88,7 @@ def goal_of(info: Mapping[str, Any]) -> str:
 def _commands_of(info: Mapping[str, Any]) -> list[str]:
     """The admissible commands that fit the wire, first occurrence of each kept."""
     if "admissible_commands" not in info:
-        raise KeyError(
-            "a text env's info must carry 'admissible_commands' at every reset and step"
-        )
+        raise KeyError("a text env's info must carry 'admissible_commands' at every reset and step")
     kept: list[str] = []
     seen: set[str] = set()
     for command in info["admissible_commands"]:
@@ -100,7 +99,7 @@ def _commands_of(info: Mapping[str, Any]) -> list[str]:
     return kept[:MAX_COMMANDS]
 
 
-class TextCommands(gym.Wrapper[dict[str, np.ndarray], np.int64, Any, str]):
+class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
     """A text env with slot actions, a mask, features and the wire state (module docstring).
 
     ``oracle`` puts ``info["oracle_action"]`` (the slot of ``info["oracle_command"]``, None
@@ -142,7 +141,9 @@ class TextCommands(gym.Wrapper[dict[str, np.ndarray], np.int64, Any, str]):
         mask[: len(self.commands)] = True
         return mask
 
-    def _observe(self, obs: Any, info: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict]:
+    def _observe(
+        self, obs: Any, info: dict[str, Any]
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self.commands = _commands_of(info)
         text = _text_of(obs, info)
         inventory = info.get("inventory")
