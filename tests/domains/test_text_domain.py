@@ -21,12 +21,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from hint_server.app import create_app
 from hint_server.backends import BackendAnswer
 from hint_server.domains.text import DOMAIN as SERVER
-from hint_server.domains.text import overlap_rule
 from hint_server.parsing import parse_answer
 from hint_server.prompts import render
 from hint_server.settings import Settings
 from hintrl_schemas import DOMAINS, HintRequest, cache_key
-from hintrl_schemas.domains.text import EXAMPLE, MAX_COMMANDS, TextHintRequest
+from hintrl_schemas.domains.text import EXAMPLE, MAX_COMMANDS, TextHintRequest, overlap_rule
 from rl_trainer.core.hint_sources import OracleHints
 from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain

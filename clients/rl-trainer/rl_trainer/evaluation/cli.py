@@ -65,7 +65,8 @@ class EvalArgs:
     out: Path = Path("runs/hint-eval")
     domain: str = DEFAULT_DOMAIN
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
-    trained DQN, in games against --opponents) or dond (against the expert on the dataset)."""
+    trained DQN, in games against --opponents), dond (against the expert on the dataset) or
+    text (against the oracle's next command on --envs, e.g. textworld:DIR)."""
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))

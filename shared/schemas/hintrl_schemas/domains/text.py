@@ -13,6 +13,8 @@ text with other candidates is another key.
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
 from enum import StrEnum
 from typing import Annotated, Any, Final, Literal
 
@@ -38,6 +40,59 @@ ACTIONS: tuple[str, ...] = tuple(f"c{i}" for i in range(MAX_COMMANDS))
 def slot(index: int) -> str:
     """The action name of the ``index``-th admissible command."""
     return ACTIONS[index]
+
+
+_WORD = re.compile(r"[a-z0-9]+")
+STOP_WORDS = frozenset(
+    [
+        "a",
+        "an",
+        "the",
+        "and",
+        "or",
+        "of",
+        "to",
+        "in",
+        "on",
+        "at",
+        "for",
+        "from",
+        "with",
+        "into",
+        "onto",
+        "then",
+        "than",
+        "this",
+        "that",
+        "these",
+        "those",
+        "you",
+        "your",
+        "it",
+        "its",
+        "is",
+        "are",
+        "be",
+        "there",
+        "here",
+    ]
+)
+"""Words the mock ignores: they say nothing about which command serves the goal."""
+
+
+def words(text: str) -> frozenset[str]:
+    """The content words of ``text``, lower-cased (the mock rule's unit)."""
+    return frozenset(w for w in _WORD.findall(text.lower()) if w not in STOP_WORDS)
+
+
+def overlap_rule(goal: str, commands: Sequence[str]) -> str:
+    """The mock backend's rule (the server's ``mock_rule``, and ``hint-eval``'s
+    yardstick): the command sharing the most content words with ``goal``; ties (and an
+    empty goal) go to the earliest in ``commands``. Deterministic, and a yardstick any model should
+    beat: it knows nothing of the state."""
+    wanted = words(goal)
+    scores = [len(words(c) & wanted) for c in commands]
+    return commands[scores.index(max(scores))]
 
 
 class TextEncoding(StrEnum):

@@ -101,6 +101,7 @@ DOMAIN = TrainerDomain(
     env_options=TextEnvOptions,
     has_action_masks=True,
     wire_only_keys=("wire",),
+    evaluator="rl_trainer.domains.text.evaluate:run_text",
 )
 
 __all__ = ["DOMAIN", "TextEnvOptions", "base_env", "env_factory", "state_of"]

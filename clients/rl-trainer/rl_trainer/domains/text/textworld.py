@@ -30,8 +30,10 @@ def game_files(path: str | Path) -> list[Path]:
 
 
 class TextWorldEnv(gym.Env[str, str]):
-    """Several TextWorld games as one text env: each reset plays one, drawn by the env's
-    seeded generator (so a seeded run sees the same sequence of games)."""
+    """Several TextWorld games as one text env. A reset with a seed plays game ``seed mod
+    len(games)`` (so seeds 0 to n-1 play each game once: ``hint-eval``'s held-out games); one
+    without plays one drawn by the env's seeded generator (a seeded run sees the same
+    sequence of games)."""
 
     def __init__(self, games: list[Path], max_steps: int = 100) -> None:
         import textworld
@@ -73,7 +75,11 @@ class TextWorldEnv(gym.Env[str, str]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[str, dict[str, Any]]:
         super().reset(seed=seed)
-        k = int(self.np_random.integers(len(self._ids)))
+        k = (
+            seed % len(self._ids)
+            if seed is not None
+            else int(self.np_random.integers(len(self._ids)))
+        )
         self.game = self._games[k]
         if self._ids[k] not in self._envs:
             with warnings.catch_warnings():
