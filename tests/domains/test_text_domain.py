@@ -83,6 +83,16 @@ def test_the_server_answers_the_mock_rule_and_never_a_command_it_was_not_offered
     ]
 
 
+def test_the_prompt_lab_shows_a_text_state_and_its_candidates() -> None:
+    with TestClient(create_app(Settings(backend="mock"))) as client:
+        listed = client.get("/ui/domains").json()["domains"]
+        prompt = client.post("/v1/prompt", json=EXAMPLE).json()
+    assert "text" in [d["name"] for d in listed]
+    assert prompt["allowed_answers"] == EXAMPLE["state"]["admissible"]
+    assert EXAMPLE["state"]["observation"].splitlines()[1] in prompt["prompt"]
+    assert all(f"- {c}" in prompt["prompt"] for c in EXAMPLE["state"]["admissible"])
+
+
 def test_the_cache_key_changes_with_the_candidates() -> None:
     base = request(["go north", "look"])
     keys = {
@@ -134,6 +144,19 @@ def test_the_mask_and_the_oracle_follow_the_admissible_commands() -> None:
             assert "oracle_action" not in info
             obs, info = env.reset()
     assert len(seen) >= 4  # the lists really changed from state to state
+
+
+def test_an_env_registered_with_gymnasium_is_a_text_env_too() -> None:
+    import gymnasium as gym
+
+    gym.register("TestGarden-v0", entry_point="examples.own_env:Garden")
+    try:
+        env = TRAINER.make_env("TestGarden-v0", oracle=True)
+        obs, info = env.reset(seed=0)
+        assert state_of({"wire": obs["wire"][None]}, 0)["admissible"][0] == "wait"
+        assert info["oracle_action"] is not None
+    finally:
+        gym.registry.pop("TestGarden-v0")
 
 
 def test_a_masked_slot_is_a_wasted_turn() -> None:

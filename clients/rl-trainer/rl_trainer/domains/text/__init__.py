@@ -5,8 +5,11 @@ what one gives) as ``Discrete(MAX_COMMANDS)`` slots over its admissible commands
 
 - ``TextKeyDoor-v0``: the domain's own small game (``demo``), the default;
 - ``textworld:PATH``: TextWorld games, a file or a folder (``text-games`` makes them);
-- ``module:function``: a user's function returning a text env (``examples/own_env.py``).
-  Its ``info["oracle_command"]``, where it gives one, is the oracle.
+- ``module:function``: a user's function returning a text env (``examples/own_env.py``);
+- any id registered with Gymnasium whose env is a text env (with ``--domain text``: such an
+  id is not found from ``--env`` alone).
+
+An env's ``info["oracle_command"]``, where it gives one, is the oracle.
 
 >>> env = DOMAIN.make_env(oracle=True)
 >>> obs, info = env.reset(seed=0)
@@ -48,6 +51,10 @@ def base_env(env_id: str, limit: int) -> gym.Env[Any, str]:
         return demo.KeyDoorEnv()
     if env_id.startswith(PREFIX):
         return TextWorldEnv(game_files(env_id.removeprefix(PREFIX)), max_steps=limit + 1)
+    if env_id in gym.registry:
+        # Unwrapped: Gymnasium's checker wrapper expects its action space's own actions.
+        registered: gym.Env[Any, str] = gym.make(env_id, disable_env_checker=True).unwrapped
+        return registered
     factory = pkgutil.resolve_name(env_id)
     env: gym.Env[Any, str] = factory()
     return env
