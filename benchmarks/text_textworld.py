@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from sb3_contrib import MaskablePPO
-from sb3_contrib.common.maskable.policies import MaskableMultiInputActorCriticPolicy
 from sb3_contrib.common.maskable.utils import get_action_masks
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
@@ -29,6 +29,7 @@ from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.domains.text import TextEnvOptions
 from rl_trainer.domains.text.textworld import game_files
+from rl_trainer.train import TrainArgs, build_model
 
 DOMAIN = get_domain("text")
 
@@ -62,27 +63,29 @@ def held_out(model: Any, games: str, hinted: bool, limit: int) -> dict[str, Any]
     }
 
 
-def run(train: str, test: str, hinted: bool, frames: int, seed: int, limit: int) -> dict[str, Any]:
+def run(
+    train: str, test: str, hint_use: str | None, frames: int, seed: int, limit: int
+) -> dict[str, Any]:
+    """``hint_use`` None: the baseline; else oracle hints at every step, used that way."""
+    hinted = hint_use is not None
     venv = venv_for(train, 4, hinted, limit)
-    model = MaskablePPO(
-        MaskableMultiInputActorCriticPolicy,
-        venv,
-        n_steps=128,
-        batch_size=256,
-        n_epochs=4,
-        learning_rate=2.5e-4,
-        ent_coef=0.01,
-        policy_kwargs={"features_extractor_class": DOMAIN.features_extractor()},
-        seed=seed,
-        device="cpu",
-        verbose=0,
+    args = TrainArgs(
+        domain="text",
+        env=f"textworld:{train}",
+        algo="ppo",
+        hints="oracle" if hinted else "none",
+        hint_use=hint_use or "observation",  # type: ignore[arg-type]
+        frames=frames,
+        out=Path(tempfile.mkdtemp()),
     )
+    # The trainer's own MaskablePPO (its settings, and --hint-use's policy or loss).
+    model = build_model(args, venv, seed, args.out / "tb")
     start = time.perf_counter()
     model.learn(frames)
     venv.close()
     result = held_out(model, test, hinted, limit)
     return {
-        "method": "oracle f=1" if hinted else "baseline",
+        "method": f"oracle f=1, {hint_use}" if hinted else "baseline",
         "frames": frames,
         "seed": seed,
         "train_s": round(time.perf_counter() - start, 1),
@@ -97,10 +100,17 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=20_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--limit", type=int, default=30, help="steps per episode")
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=["none", "observation", "prior"],
+        help="none (the baseline) and --hint-use values for oracle hints at f=1",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
-    for hinted in (False, True):
-        print(json.dumps(run(args.train, args.test, hinted, args.frames, args.seed, args.limit)))
+    for method in args.methods:
+        use = None if method == "none" else method
+        print(json.dumps(run(args.train, args.test, use, args.frames, args.seed, args.limit)))
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ def envs() -> Iterator[Any]:
         yield pytest.param("tictactoe", "tictactoe_v3", options, id=f"tictactoe-{opponent}")
     for env_id in DOND_ENV_IDS:
         yield pytest.param("dond", env_id, None, id=env_id)
+    yield pytest.param("text", "TextKeyDoor-v0", None, id="TextKeyDoor-v0")
 
 
 def checked(env: gym.Env[Any, Any]) -> None:

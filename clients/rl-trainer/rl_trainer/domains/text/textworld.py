@@ -81,14 +81,14 @@ class TextWorldEnv(gym.Env[str, str]):
             else int(self.np_random.integers(len(self._ids)))
         )
         self.game = self._games[k]
-        if self._ids[k] not in self._envs:
-            with warnings.catch_warnings():
-                # jericho warns that a generated game is not one of the classic games it
-                # scores; the score comes from TextWorld's infos instead.
-                warnings.filterwarnings("ignore", message=".*is not fully supported")
+        with warnings.catch_warnings():
+            # jericho warns (when it loads a game, at its first reset) that a generated game
+            # is not one of the classic games it scores; TextWorld's infos say who won.
+            warnings.filterwarnings("ignore", message=".*is not fully supported")
+            if self._ids[k] not in self._envs:
                 self._envs[self._ids[k]] = self._make(self._ids[k])
-        self._env = self._envs[self._ids[k]]
-        _, infos = self._env.reset()
+            self._env = self._envs[self._ids[k]]
+            _, infos = self._env.reset()
         info = self._info(infos)
         return info["description"], info
 

@@ -22,6 +22,7 @@ tell the commands apart wherever they sit in the list.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import re
@@ -190,7 +191,9 @@ class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
             info["action_text"] = command
         else:
             (out, info), reward, terminated, truncated = self._last, 0.0, False, False
-            info = dict(info, action_text=WASTED_TURN)
+            # New data every step: the caller may keep (and change) what it was given.
+            out = {key: value.copy() for key, value in out.items()}
+            info = copy.deepcopy(info) | {"action_text": WASTED_TURN}
         truncated = bool(truncated) or (not terminated and self.steps >= self.limit)
         if terminated or truncated:
             info["is_success"] = bool(info.get("is_success", info.get("won", False)))
