@@ -11,6 +11,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -36,6 +37,7 @@ ROOT = Path(__file__).parents[2]
 SPEC = DOMAINS["text"]
 TRAINER = get_domain("text")
 REQUESTS: TypeAdapter[Any] = TypeAdapter(HintRequest)
+SVG = {"svg": "http://www.w3.org/2000/svg"}
 CONTEXT: dict[str, Any] = {"model_id": "m", "template_version": "t", "decoding": {}}
 
 
@@ -87,7 +89,11 @@ def test_the_prompt_lab_shows_a_text_state_and_its_candidates() -> None:
     with TestClient(create_app(Settings(backend="mock"))) as client:
         listed = client.get("/ui/domains").json()["domains"]
         prompt = client.post("/v1/prompt", json=EXAMPLE).json()
+        picture = client.post("/ui/state.svg", json=EXAMPLE).text
     assert "text" in [d["name"] for d in listed]
+    cells = ElementTree.fromstring(picture).findall(".//svg:g[@class='cell']", SVG)
+    assert [c.get("data-command") for c in cells] == EXAMPLE["state"]["admissible"]
+    assert [c.get("data-slot") for c in cells] == ["c0", "c1", "c2", "c3"]
     assert prompt["allowed_answers"] == EXAMPLE["state"]["admissible"]
     assert EXAMPLE["state"]["observation"].splitlines()[1] in prompt["prompt"]
     assert all(f"- {c}" in prompt["prompt"] for c in EXAMPLE["state"]["admissible"])

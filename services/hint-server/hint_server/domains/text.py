@@ -8,12 +8,17 @@ an action (the neutral hint, ``invalid_output``).
 
 from __future__ import annotations
 
+import textwrap
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import cache
 from typing import ClassVar
 
+from hint_server import svg
 from hint_server.domains.base import ServerDomain
-from hintrl_schemas.domains.text import NAME, TextHintRequest, overlap_rule, slot
+from hintrl_schemas.domains.text import NAME, TextHintRequest, TextState, overlap_rule, slot
+
+_WIDTH, _LINE, _WRAP, _MAX_LINES = 560, 18, 80, 12
 
 
 class TextDomain(ServerDomain[TextHintRequest]):
@@ -63,6 +68,48 @@ class TextDomain(ServerDomain[TextHintRequest]):
 
     def examples(self) -> Sequence[TextHintRequest]:
         return _examples()
+
+    def picture(self, request: TextHintRequest) -> str:
+        return draw(request.state)
+
+
+def _line(parent: ET.Element, y: float, text: str, **attrs: str) -> None:
+    node = ET.SubElement(
+        parent,
+        "text",
+        {"x": "8", "y": f"{y:g}", "font-family": "monospace", "font-size": "13"}
+        | {"fill": "currentColor"}
+        | attrs,
+    )
+    node.text = text
+
+
+def draw(state: TextState) -> str:
+    """The observation (wrapped, its first lines) above the candidates, one row each: its
+    slot (the hint's ``action_name``) and the command. Each row is a ``cell``."""
+    text = [w for line in state.observation.splitlines() for w in textwrap.wrap(line, _WRAP)]
+    text = text[:_MAX_LINES] + (["…"] if len(text) > _MAX_LINES else [])
+    if state.inventory:
+        text.append(f"Inventory: {state.inventory}"[: _WRAP + 1])
+    top = _LINE * (len(text) + 1)
+    height = top + _LINE * (len(state.admissible) + 1) + svg.CAPTION
+    root = svg.document(_WIDTH, height, "A text state and its admissible commands")
+    seen = ET.SubElement(root, "g", {"class": "observation"})
+    for i, line in enumerate(text):
+        _line(seen, _LINE * (i + 1), line)
+    grid = ET.SubElement(root, "g", {"class": "grid"})
+    for i, command in enumerate(state.admissible):
+        y0 = top + _LINE * i
+        cell = ET.SubElement(
+            grid, "g", {"class": "cell", "data-slot": slot(i), "data-command": command}
+        )
+        background = {"x": "0", "y": f"{y0 + 4:g}", "width": f"{_WIDTH}", "height": f"{_LINE}"}
+        fill = "#f6f7f9" if i % 2 == 0 else "#ffffff"
+        ET.SubElement(cell, "rect", background | {"fill": fill, "class": "ground"})
+        _line(cell, y0 + _LINE, f"{slot(i):>4}  {command}")
+        ET.SubElement(cell, "title").text = f"{slot(i)}: {command}"
+    svg.caption(root, _WIDTH / 2, height - 6, f"{len(state.admissible)} admissible commands")
+    return svg.to_text(root)
 
 
 @cache
