@@ -20,7 +20,10 @@ from rl_trainer.train import TrainArgs, prompt_options
 DOC = Path(__file__).resolve().parents[1] / "docs" / "hint-eval.md"
 RECORD = re.compile(r"<!-- default-options (\w+): ([^>]*?) -->")
 
-NOT_YET_EVALUATED = {"dond": "Deal-or-No-Deal has no hint-eval yet (its own issue)"}
+NOT_YET_EVALUATED = {
+    "dond": "Deal-or-No-Deal has no hint-eval yet (its own issue)",
+    "text": "the text domain's hint-eval ran zero-shot only (docs/text-domain.md): no choice made",
+}
 """Registered domains whose defaults no evaluation has chosen yet, and why."""
 
 
