@@ -382,7 +382,12 @@ def thesis_budget_section(runs_dir: Path, figures: Path) -> list[str]:
         parts += [f"![{env} at the thesis's budget]({figures.name}/{curves.name})"]
     running = under_way(runs_dir)
     if running:
-        parts += ["", "Under way (`rl-trainer sweep configs/thesis_budget.yaml` resumes them):", ""]
+        parts += [
+            "",
+            "Under way (`rl-trainer sweep` on their config resumes them from their last "
+            "checkpoint on the machine that holds it):",
+            "",
+        ]
         parts += [f"- `{run}`: {frames:,} frames so far" for run, frames in running]
     if not groups and not running:
         parts += ["", f"No runs in `{runs_dir}` yet."]
