@@ -54,7 +54,7 @@ def test_an_env_of_another_domain(cli: Cli) -> None:
 
 
 def test_an_unknown_domain(cli: Cli) -> None:
-    assert "unknown domain 'chess' (known: minigrid, dond, tictactoe)" in cli(
+    assert "unknown domain 'chess' (known: minigrid, dond, text, tictactoe)" in cli(
         "train", "--domain", "chess"
     )
 
