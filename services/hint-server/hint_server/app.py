@@ -22,11 +22,20 @@ from hint_server.middleware import ApiKeyMiddleware, BodyLimitMiddleware, Metric
 from hint_server.routes import router
 from hint_server.service import HintService, ServiceConfig
 from hint_server.settings import Settings
+from hint_server.student import StudentConfig
 from hint_server.ui import SHELL_PATHS as UI_SHELL_PATHS
 from hint_server.ui import router as ui_router
 from hintrl_schemas import HintBatchRequest, HintRequest
 
-ROUTES = ("/v1/hints", "/v1/hint", "/v1/prompt", "/healthz", "/readyz", "/metrics")
+ROUTES = (
+    "/v1/hints",
+    "/v1/hint",
+    "/v1/prompt",
+    "/v1/student",
+    "/healthz",
+    "/readyz",
+    "/metrics",
+)
 
 
 def build_cache(settings: Settings, metrics: Metrics) -> HintCache:
@@ -60,6 +69,16 @@ def service_config(settings: Settings) -> ServiceConfig:
         default_deadline_ms=settings.default_deadline_ms,
         ttl_s=settings.cache_ttl_s,
         ttl_jitter=settings.cache_ttl_jitter,
+        prompt_sharing=settings.prompt_sharing,
+        student=StudentConfig(
+            min_confidence=settings.student_min_confidence,
+            save_dir=settings.student_dir.expanduser() if settings.student_dir else None,
+        )
+        if settings.student
+        else None,
+        teacher_queue=settings.student_queue,
+        teacher_rate_per_s=settings.student_teacher_rate,
+        teacher_per_thousand=settings.student_teacher_share,
     )
 
 

@@ -132,3 +132,39 @@ class Metrics:
             ["client"],
             registry=r,
         )
+        # The student hinter and its teacher (issue 28)
+        self.student_labels = Counter(
+            "hintrl_student_labels",
+            "Model answers the student trained on.",
+            registry=r,
+        )
+        self.student_agreed = Counter(
+            "hintrl_student_agreed",
+            "Labels the student predicted right before training on them (student = teacher "
+            "is agreed / labels).",
+            registry=r,
+        )
+        self.student_recent_agreement = Gauge(
+            "hintrl_student_recent_agreement",
+            "Student = teacher over its last 500 labels, by student id.",
+            ["student"],
+            registry=r,
+        )
+        self.teacher_calls = Counter(
+            "hintrl_teacher_calls",
+            "Model calls sent in the background to teach the student.",
+            registry=r,
+        )
+        self.teacher_queue = Gauge(
+            "hintrl_teacher_queue", "States waiting for the teacher's model call.", registry=r
+        )
+        self.prompt_cache = Counter(
+            "hintrl_prompt_cache_lookups",
+            "Prompts looked up at the prompt level: hit (another state's call of the same "
+            "prompt answered it) or miss (the backend computed it).",
+            ["result"],
+            registry=r,
+        )
+        self.model_prompts = Counter(
+            "hintrl_model_prompts", "Prompts the backend computed.", registry=r
+        )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from hint_server.backends.base import BackendAnswer
@@ -28,6 +29,20 @@ class Proposal:
     action_name: str
     distribution: dict[str, float] | None = None
     confidence: float | None = None
+
+
+def action_distribution(
+    spec: DomainSpec, request: HintRequestBase, candidates: Mapping[str, float]
+) -> dict[str, float]:
+    """Each allowed answer's probability, summed per primitive action it means in this
+    state (answers that mean none here are left out)."""
+    to_action = server_domain(spec.name).to_action
+    distribution: dict[str, float] = {}
+    for candidate, p in candidates.items():
+        action = to_action(request, candidate)
+        if action is not None:
+            distribution[action] = distribution.get(action, 0.0) + p
+    return distribution
 
 
 def final_answer(text: str) -> str:

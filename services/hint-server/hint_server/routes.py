@@ -28,6 +28,7 @@ from hintrl_schemas import (
     HintBatchResponse,
     HintRequest,
     PromptResponse,
+    StudentStatus,
 )
 from hintrl_schemas.cache_key import to_wire
 from hintrl_schemas.domains import WireRequest
@@ -232,6 +233,16 @@ async def readyz(service: ServiceDep) -> Response:
             }
         )
     )
+
+
+@router.get(
+    "/v1/student",
+    summary="The student hinters: labels, student = teacher, the teacher's queue",
+    response_model=StudentStatus,
+    responses=ERRORS,
+)
+async def student(service: ServiceDep) -> StudentStatus:
+    return StudentStatus.model_validate(service.student_status())
 
 
 def adapter_of(service: HintService) -> str | None:

@@ -11,11 +11,19 @@ finished, lookups read the written entries from memory, so no state is computed 
 When the queue cannot take a batch's new states, the batch is still answered: its hits (and
 its states already in flight) as usual, its other misses with the neutral ``overloaded``
 hint. Only a batch with nothing to answer is refused whole (``Overloaded``, a 503).
+
+With a student (``ServiceConfig.student``, issue 28) a miss never waits for the model: the
+student answers it at once (``source: student``) or, below its confidence, the hint is
+neutral (``unsure``), and the state joins the teacher's queue, from which the model's calls
+go in the background, newest first, within the budget; every valid model answer trains the
+student. Prompt-identical states share one model call (``prompt_sharing``): a second cache
+level keyed on the rendered prompt, its allowed answers, the model and the decoding.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hashlib
 import logging
 import random
@@ -23,19 +31,23 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import msgspec
 import orjson
 from pydantic import ValidationError
 
 from hint_server.backends import Backend, BackendAnswer, BackendRequest
-from hint_server.batcher import BatcherClosed, MicroBatcher
+from hint_server.batcher import BatcherClosed, MicroBatcher, QueueFull
 from hint_server.cache import HintCache
+from hint_server.domains import server_domain
+from hint_server.domains.base import ServerDomain
 from hint_server.hint_log import HintLog
 from hint_server.metrics import Metrics
-from hint_server.parsing import Proposal, parse_answer
+from hint_server.parsing import Proposal, action_distribution, parse_answer
 from hint_server.prompts import RenderedPrompt, render, template_version
+from hint_server.student import Student, StudentAnswer, StudentConfig, Students
+from hint_server.teacher import TeacherQueue
 from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import HintRequestBase
 from hintrl_schemas.cache_key import canonical_json, to_wire
@@ -46,6 +58,11 @@ log = logging.getLogger(__name__)
 
 ANONYMOUS = "anonymous"
 """The client id of requests that send no ``X-Client-Id``; they share one lane."""
+TEACHER = "teacher"
+"""The batcher's lane of the student's background model calls (taken in turn with the
+clients' lanes, so that a client waiting on the model is not starved by them)."""
+PROMPT_PREFIX = "prompt:"
+"""Cache keys of the prompt level (a state's keys are bare hex digests)."""
 
 Outcome = Proposal | UnavailableReason
 
@@ -86,6 +103,11 @@ class ServiceConfig:
     default_deadline_ms: int
     ttl_s: float
     ttl_jitter: float
+    prompt_sharing: bool = True
+    student: StudentConfig | None = None
+    teacher_queue: int = 4096
+    teacher_rate_per_s: float | None = None
+    teacher_per_thousand: float | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +124,13 @@ class _Lookup:
     spec: DomainSpec
     request: WireRequestBase
     deadline_ms: int
+
+
+class _StudentInput(NamedTuple):
+    key: str
+    features: Any
+    """The domain's ``student_features`` (a numpy vector)."""
+    mask: Sequence[bool] | None
 
 
 @dataclass
@@ -149,6 +178,44 @@ def _cached_hint(raw: bytes, latency_ms: float, spec: DomainSpec) -> Hint:
     )
 
 
+def _encode_answer(answer: BackendAnswer) -> bytes:
+    return orjson.dumps({"t": answer.text, "c": answer.candidates})
+
+
+def _decoded_answer(raw: bytes) -> BackendAnswer:
+    entry = orjson.loads(raw)
+    return BackendAnswer(entry["t"], candidates=entry["c"])
+
+
+def _shared(answer: BackendAnswer, item: BackendRequest) -> BackendAnswer:
+    """Another state's answer to the same prompt, for ``item``'s state: its text, and the
+    distribution of what each allowed answer means here (none without a scoring backend's
+    candidates: an action distribution read for another state may not hold for this one)."""
+    if answer.error is not None or answer.candidates is None:
+        return BackendAnswer(answer.text, error=answer.error)
+    distribution = action_distribution(item.domain, item.request, answer.candidates)
+    return BackendAnswer(answer.text, distribution, candidates=answer.candidates)
+
+
+def _student_hint(answer: StudentAnswer | None, latency_ms: float, spec: DomainSpec) -> Hint:
+    if answer is None:
+        return Hint.neutral(UnavailableReason.unsure, latency_ms)
+    return Hint(
+        action=answer.action,
+        action_name=answer.action_name,
+        proposal=spec.structure(answer.action) if spec.structure else None,
+        distribution=answer.distribution,
+        confidence=answer.confidence,
+        available=True,
+        source=HintSource.student,
+        latency_ms=latency_ms,
+    )
+
+
+def _has_student(domain: ServerDomain[Any]) -> bool:
+    return type(domain).student_features is not ServerDomain.student_features
+
+
 class HintService:
     def __init__(
         self,
@@ -180,6 +247,22 @@ class HintService:
         self._rng = random.Random()
         self._backend_start: asyncio.Task[None] | None = None
         self._backend_failed: BaseException | None = None
+        self.students = Students(config.student) if config.student is not None else None
+        self.teacher: TeacherQueue[_Computation] = TeacherQueue(
+            config.teacher_queue, config.teacher_rate_per_s, config.teacher_per_thousand
+        )
+        self._teacher_wake = asyncio.Event()
+        # At most one batch of the teacher's calls waits in the batcher at a time, so that
+        # the newest states are the ones sent (the queue orders them, the batcher would not).
+        self._teacher_slots = asyncio.Semaphore(config.max_batch_size)
+        self._teaching: asyncio.Task[None] | None = None
+        self.answered = 0
+        """Hints answered since the start, every source: the teacher's per-1,000 budget."""
+        self.model_prompts = 0
+        """Prompts the backend computed (prompt-level hits and duplicates not counted)."""
+        self.prompt_hits = 0
+        """States answered from another state's model call of the same prompt."""
+        self.prompt_misses = 0
 
     # Lifecycle ---------------------------------------------------------------------------
 
@@ -187,6 +270,8 @@ class HintService:
         """Start batching now; load the backend in the background (``/readyz`` tells when)."""
         self._batcher.start()
         self._backend_start = asyncio.create_task(self._start_backend(), name="backend-start")
+        if self.students is not None:
+            self._teaching = asyncio.create_task(self._teach(), name="teacher")
 
     async def _start_backend(self) -> None:
         try:
@@ -205,7 +290,12 @@ class HintService:
     async def stop(self, drain_timeout_s: float) -> None:
         """Answer everything accepted (within the timeout), then release the backend."""
         started = time.monotonic()
+        if self._teaching is not None:
+            self._teaching.cancel()
+            await asyncio.gather(self._teaching, return_exceptions=True)
         await self._batcher.stop(drain_timeout_s)
+        if self.students is not None:
+            self.students.save()
         if self._writes:
             remaining = max(0.0, drain_timeout_s - (time.monotonic() - started))
             await asyncio.wait(list(self._writes), timeout=remaining)
@@ -297,6 +387,10 @@ class HintService:
         self.metrics.cache.labels("miss").inc(len(unique) - hits)
 
         misses = [lookup for lookup in lookups if cached[lookup.key] is None]
+        taught: dict[str, StudentAnswer | None] = {}
+        if self.students is not None and misses:
+            taught = self._ask_students(misses)
+            misses = [m for m in misses if m.key not in taught]
         new = self._validate(misses, client)
         # While the model loads, hits are served; misses answer at once instead of queueing.
         ready = self.backend.ready
@@ -309,6 +403,8 @@ class HintService:
             raw = cached[lookup.key]
             if raw is not None:
                 hints.append(_cached_hint(raw, latency_ms, lookup.spec))
+            elif lookup.key in taught:
+                hints.append(_student_hint(taught[lookup.key], latency_ms, lookup.spec))
             elif not ready:
                 hints.append(Hint.neutral(UnavailableReason.not_ready, latency_ms))
             elif lookup.key not in futures:
@@ -318,6 +414,7 @@ class HintService:
                     self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms, lookup.spec)
                 )
         self._count(hints, client)
+        self.answered += len(hints)
         return hints, self._usage(new.values())
 
     def _usage(self, computations: Iterable[_Computation]) -> Usage | None:
@@ -455,6 +552,128 @@ class HintService:
             latency_ms=latency_ms,
         )
 
+    # The student and its teacher ---------------------------------------------------------
+
+    def _ask_students(self, misses: list[_Lookup]) -> dict[str, StudentAnswer | None]:
+        """The student's answer (None: unsure) to each missing state of a domain with a
+        student, each of them queued for the model; the other misses are left out."""
+        asked: dict[str, tuple[_Lookup, HintRequestBase]] = {}
+        for lookup in misses:
+            if lookup.key in asked or not _has_student(server_domain(lookup.spec.name)):
+                continue
+            try:
+                model = lookup.spec.request_model.model_validate_json(
+                    msgspec.json.encode(lookup.request)
+                )
+            except ValidationError as exc:
+                raise InvalidRequest(lookup.index, exc) from None
+            asked[lookup.key] = (lookup, model)
+        answers: dict[str, StudentAnswer | None] = {}
+        groups = self._by_student((key, model) for key, (_, model) in asked.items())
+        for student, inputs in groups.items():
+            replies = student.answer([i.features for i in inputs], [i.mask for i in inputs])
+            answers.update(zip((i.key for i in inputs), replies, strict=True))
+        for key, (lookup, model) in asked.items():
+            if key not in self._inflight:
+                self.teacher.offer(key, _Computation(key, lookup.spec, model, TEACHER))
+        if asked:
+            self._teacher_wake.set()
+            self.metrics.teacher_queue.set(len(self.teacher))
+        return answers
+
+    def _by_student(
+        self, requests: Iterable[tuple[str, HintRequestBase]]
+    ) -> dict[Student, list[_StudentInput]]:
+        """Each (key, request)'s student input, grouped by the student that reads it."""
+        assert self.students is not None
+        groups: dict[Student, list[_StudentInput]] = {}
+        for key, request in requests:
+            domain = server_domain(request.domain)
+            features = domain.student_features(request)
+            if features is None:
+                continue
+            student = self.students.for_request(
+                DOMAINS[request.domain], request, self.key_params(), features.size
+            )
+            groups.setdefault(student, []).append(
+                _StudentInput(key, features, domain.student_mask(request))
+            )
+        return groups
+
+    def _learn(self, labelled: list[tuple[str, HintRequestBase, Proposal]]) -> None:
+        """Train the students on the model's valid answers (the cache's own entries)."""
+        if self.students is None or not labelled:
+            return
+        action = {key: proposal.action for key, _, proposal in labelled}
+        for student, inputs in self._by_student((k, r) for k, r, _ in labelled).items():
+            agreed = student.learn(
+                [i.features for i in inputs],
+                [i.mask for i in inputs],
+                [action[i.key] for i in inputs],
+            )
+            self.metrics.student_labels.inc(len(inputs))
+            self.metrics.student_agreed.inc(agreed)
+            recent = student.recent_agreement
+            if recent is not None:
+                self.metrics.student_recent_agreement.labels(student.id).set(recent)
+
+    async def _teach(self) -> None:
+        """Send the teacher's queue to the model, newest first, within its budget."""
+        await self.backend_started()
+        if self._backend_failed is not None:
+            return
+        while True:
+            if not len(self.teacher):
+                await self._teacher_wake.wait()
+                self._teacher_wake.clear()
+                continue
+            await self._teacher_slots.acquire()
+            computation = self.teacher.take(time.monotonic(), self.answered)
+            if computation is None:
+                self._teacher_slots.release()
+                self.metrics.teacher_queue.set(len(self.teacher))
+                # Held back by the budget: by the rate until its next token, by the share
+                # until more hints are answered.
+                wait = self.teacher.wait_s() or 1.0
+                self._teacher_wake.clear()
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._teacher_wake.wait(), timeout=wait)
+                continue
+            if computation.key in self._inflight or computation.key in self._unwritten:
+                self._teacher_slots.release()
+                continue
+            try:
+                future = self._batcher.submit(computation, lane=TEACHER)
+            except QueueFull:
+                # The clients' own misses fill the queue: they come first.
+                self.teacher.offer(computation.key, computation)
+                self._teacher_slots.release()
+                await asyncio.sleep(self.config.max_wait_s or 0.01)
+                continue
+            except BatcherClosed:
+                self._teacher_slots.release()
+                return
+            self.metrics.teacher_calls.inc()
+            self._inflight[computation.key] = future
+            future.add_done_callback(self._finished(computation.key))
+            future.add_done_callback(lambda _: self._teacher_slots.release())
+            self.metrics.teacher_queue.set(len(self.teacher))
+
+    def student_status(self) -> dict[str, Any]:
+        """What ``GET /v1/student`` answers."""
+        return {
+            "enabled": self.students is not None,
+            "students": [s.describe() for s in self.students.all()] if self.students else [],
+            "teacher": {
+                "calls": self.teacher.calls,
+                "queued": len(self.teacher),
+                "dropped": self.teacher.dropped,
+                "skipped_budget": self.teacher.over_budget,
+            },
+            "prompt_cache": {"hits": self.prompt_hits, "misses": self.prompt_misses},
+            "model_prompts": self.model_prompts,
+        }
+
     # The batch, in the batcher's worker ----------------------------------------------------
 
     def _prompt(self, computation: _Computation) -> RenderedPrompt | UnavailableReason:
@@ -494,19 +713,18 @@ class HintService:
         self.metrics.batch_size.observe(len(batch))
         started = time.perf_counter()
         try:
-            answers = await self.backend.propose(batch)
-            if len(answers) != len(batch):
-                raise RuntimeError(f"{len(answers)} answers for {len(batch)} prompts")
+            answers, computed, fresh = await self._answers(batch)
         except Exception:
             self.metrics.backend_errors.inc()
             log.exception("backend call failed", extra={"batch_size": len(batch)})
             return [UnavailableReason.backend_error] * len(batch)
         finally:
             self.metrics.backend_latency.observe(time.perf_counter() - started)
-        self._cost(computations, batch, answers, time.perf_counter() - started)
+        self._cost(computations, batch, answers, computed, time.perf_counter() - started)
 
         outcomes: list[Outcome] = []
         to_cache: dict[str, tuple[bytes, float]] = {}
+        labelled: list[tuple[str, HintRequestBase, Proposal]] = []
         for computation, answer in zip(computations, answers, strict=True):
             if answer.error is not None:
                 self.metrics.backend_errors.inc()
@@ -531,9 +749,79 @@ class HintService:
                 outcomes.append(UnavailableReason.invalid_output)
                 continue
             outcomes.append(proposal)
+            labelled.append((computation.key, computation.model, proposal))
             to_cache[computation.key] = (_encode(proposal), self._ttl())
+        # A prompt's answer is kept only where it was an action for the state that asked it,
+        # as a state's is: a malformed answer may be sampled right on the next call.
+        for prompt_key, i in fresh.items():
+            if isinstance(outcomes[i], Proposal):
+                to_cache[prompt_key] = (_encode_answer(answers[i]), self._ttl())
         self._write_behind(to_cache)
+        self._learn(labelled)
         return outcomes
+
+    async def _answers(
+        self, batch: list[BackendRequest]
+    ) -> tuple[list[BackendAnswer], list[bool], dict[str, int]]:
+        """One answer per prompt; whether the backend computed it for this very request; and
+        the prompt-level key of each newly computed answer, with its index.
+
+        With prompt sharing, a prompt answered before (the prompt level of the cache) or
+        twice in this batch is computed once; the others get its answer, read for their own
+        state (a scoring backend's distribution depends on what each answer means there).
+        """
+        sharing = self.config.prompt_sharing and all(item.prompt for item in batch)
+        if not sharing:
+            return await self._call_backend(batch), [True] * len(batch), {}
+        keys = [self._prompt_key(item.prompt) for item in batch if item.prompt is not None]
+        unique = list(dict.fromkeys(keys))
+        stored = dict(zip(unique, await self.cache.get_many(unique), strict=True))
+        for key, raw in stored.items():
+            if raw is None:
+                stored[key] = self._unwritten.get(key)
+        first: dict[str, int] = {}
+        for i, key in enumerate(keys):
+            if stored[key] is None:
+                first.setdefault(key, i)
+        fresh = await self._call_backend([batch[i] for i in first.values()]) if first else []
+        computed_answer = dict(zip(first, fresh, strict=True))
+        answers: list[BackendAnswer] = []
+        computed: list[bool] = []
+        for i, (item, key) in enumerate(zip(batch, keys, strict=True)):
+            if key in computed_answer:
+                answer = computed_answer[key]
+                own = first[key] == i
+            else:
+                raw = stored[key]
+                assert raw is not None
+                answer, own = _decoded_answer(raw), False
+            answers.append(answer if own else _shared(answer, item))
+            computed.append(own)
+        hits = len(batch) - len(first)
+        self.prompt_hits += hits
+        self.prompt_misses += len(first)
+        self.metrics.prompt_cache.labels("hit").inc(hits)
+        self.metrics.prompt_cache.labels("miss").inc(len(first))
+        fresh_keys = {key: i for key, i in first.items() if computed_answer[key].error is None}
+        return answers, computed, fresh_keys
+
+    async def _call_backend(self, batch: list[BackendRequest]) -> list[BackendAnswer]:
+        answers = list(await self.backend.propose(batch))
+        if len(answers) != len(batch):
+            raise RuntimeError(f"{len(answers)} answers for {len(batch)} prompts")
+        self.model_prompts += len(batch)
+        self.metrics.model_prompts.inc(len(batch))
+        return answers
+
+    def _prompt_key(self, prompt: RenderedPrompt) -> str:
+        identity = {
+            "prompt": prompt.text,
+            "answers": list(prompt.allowed_answers),
+            "model": self.backend.model_id,
+            "decoding": dict(self.backend.decoding),
+        }
+        digest = hashlib.blake2b(canonical_json(identity), digest_size=16).hexdigest()
+        return PROMPT_PREFIX + digest
 
     def _write_behind(self, entries: dict[str, tuple[bytes, float]]) -> None:
         """Write ``entries`` to the cache after the batch's futures are answered (the batcher
@@ -577,19 +865,24 @@ class HintService:
         self,
         computations: list[_Computation],
         batch: list[BackendRequest],
-        answers: Sequence[Any],
+        answers: Sequence[BackendAnswer],
+        computed: Sequence[bool],
         seconds: float,
     ) -> None:
         """Each computation's share of the batch's model time and its tokens, counted per
-        client."""
-        share_ms = seconds * 1000 / len(batch)
+        client; a state answered by another's call of the same prompt cost nothing."""
+        share_ms = seconds * 1000 / max(1, sum(computed))
         count = self.backend.count_tokens
-        for computation, item, answer in zip(computations, batch, answers, strict=True):
+        for computation, item, answer, own in zip(
+            computations, batch, answers, computed, strict=True
+        ):
             cost = computation.cost
+            cost.done = True
+            if not own:
+                continue
             cost.prompt_tokens = (count(item.prompt.text) or 0) if item.prompt else 0
             cost.completion_tokens = (count(answer.text) or 0) if answer.text else 0
             cost.model_ms = share_ms
-            cost.done = True
             label = self.metrics.client_label(computation.client)
             self.metrics.client_tokens.labels(label, "prompt").inc(cost.prompt_tokens)
             self.metrics.client_tokens.labels(label, "completion").inc(cost.completion_tokens)

@@ -178,3 +178,38 @@ class Settings(BaseSettings):
     cache_retry_s: float = Field(
         default=1.0, gt=0, description="After a Redis failure, bypass it this long, then probe."
     )
+
+    # Prompt-level sharing and the student hinter (issue 28)
+    prompt_sharing: bool = Field(
+        default=True,
+        description="States whose prompts are identical (the same rendered text, allowed "
+        "answers, model and decoding) share one model call, and a second cache level keyed "
+        "on the prompt answers later ones.",
+    )
+    student: bool = Field(
+        default=False,
+        description="A small network per domain, prompt options and model, trained online on "
+        "the model's answers, answers every cache miss at once (source student; below "
+        "--student-min-confidence the hint is neutral, reason unsure); the model answers "
+        "them in the background, newest first, and its answers fill the cache and train the "
+        "student. Needs torch (the llm extra).",
+    )
+    student_min_confidence: float = Field(
+        default=0.6, ge=0, le=1, description="The student answers above this probability."
+    )
+    student_dir: Path | None = Field(
+        default=None,
+        description="Where students are saved (every 200 labels and at shutdown) and taken up "
+        "at start; one file per student id, so a changed model or template starts anew.",
+    )
+    student_queue: int = Field(
+        default=4096, ge=1, description="States waiting for the teacher at most (oldest dropped)."
+    )
+    student_teacher_rate: float | None = Field(
+        default=None, gt=0, description="Teacher model calls per second at most; unset: no cap."
+    )
+    student_teacher_share: float | None = Field(
+        default=None,
+        gt=0,
+        description="Teacher model calls per 1,000 hints answered at most; unset: no cap.",
+    )

@@ -20,6 +20,7 @@ from hintrl_schemas.protocol import (
     HintBatchRequest,
     HintBatchResponse,
     PromptResponse,
+    StudentStatus,
 )
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "OptionsBase",
     "PromptResponse",
     "Prompting",
+    "StudentStatus",
     "UnavailableReason",
     "cache_key",
 ]

@@ -27,6 +27,8 @@ class HintSource(StrEnum):
     cache = "cache"
     model = "model"
     mock = "mock"
+    student = "student"
+    """The server's student hinter answered a miss at once (issue 28; contract 1.2)."""
     fallback = "fallback"
     # The trainer's own sources (never from the server):
     oracle = "oracle"
@@ -44,6 +46,9 @@ class UnavailableReason(StrEnum):
     """Client side: the server did not answer (down, refused, or the breaker is open)."""
     overloaded = "overloaded"
     """The queue could not take this state's prompt; the batch's cache hits were answered."""
+    unsure = "unsure"
+    """The server's student was below its confidence; the model is asked in the background
+    and its answer is cached for the next visit (contract 1.2)."""
 
 
 class OptionsBase(BaseModel):

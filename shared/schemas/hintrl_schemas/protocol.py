@@ -77,6 +77,43 @@ class PromptResponse(BaseModel):
     cache_key: str
 
 
+class StudentInfo(BaseModel):
+    """One student hinter: one per domain, prompt options and model (the cache key's)."""
+
+    id: str
+    domain: str
+    labels: int = Field(description="Model answers it trained on.")
+    agreement: float | None = Field(
+        description="Student = teacher: the share of labels its prediction, made before it "
+        "trained on them, got right."
+    )
+    recent_agreement: float | None = Field(description="The same over its last 500 labels.")
+    answers: int = Field(description="Misses it answered (at or above the confidence).")
+    unsure: int = Field(description="Misses it left neutral (below the confidence).")
+
+
+class TeacherInfo(BaseModel):
+    calls: int = Field(description="Model calls sent in the background to teach.")
+    queued: int = Field(description="States waiting for one now.")
+    dropped: int = Field(description="States dropped, oldest first, from a full queue.")
+    skipped_budget: int = Field(description="Times the budget held a call back.")
+
+
+class PromptCacheInfo(BaseModel):
+    hits: int = Field(description="States answered by another state's call of the same prompt.")
+    misses: int = Field(description="Prompts the backend computed, with sharing on.")
+
+
+class StudentStatus(BaseModel):
+    """``GET /v1/student``: the student hinters, their teacher, and prompt-level sharing."""
+
+    enabled: bool
+    students: list[StudentInfo]
+    teacher: TeacherInfo
+    prompt_cache: PromptCacheInfo
+    model_prompts: int = Field(description="Prompts the backend computed since the start.")
+
+
 class ErrorDetail(BaseModel):
     type: str = Field(description="invalid_request, unauthorized, too_large, overloaded, ...")
     message: str

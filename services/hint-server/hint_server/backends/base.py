@@ -27,6 +27,10 @@ class BackendAnswer:
     distribution: Mapping[str, float] | None = field(default=None)
     error: str | None = None
     """Set when this prompt alone failed (the others of the batch did not)."""
+    candidates: Mapping[str, float] | None = field(default=None)
+    """A scoring backend's probability of each allowed answer. ``distribution`` sums them
+    per primitive action, which depends on the state; with these, an answer shared by
+    another state of the same prompt gets that state's own distribution."""
 
 
 class Backend(Protocol):

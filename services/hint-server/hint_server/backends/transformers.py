@@ -36,6 +36,7 @@ from cachetools import LRUCache
 from hint_server.backends.base import BackendAnswer, BackendRequest
 from hint_server.backends.model_store import adapter_id, converted_folder, resolve
 from hint_server.domains import SERVER_DOMAINS, server_domain
+from hint_server.parsing import action_distribution
 from hint_server.prompts import ANSWER_LEAD, render
 from hint_server.settings import Settings
 from hintrl_schemas import DOMAINS, HintSource, Prompting
@@ -289,16 +290,12 @@ class TransformersBackend:
 
         probs = torch.tensor(scores).softmax(0).tolist()
         best = max(range(len(probs)), key=probs.__getitem__)
-        to_action = server_domain(request.domain.name).to_action
-        distribution: dict[str, float] = {}
-        for candidate, p in zip(item.candidates, probs, strict=True):
-            action = to_action(request.request, candidate)
-            if action is not None:
-                distribution[action] = distribution.get(action, 0.0) + p
+        candidates = dict(zip(item.candidates, probs, strict=True))
+        distribution = action_distribution(request.domain, request.request, candidates)
         text = item.candidates[best]
         if item.reasoning:
             text = f"{item.reasoning}\n{ANSWER_LEAD} {text}"
-        return BackendAnswer(text, distribution)
+        return BackendAnswer(text, distribution, candidates=candidates)
 
     def _reason(self, items: list[_Item]) -> None:
         """A bounded greedy chain of thought for each item, then the answer lead."""

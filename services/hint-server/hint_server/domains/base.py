@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import ClassVar, Generic, TypeVar
+from typing import TYPE_CHECKING, ClassVar, Generic, TypeVar
 
 from hintrl_schemas.base import HintRequestBase
+
+if TYPE_CHECKING:
+    import numpy as np
 
 R = TypeVar("R", bound=HintRequestBase)
 
@@ -87,6 +90,18 @@ class ServerDomain(ABC, Generic[R]):
         element whose ``data-*`` attributes say what it shows, with a ``<title>`` the browser
         shows as a tooltip.
         """
+        return None
+
+    def student_features(self, request: R) -> np.ndarray | None:
+        """The state as the student hinter's input (``hint_server.student``): a float32
+        vector whose size depends on the options alone, or None when this domain has no
+        student (its misses then go to the model as without one). numpy is imported only
+        here, when a student is asked for."""
+        return None
+
+    def student_mask(self, request: R) -> Sequence[bool] | None:
+        """The actions a student may answer in this state (one flag per action of the
+        domain), or None when every action may be."""
         return None
 
     def draws_pictures(self) -> bool:

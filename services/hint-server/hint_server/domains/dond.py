@@ -31,7 +31,7 @@ import json
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hint_server import svg
 from hint_server.domains.base import ServerDomain
@@ -39,6 +39,8 @@ from hintrl_schemas.domains.dond import (
     ACTIONS,
     ACTS,
     ITEMS,
+    MAX_COUNT,
+    MAX_TURNS,
     OFFER_ACTS,
     TOTAL_VALUE,
     Act,
@@ -56,6 +58,9 @@ from hintrl_schemas.domains.dond import (
     within,
     worth,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
 
 PARTNER_SHARE = 0.5
 """The share of the items the mock leaves the partner, whose values it cannot see (of 0.4,
@@ -384,6 +389,31 @@ class DondDomain(ServerDomain[DondHintRequest]):
 
     def examples(self) -> Sequence[DondHintRequest]:
         return _EXAMPLES
+
+    def student_features(self, request: DondHintRequest) -> np.ndarray:
+        """The counts, my values, the partner's last act and offer, my last offer and the
+        turns left, scaled to about [0, 1]."""
+        import numpy as np
+
+        state = request.state
+        last = [float(state.partner_last_act == act) for act in ACTS]
+        offer = state.partner_offer or (0, 0, 0)
+        mine = state.my_last_offer or (0, 0, 0)
+        values = [
+            *(c / MAX_COUNT for c in state.counts),
+            *(v / TOTAL_VALUE for v in state.my_values),
+            *last,
+            float(state.partner_offer is not None),
+            *(o / MAX_COUNT for o in offer),
+            float(state.my_last_offer is not None),
+            *(o / MAX_COUNT for o in mine),
+            state.turns_remaining / MAX_TURNS,
+        ]
+        return np.asarray(values, dtype=np.float32)
+
+    def student_mask(self, request: DondHintRequest) -> list[bool]:
+        legal = set(legal_actions(request.state.negotiation()))
+        return [index in legal for index in range(len(ACTIONS))]
 
     def picture(self, request: DondHintRequest) -> str:
         return draw(request.state)

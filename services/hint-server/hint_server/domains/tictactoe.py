@@ -22,6 +22,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import cache
+from typing import TYPE_CHECKING
 
 from hint_server import svg
 from hint_server.domains.base import ServerDomain
@@ -33,6 +34,9 @@ from hintrl_schemas.domains.tictactoe import (
     TicTacToeHintRequest,
     TicTacToeState,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
 
 _CENTRE = 4
 _CORNERS = (0, 2, 6, 8)
@@ -258,6 +262,21 @@ class TicTacToeDomain(ServerDomain[TicTacToeHintRequest]):
 
     def examples(self) -> Sequence[TicTacToeHintRequest]:
         return _examples()
+
+    def student_features(self, request: TicTacToeHintRequest) -> np.ndarray:
+        """Each cell one-hot as mine, the opponent's or empty (so that one network serves
+        both players)."""
+        import numpy as np
+
+        state = request.state
+        out = np.zeros((CELLS, 3), dtype=np.float32)
+        for cell, mark in enumerate(state.board):
+            out[cell, 2 if not mark else 0 if mark == state.to_move else 1] = 1
+        return out.ravel()
+
+    def student_mask(self, request: TicTacToeHintRequest) -> list[bool]:
+        legal = set(request.state.legal)
+        return [cell in legal for cell in range(CELLS)]
 
     def picture(self, request: TicTacToeHintRequest) -> str:
         return draw(request.state)

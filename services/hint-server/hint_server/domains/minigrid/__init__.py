@@ -26,10 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import cache
+from typing import TYPE_CHECKING
 
 from hint_server.domains.base import ServerDomain
 from hint_server.domains.minigrid.answers import candidates, mock_rule, to_action
 from hint_server.domains.minigrid.encoders import ASCII_LEGEND, ENCODERS, FULL_GRID_LEGEND
+from hint_server.domains.minigrid.features import features
 from hint_server.domains.minigrid.picture import draw
 from hint_server.domains.minigrid.rule import turned
 from hintrl_schemas.domains.minigrid import (
@@ -40,6 +42,9 @@ from hintrl_schemas.domains.minigrid import (
     egocentric,
     is_full_grid,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @cache
@@ -120,6 +125,9 @@ class MinigridDomain(ServerDomain[MinigridHintRequest]):
 
     def examples(self) -> Sequence[MinigridHintRequest]:
         return _examples()
+
+    def student_features(self, request: MinigridHintRequest) -> np.ndarray:
+        return features(request)
 
     def picture(self, request: MinigridHintRequest) -> str:
         return draw(request.state)
