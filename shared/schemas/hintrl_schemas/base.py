@@ -28,6 +28,8 @@ class HintSource(StrEnum):
     model = "model"
     mock = "mock"
     fallback = "fallback"
+    student = "student"
+    """Answered by the server's student network (issue 28; a local stub until main has it)."""
     # The trainer's own sources (never from the server):
     oracle = "oracle"
     random = "random"
@@ -44,6 +46,9 @@ class UnavailableReason(StrEnum):
     """Client side: the server did not answer (down, refused, or the breaker is open)."""
     overloaded = "overloaded"
     """The queue could not take this state's prompt; the batch's cache hits were answered."""
+    unsure = "unsure"
+    """The server's student was below its confidence threshold; the model is asked in the
+    background (issue 28; a local stub until main has it)."""
 
 
 class OptionsBase(BaseModel):
