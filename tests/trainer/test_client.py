@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import orjson
+import pytest
 
 from hintrl_schemas import Hint, UnavailableReason
 from rl_trainer.core.client import KEY_HEADER, HintClient, Response
@@ -488,3 +489,132 @@ def test_a_late_call_that_fails_is_counted_never_raised() -> None:
         assert not c.hints([minigrid_request(deadline_ms=2500)])[0].available
     assert c.stats.failures["late_call"] == 1
     assert c.stats.late_answers == 0
+
+
+# The server's student (issue 28) ---------------------------------------------------------------
+
+
+def student_hint(action: int = 2) -> dict[str, Any]:
+    return hint(action, source="student") | {
+        "distribution": {"left": 0.1, "right": 0.1, "forward": 0.8},
+        "confidence": 0.8,
+    }
+
+
+UNSURE = Hint.neutral(UnavailableReason.unsure).model_dump(mode="json")
+
+
+def test_a_students_answer_never_enters_the_near_cache() -> None:
+    server = KeyedServer()
+    server.answer = student_hint()
+    with HintClient("http://h", transport=fake(server), near_cache=100) as client:
+        for _ in range(3):
+            assert client.hints([minigrid_request()])[0].source.value == "student"
+        server.answer = hint(source="model")  # the model's answer, once it has labelled it
+        client.hints([minigrid_request()])
+        again = client.hints([minigrid_request()])
+    assert server.posts == 4  # every student answer was asked again; the model's was kept
+    assert again[0].source.value == "model"
+    assert client.stats.near_hits == 1
+    assert client.stats.sources == {"student": 3, "model": 1}
+
+
+def test_a_late_call_the_student_answers_leaves_the_near_cache_empty() -> None:
+    server = SlowServer(needs_ms=4000)
+    server.answer = student_hint()
+    with HintClient(
+        "http://h", transport=fake(server), near_cache=100, timeout_s=3.0, breaker_failures=9
+    ) as client:
+        client.hints([minigrid_request(deadline_ms=2500)])
+        client.settle(10)
+    assert client.stats.late_sent == 1
+    assert client.stats.late_answers == 0
+    assert client.near is not None and len(client.near) == 0
+
+
+@pytest.mark.parametrize("source", ["fallback", "student"])
+def test_a_call_the_student_was_unsure_of_throughout_rests_no_server(source: str) -> None:
+    unsure = UNSURE | {"source": source}
+    server = KeyedServer()
+    server.answer = unsure
+    with HintClient(
+        "http://h", transport=fake(server), near_cache=100, breaker_failures=1, clock=Clock()
+    ) as client:
+        for _ in range(5):
+            hints = client.hints([minigrid_request(), minigrid_request(goal="b")])
+            assert [h.reason for h in hints] == [UnavailableReason.unsure] * 2
+        client.settle(10)
+    assert server.posts == 5  # a timeout-only call would have rested it after the first
+    assert client.breaker.state == "closed"
+    assert client.stats.late_calls == 0
+    assert client.stats.late_sent == 0  # the server asks its model itself: no late call
+    assert client.stats.rests == 0
+    assert client.stats.fallbacks == {"unsure": 10}
+    assert client.stats.sources == {"fallback": 10}  # a neutral hint is no student answer
+
+
+def test_the_timeout_only_call_still_rests_the_server_beside_the_unsure_one() -> None:
+    late = Hint.neutral(UnavailableReason.timeout).model_dump(mode="json")
+    answers = iter([[UNSURE, UNSURE], [late, late]])
+    with HintClient(
+        "http://h",
+        transport=fake(lambda *_: json_response({"hints": next(answers)})),
+        breaker_failures=1,
+        clock=Clock(),
+    ) as client:
+        client.hints([minigrid_request(), minigrid_request()])
+        assert client.breaker.state == "closed"
+        client.hints([minigrid_request(), minigrid_request()])
+    assert client.breaker.state == "open"
+    assert client.stats.late_calls == 1
+
+
+STUDENT_STATUS = {
+    "enabled": True,
+    "students": [
+        {
+            "id": "ab12",
+            "domain": "minigrid",
+            "labels": 640,
+            "agreement": 0.71,
+            "recent_agreement": 0.83,
+            "answers": 900,
+            "unsure": 120,
+        }
+    ],
+    "teacher": {"calls": 640, "queued": 3, "dropped": 0, "skipped_budget": 12},
+    "prompt_cache": {"hits": 10, "misses": 640},
+    "model_prompts": 640,
+}
+
+
+def test_the_student_status_is_the_first_servers_with_the_key() -> None:
+    first = Fake(lambda *_: json_response(STUDENT_STATUS))
+    second = Fake(lambda *_: json_response({"enabled": False}))
+    connections = {"http://a": first, "http://b": second}
+    with HintClient(
+        ["http://a", "http://b"], transport=lambda url: connections[url], api_key="k"
+    ) as client:
+        assert client.student_status() == STUDENT_STATUS
+    method, path, body, headers = first.requests[0]
+    assert (method, path, body) == ("GET", "/v1/student", None)
+    assert headers["authorization"] == "Bearer k"
+    assert second.requests == []
+
+
+def test_no_student_status_from_an_older_server_a_gone_one_or_a_bad_body() -> None:
+    def gone(*_: Any) -> Response:
+        raise ConnectionRefusedError("refused")
+
+    def hang(*_: Any) -> Response:
+        raise TimeoutError("timed out")
+
+    for handler in (
+        lambda *_: json_response({"detail": "Not Found"}, 404),
+        gone,
+        hang,
+        lambda *_: Response(200, {}, b"<html>"),
+        lambda *_: json_response([1, 2]),
+    ):
+        with HintClient("http://h", transport=fake(handler)) as client:
+            assert client.student_status() is None

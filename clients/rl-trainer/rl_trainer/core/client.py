@@ -12,7 +12,9 @@
   publishes those parameters in ``/readyz`` and names them (``key_id``) in a header of every
   hint response; the client reads them again every ``key_refresh_s`` and whenever the header
   changes, and empties its near cache when they change. Only available hints enter it, as on
-  the server. A call whose states all hit it sends nothing.
+  the server, and never the server's student's (issue 28): those change as the student
+  learns, and the server answers them at once anyway, so keeping one would only hold a
+  worse answer in place of the model's. A call whose states all hit it sends nothing.
 - Several servers: calls go round robin over the URLs given; each server has its own circuit
   breaker, and a call refused by one (connection refused or reset, a 5xx) is sent at once to
   the next, so a dead replica costs no hint while another serves.
@@ -29,6 +31,10 @@
   server too slow to answer in time costs the trainer its wait and gives nothing. The first
   rest is short (``breaker_reset_s``) after a refused connection, which costs nothing to
   retry, and ``slow_rest`` times the HTTP timeout after timeouts.
+- The student (issue 28): a hint the server's student was unsure of (reason ``unsure``) is a
+  neutral answer given at once, not a late one: a call of only those rests no server.
+  ``student_status`` reads the server's student figures (``GET /v1/student``) once, at the
+  end of a run.
 - Late answers: a hint that missed its deadline is still computed on the server (its cache
   keeps it). With a near cache, the client asks for such hints again in the background, with
   a long deadline, and puts the answers into the near cache as they land, so that the next
@@ -56,7 +62,7 @@ import orjson
 from cachetools import LRUCache
 from pydantic import TypeAdapter, ValidationError
 
-from hintrl_schemas import DOMAINS, Hint, UnavailableReason, cache_key
+from hintrl_schemas import DOMAINS, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import MAX_DEADLINE_MS
 from hintrl_schemas.domains import WireRequest
 
@@ -152,7 +158,7 @@ class ClientStats:
     fallbacks: Counter[str] = field(default_factory=Counter)
     """Neutral hints handed out, by reason (server-side ones included)."""
     sources: Counter[str] = field(default_factory=Counter)
-    """Hints the server answered, by source (cache, model, mock, fallback)."""
+    """Hints the server answered, by source (cache, model, mock, fallback, student)."""
     near_hits: int = 0
     """Hints answered by the near cache, without a round trip."""
     near_invalidations: int = 0
@@ -204,6 +210,21 @@ class ClientStats:
 
 def _missed(hint: Hint) -> bool:
     return not hint.available and hint.reason is UnavailableReason.timeout
+
+
+def _source(hint: Hint) -> str:
+    """Whom ``ClientStats.sources`` counts for ``hint``: a neutral hint is the server's
+    fallback, whichever part of it gave up (an unsure student too), so that ``student``
+    counts only the hints the student answered."""
+    if not hint.available and hint.source is HintSource.student:
+        return HintSource.fallback.value
+    return hint.source.value
+
+
+def _keeps(hint: Hint) -> bool:
+    """Whether the near cache keeps ``hint``: an available answer that stays as it is (a
+    student's changes as the student learns)."""
+    return hint.available and hint.source is not HintSource.student
 
 
 class _AllLate(Exception):
@@ -421,7 +442,7 @@ class HintClient:
             keep = keys is not None and self._same_key(server, order[0])
             for i, hint in zip(pending, answered, strict=True):
                 out[i] = hint
-                if keep and self.near is not None and keys is not None and hint.available:
+                if keep and self.near is not None and keys is not None and _keeps(hint):
                     self.near[keys[i]] = hint
             if keys is not None and slow is not None and self._same_key(slow, order[0]):
                 late = [i for i, h in zip(pending, answered, strict=True) if _missed(h)]
@@ -509,7 +530,7 @@ class HintClient:
         self._check_key(server, response.headers.get(KEY_HEADER))
         self.stats.hints += len(hints)
         for hint in hints:
-            self.stats.sources[hint.source.value] += 1
+            self.stats.sources[_source(hint)] += 1
             if hint.reason is not None:
                 self.stats.fallbacks[hint.reason.value] += 1
         if usage:
@@ -647,7 +668,7 @@ class HintClient:
                 self.stats.failures["late_call"] += 1
             elif self.near is not None and key is not None and key.id == landed.key_id:
                 for k, hint in zip(landed.keys, landed.hints, strict=False):
-                    if hint.available:
+                    if _keeps(hint):
                         self.near[k] = hint
                         self.stats.late_answers += 1
 
@@ -657,6 +678,24 @@ class HintClient:
         for thread in self._late_threads:
             thread.join(timeout_s)
         self._take_landed()
+
+    # The server's student ------------------------------------------------------------------
+
+    def student_status(self) -> dict[str, Any] | None:
+        """The first server's ``GET /v1/student`` (its student's agreement with the model,
+        its teacher's calls), or None when it has no such route (an older server: 404), is
+        gone, or answers something that is not a JSON object. Never raises: a run's end
+        must not fail for a figure the run does not depend on."""
+        server = self._servers[0]
+        try:
+            response = server.transport.request("GET", "/v1/student", None, self._headers)
+            if response.status != 200:
+                return None
+            body = orjson.loads(response.body)
+        except (OSError, http.client.HTTPException, orjson.JSONDecodeError) as exc:
+            log.debug("no student figures from %s: %s", server.url, exc)
+            return None
+        return body if isinstance(body, dict) else None
 
     # Fallbacks -------------------------------------------------------------------------------
 
