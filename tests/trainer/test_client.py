@@ -529,7 +529,8 @@ def test_a_late_call_the_student_answers_leaves_the_near_cache_empty() -> None:
         client.settle(10)
     assert client.stats.late_sent == 1
     assert client.stats.late_answers == 0
-    assert client.near is not None and len(client.near) == 0
+    assert client.near is not None
+    assert len(client.near) == 0
 
 
 @pytest.mark.parametrize("source", ["fallback", "student"])
@@ -563,9 +564,9 @@ def test_the_timeout_only_call_still_rests_the_server_beside_the_unsure_one() ->
         clock=Clock(),
     ) as client:
         client.hints([minigrid_request(), minigrid_request()])
-        assert client.breaker.state == "closed"
+        assert not client.resting()
         client.hints([minigrid_request(), minigrid_request()])
-    assert client.breaker.state == "open"
+        assert client.resting()
     assert client.stats.late_calls == 1
 
 
