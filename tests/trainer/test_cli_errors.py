@@ -120,3 +120,32 @@ def test_none_is_a_choice_of_an_optional_flag() -> None:
     from rl_trainer.usage import check_choice_flags
 
     check_choice_flags(["train", "--prompting", "None"])  # tyro's spelling of unset
+
+
+def test_a_student_on_a_server_someone_else_runs(cli: Cli) -> None:
+    line = cli("train", "--hints", "llm", "--student", "--server", "http://127.0.0.1:8000")
+    assert "--student is for the hint server the trainer starts" in line
+    assert "HINT_STUDENT=1" in line
+
+
+def test_a_student_for_hints_that_are_not_the_llms(cli: Cli) -> None:
+    assert "--student is for --hints llm" in cli("train", "--hints", "oracle", "--student")
+    assert "not --hints none" in cli("train", "--student")
+
+
+def test_a_student_confidence_without_a_student_or_out_of_range(cli: Cli) -> None:
+    line = cli("train", "--hints", "llm", "--student-min-confidence", "0.8")
+    assert "--student-min-confidence is for --student" in line
+    line = cli("train", "--hints", "llm", "--student", "--student-min-confidence", "1.5")
+    assert "--student-min-confidence 1.5 is not in [0, 1]" in line
+
+
+def test_a_sweep_with_a_student_and_a_server_of_its_own(cli: Cli, tmp_path: Path) -> None:
+    config = tmp_path / "sweep.yaml"
+    config.write_text(
+        "frames: 512\nserver: http://127.0.0.1:8000\n"
+        "methods:\n  - {name: llm student, hints: llm, student: true}\n"
+    )
+    line = cli("sweep", str(config))
+    assert f"{config}: method llm student" in line
+    assert "HINT_STUDENT=1" in line

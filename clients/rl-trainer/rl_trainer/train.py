@@ -196,6 +196,17 @@ class TrainArgs:
     adapter: Path | None = None
     """The local server's LoRA adapter (``hint-tune train``'s folder, served merged); ask
     with the options it was trained for (--encoding, --prompting, --abstraction)."""
+    student: bool = False
+    """Serve LLM hints through the local server's student (issue 28): a small network the
+    server trains online on the model's answers answers its cache misses at once, while the
+    model labels states in the background; a miss the student is unsure of is neutral
+    (reason unsure). The ledger counts its hints as student, and summary.json's student has
+    the server's figures (how often the student agreed with the model). For the server the
+    trainer starts (--hints llm without --server): a server of one's own is given HINT_STUDENT=1
+    by whoever runs it."""
+    student_min_confidence: float | None = None
+    """--student: the confidence (its top action's probability, 0 to 1) below which the
+    student does not answer; unset: the server's default (0.6)."""
     api_key: str | None = None
     """The server's API key, if it has one."""
     client_id: str | None = None
@@ -324,6 +335,10 @@ def method_label(args: TrainArgs) -> str:
         label += f" {args.hint_encoding}"
     if args.hints != "none" and args.hint_use != "observation":
         label += f" {args.hint_use}"
+    if args.student:  # another hint source: its runs must not share a folder with the LLM's
+        label += " student"
+        if args.student_min_confidence is not None:
+            label += f" c={args.student_min_confidence}"
     domain = domain_of(args)
     return label + domain.method_label(domain.options_from(args))
 
@@ -581,7 +596,14 @@ def hint_server_for(args: TrainArgs, *, torch_threads: int | None = None) -> Ite
         urls = server_urls(args)
         yield urls[0] if len(urls) == 1 else urls
     else:
-        with local_hint_server(local_server_args(args.backend, torch_threads, args.adapter)) as url:
+        flags = local_server_args(
+            args.backend,
+            torch_threads,
+            args.adapter,
+            student=args.student,
+            student_min_confidence=args.student_min_confidence,
+        )
+        with local_hint_server(flags) as url:
             yield url
 
 
@@ -720,6 +742,10 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
             "latency_ms_p50": round(float(np.percentile(latency, 50)), 2),
             "latency_ms_p99": round(float(np.percentile(latency, 99)), 2),
         }
+        # The server's student (issue 28), as it stands at the run's end: its figures are the
+        # server's, over its life (a sweep's runs and seeds share it); None from an older
+        # server or one that is gone.
+        summary["student"] = provider.client.student_status()
         provider.client.close()
     if hinted is not None:
         summary["ledger"] = ledger(schedule, hinted.unavailable, client_stats, args.price_per_mtok)

@@ -37,8 +37,32 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
             raise UsageError(f"--hint-quality-sample {args.hint_quality_sample} is not in [0, 1]")
         if args.adapter is not None and not args.adapter.is_dir():
             raise UsageError(f"--adapter {args.adapter}: no such folder")
+        _check_student(args)
     except ValueError as exc:  # resolved()'s own checks say what is known
         raise UsageError(f"{prefix}{exc}") from None
+
+
+def _check_student(args: TrainArgs) -> None:
+    """``--student`` is the local server's: the trainer starts that one, so it can ask for
+    it; a server someone else runs has its student on or off as its operator chose."""
+    if args.student_min_confidence is not None:
+        if not args.student:
+            raise UsageError("--student-min-confidence is for --student")
+        if not 0 <= args.student_min_confidence <= 1:
+            raise UsageError(
+                f"--student-min-confidence {args.student_min_confidence} is not in [0, 1]"
+            )
+    if not args.student:
+        return
+    if args.hints != "llm":
+        raise UsageError(
+            f"--student is for --hints llm (it learns the model's hints), not --hints {args.hints}"
+        )
+    if server_urls(args):
+        raise UsageError(
+            "--student is for the hint server the trainer starts, not one named by --server: "
+            "that server's operator turns its student on with HINT_STUDENT=1"
+        )
 
 
 def check_choice_flags(argv: Sequence[str]) -> None:

@@ -32,15 +32,25 @@ def free_port() -> int:
 
 
 def local_server_args(
-    backend: str | None, torch_threads: int | None = None, adapter: Path | None = None
+    backend: str | None,
+    torch_threads: int | None = None,
+    adapter: Path | None = None,
+    *,
+    student: bool = False,
+    student_min_confidence: float | None = None,
 ) -> list[str]:
     """Flags for a local server: its backend, its share of the cores when it shares them
-    with trainers (unset: the server's own default), and a LoRA adapter to serve."""
+    with trainers (unset: the server's own default), a LoRA adapter to serve, and its
+    student (``--student``; the confidence only with it: the server's default otherwise)."""
     args = ["--backend", backend] if backend else []
     if torch_threads:
         args += ["--torch-threads", str(torch_threads)]
     if adapter is not None:
         args += ["--adapter", str(adapter)]
+    if student:
+        args.append("--student")
+        if student_min_confidence is not None:
+            args += ["--student-min-confidence", str(student_min_confidence)]
     return args
 
 

@@ -118,13 +118,15 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     return runs, int(config.get("processes", 1))
 
 
-_SERVER_FIELDS = ("server", "backend", "adapter")
-"""The settings that say which hint server answers: one per sweep."""
+_SERVER_FIELDS = ("server", "backend", "adapter", "student", "student_min_confidence")
+"""The settings that say which hint server answers (and how: a server's student answers all
+its clients): one per sweep."""
 
 
 def _one_hint_server(runs: list[Run], path: Path) -> None:
     """A sweep's LLM runs share one hint server, so they must agree on which it is: a
-    method with its own backend or adapter would otherwise be answered by another's."""
+    method with its own backend, adapter or student would otherwise be answered by
+    another's."""
     servers = {
         tuple(str(getattr(a, f)) for f in _SERVER_FIELDS) for a, _ in runs if a.hints == "llm"
     }
