@@ -22,7 +22,14 @@ def test_the_estimated_cost_is_the_tokens_at_the_price() -> None:
     stats.sources.update({"cache": 2, "model": 4, "fallback": 1})
     stats.usage.update({"prompt_tokens": 1_500_000, "completion_tokens": 500_000, "model_ms": 2500})
     out = ledger(schedule, {"timeout": 1}, stats, price_per_mtok=0.2)
-    assert out["answers"] == {"near": 3, "server_cache": 2, "model": 4, "local": 0, "neutral": 1}
+    assert out["answers"] == {
+        "near": 3,
+        "server_cache": 2,
+        "model": 4,
+        "student": 0,
+        "local": 0,
+        "neutral": 1,
+    }
     assert out["total_tokens"] == 2_000_000
     assert out["estimated_cost"] == pytest.approx(0.4)
     assert out["model_seconds"] == 2.5

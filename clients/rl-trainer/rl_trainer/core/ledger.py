@@ -3,8 +3,12 @@
 - ``calls``: vector steps with at least one hint asked (one batched request each, or one
   local batch for the oracle sources); ``hints``: hints asked for (env steps);
 - ``answers``: who answered each hint asked: ``near`` (the client's near cache, no round
-  trip), ``server_cache``, ``model`` (a model or the mock computed it), ``local`` (the oracle,
-  noisy or random sources), ``neutral`` (not shown, by reason in ``neutral_by_reason``);
+  trip), ``server_cache``, ``model`` (a model or the mock computed it for this call),
+  ``student`` (the server's student network answered a miss at once, issue 28: no model time
+  spent on the call, though the model may label the state later, in the background, on the
+  server's own account), ``local`` (the oracle, noisy or random sources), ``neutral`` (not
+  shown, by reason in ``neutral_by_reason``: ``unsure`` where the student was below its
+  confidence threshold); they add up to ``hints``;
 - ``prompt_tokens``, ``completion_tokens``, ``model_seconds``: as the servers reported them
   (their ``usage``; tokens are 0 for the mock, which has no tokenizer);
 - ``estimated_cost``: the tokens at ``price_per_mtok`` (per million tokens, for a hosted
@@ -29,7 +33,14 @@ def ledger(
     price_per_mtok: float,
 ) -> dict[str, Any]:
     neutral = sum(unavailable.values())
-    answers = {"near": 0, "server_cache": 0, "model": 0, "local": 0, "neutral": neutral}
+    answers = {
+        "near": 0,
+        "server_cache": 0,
+        "model": 0,
+        "student": 0,
+        "local": 0,
+        "neutral": neutral,
+    }
     tokens = {"prompt_tokens": 0, "completion_tokens": 0}
     model_seconds = 0.0
     if client is None:
@@ -38,6 +49,7 @@ def ledger(
         answers["near"] = client.near_hits
         answers["server_cache"] = client.sources["cache"]
         answers["model"] = sum(client.sources[s] for s in _MODEL_SOURCES)
+        answers["student"] = client.sources["student"]
         tokens = {k: int(client.usage.get(k, 0)) for k in tokens}
         model_seconds = client.usage.get("model_ms", 0.0) / 1000
     total_tokens = sum(tokens.values())
@@ -69,28 +81,34 @@ def ledger_rows(summaries: Sequence[Mapping[str, Any]]) -> dict[str, float]:
         "model_seconds": sum(x["model_seconds"] for x in ledgers) / n,
         "estimated_cost": sum(x["estimated_cost"] for x in ledgers) / n,
     }
-    for kind in ("near", "server_cache", "model", "local", "neutral"):
-        out[kind] = sum(x["answers"][kind] for x in ledgers) / n
+    for kind in ("near", "server_cache", "model", "student", "local", "neutral"):
+        # .get: ledgers written before the student (issue 28) have no such answers
+        out[kind] = sum(x["answers"].get(kind, 0) for x in ledgers) / n
     return out
 
 
 def ledger_table(groups: Sequence[tuple[str, str, str, Sequence[Mapping[str, Any]]]]) -> str:
     """The report's cost table: one row per (env, algo, method), averaged over its seeds;
-    empty when no run has a ledger."""
+    empty when no run has a ledger. A student column only where some run's server student
+    answered (issue 28), so that the table of runs without one stays as it was."""
+    rows = [(env, algo, method, ledger_rows(s)) for env, algo, method, s in groups]
+    rows = [r for r in rows if r[3]]
+    if not rows:
+        return ""
+    student = any(row["student"] > 0 for *_, row in rows)
+    counts: tuple[str, ...] = ("calls", "hints", "near", "server_cache", "model")
+    counts += ("student", "local", "neutral") if student else ("local", "neutral")
+    heads = " | ".join(_HEADS.get(k, k) for k in counts)
     lines = [
-        "| env | algo | method | calls | hints | near | server cache | model | local "
-        "| neutral | tokens | model s | est. cost |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        f"| env | algo | method | {heads} | tokens | model s | est. cost |",
+        "|---|---|---|" + "---:|" * (len(counts) + 3),
     ]
-    rows = 0
-    for env, algo, method, summaries in groups:
-        row = ledger_rows(summaries)
-        if not row:
-            continue
-        rows += 1
-        counts = ("calls", "hints", "near", "server_cache", "model", "local", "neutral")
+    for env, algo, method, row in rows:
         cells = [f"{row[k]:,.0f}" for k in counts]
         cells += [f"{row['total_tokens']:,.0f}", f"{row['model_seconds']:,.1f}"]
         cells.append(f"{row['estimated_cost']:.4f}")
         lines.append(f"| {env} | {algo} | {method} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) if rows else ""
+    return "\n".join(lines)
+
+
+_HEADS = {"server_cache": "server cache"}
