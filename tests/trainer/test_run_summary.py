@@ -119,6 +119,40 @@ def test_the_table_has_the_runs_figures(tmp_path: Path) -> None:
         assert figure in text
 
 
+def test_a_student_still_unsure_is_named_as_the_cause_before_a_few_late_hints(
+    tmp_path: Path,
+) -> None:
+    result = run_result(tmp_path, {"unsure": 300, "timeout": 2}, ClientStats())
+    assert availability_sentence(result) == (
+        "119 of 421 hints were shown: the server's student was unsure 300 times (its "
+        "confidence below the server's --student-min-confidence); the model labels those "
+        "states in the background, so the student answers more as it learns: a longer run "
+        "or a lower --student-min-confidence shows more."
+    )
+
+
+def test_the_table_has_the_students_answers_and_agreement(tmp_path: Path) -> None:
+    result = run_result(tmp_path, {}, ClientStats(sent=120))
+    answers = result.summary["ledger"]["answers"]
+    answers["model"], answers["student"] = 11, 400
+    result.summary["domain"] = "minigrid"
+    result.summary["student"] = {
+        "enabled": True,
+        "students": [{"domain": "minigrid", "labels": 50, "agreement": 0.62}],
+    }
+    console = Console(record=True, width=160)
+    console.print(summary_table(result))
+    text = " ".join(console.export_text().split())
+    assert "model calls │ 120 sent, 11 hints computed by the model" in text
+    assert "student │ 400 hints answered (it agreed with the model on 62.0%)" in text
+
+
+def test_a_run_without_a_student_has_no_student_row(tmp_path: Path) -> None:
+    console = Console(record=True, width=160)
+    console.print(summary_table(run_result(tmp_path, {}, ClientStats())))
+    assert "student" not in console.export_text()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("as_json", [False, True])
 def test_the_cli_prints_the_table_or_with_json_the_summary(

@@ -10,6 +10,9 @@ domain whose return grades an episode beyond success (DoND: a deal's worth, 0 to
 rolling return too, as a table beside the success (there: the deal rate) and as curves.
 Methods whose runs are the same experiment (every seed's ``episodes.csv`` byte-identical) say
 so in their row ("= oracle f=5"), so that one experiment is not read as two results.
+Runs whose hint server had its student on (issue 28) get a table of their own: how often
+the student agreed with the model, and its share of the hints asked
+(``rl_trainer.reporting.student``).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import numpy as np
 
 from rl_trainer.core.ledger import ledger_table
 from rl_trainer.domains import domain_names, get_domain
+from rl_trainer.reporting import student
 from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
@@ -161,6 +165,28 @@ def frames_table(groups: Sequence[Group]) -> str:
             cells.append(_mean_std([x["frames_to_success"][key] for x in g.summaries], 1, 0))
         lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def student_table(groups: Sequence[Group]) -> str:
+    """The server's student, for the methods whose runs had one: its agreement with the
+    model (over all its labels, and its last 500) and its share of the hints asked, mean ±
+    sd over seeds; "" when no run had a student."""
+    lines = [
+        "| env | algo | method | seeds | student = teacher % | last 500 labels % "
+        "| student answers % |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for g in groups:
+        runs = [s for s in g.summaries if student.has_student(s)]
+        if not runs:
+            continue
+        lines.append(
+            f"| {g.env} | {g.algo} | {g.method} | {len(runs)} "
+            f"| {_mean_std([student.agreement(s) for s in runs], 100)} "
+            f"| {_mean_std([student.agreement(s, recent=True) for s in runs], 100)} "
+            f"| {_mean_std([student.answer_share(s) for s in runs], 100)} |"
+        )
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 OUTCOME_GAMES = 1_000
@@ -381,6 +407,9 @@ def report(runs_dir: Path) -> str:
     costs = ledger_table([(g.env, g.algo, g.method, g.summaries) for g in groups])
     if costs:  # calls, who answered, tokens, model time and cost (rl_trainer.core.ledger)
         parts += ["", "## Cost ledger (mean per run)", "", costs]
+    students = student_table(groups)
+    if students:  # the server's figures, over its life (rl_trainer.reporting.student)
+        parts += ["", "## The hint server's student", "", students]
     outcomes = outcome_table(groups)
     if outcomes:
         parts += ["", f"## Win, draw and loss (last {OUTCOME_GAMES:,} games of each run)", ""]

@@ -17,6 +17,7 @@ from rich.table import Table
 
 from rl_trainer.core.client import ClientStats
 from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS
+from rl_trainer.reporting.student import agreement
 
 if TYPE_CHECKING:
     from rl_trainer.train import RunResult
@@ -80,6 +81,10 @@ def summary_table(result: RunResult) -> Table:
             "model calls",
             f"{stats.sent:,} sent, {answers['model']:,} hints computed by the model",
         )
+        if answers.get("student"):
+            agreed = agreement(summary)
+            said = "" if agreed is None else f" (it agreed with the model on {100 * agreed:.1f}%)"
+            table.add_row("student", f"{answers['student']:,} hints answered{said}")
         table.add_row(
             "cache hits",
             f"{answers['server_cache']:,} server cache, {answers['near']:,} near cache "
@@ -117,6 +122,15 @@ _NOT_REFUSALS = ("timeout", "breaker_open", "late_call", "bad_body")
 
 
 def _server_cause(result: RunResult, stats: ClientStats, reasons: Mapping[str, int]) -> str:
+    # The most common reason is the cause: a student still learning answers few.
+    unsure = reasons.get("unsure", 0)
+    if unsure and unsure == max(reasons.values()):
+        return (
+            f"the server's student was unsure {unsure:,} times (its confidence below the "
+            "server's --student-min-confidence); the model labels those states in the "
+            "background, so the student answers more as it learns: a longer run or a lower "
+            "--student-min-confidence shows more."
+        )
     config = _config(result)
     deadline_ms = int(config.get("deadline_ms") or DEFAULT_DEADLINE_MS)
     late = reasons.get("timeout", 0)
