@@ -32,6 +32,7 @@ from rl_trainer.domains.tictactoe.env import TicTacToeEnv
 from rl_trainer.running import checkpoints
 from rl_trainer.running.checkpoints import Checkpoint, CheckpointClock
 from rl_trainer.running.runlog import Episode, EpisodeLog, read_episodes
+from rl_trainer.train import TrainArgs
 from tests.trainer.test_hint_use import HintedToy, K
 from tests.trainer.toy_env import ToyGrid
 
@@ -186,6 +187,18 @@ def test_resumable_refuses_other_settings_and_a_short_log(tmp_path: Path) -> Non
     found, line = checkpoints.resumable(tmp_path, config)
     assert found is None
     assert "has 1 episodes" in line
+
+
+def test_a_run_saved_before_the_student_setting_existed_resumes_without_one() -> None:
+    before = {"frames": 10_000, "algo": "ppo"}  # a config from before issue 28
+    now = before | {"student": False, "student_min_confidence": None}
+    assert checkpoints.differences(before, now) == []
+    assert checkpoints.differences(before, now | {"student": True}) == ["student"]
+    assert checkpoints.differences(now, before | {"student_min_confidence": 0.8}) == [
+        "student_min_confidence"
+    ]
+    for name, default in checkpoints.ADDED_SETTINGS.items():  # the defaults are TrainArgs'
+        assert getattr(TrainArgs(), name) == default
 
 
 # Round trips --------------------------------------------------------------------------------

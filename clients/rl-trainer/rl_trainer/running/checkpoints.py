@@ -81,6 +81,10 @@ RESUME_NEUTRAL = frozenset(
     }
 )
 """Settings a resumed run may change: how it runs or reports, not what it learns."""
+ADDED_SETTINGS: dict[str, Any] = {"student": False, "student_min_confidence": None}
+"""Settings added after checkpoints existed, with their defaults: a run saved before one was
+added ran at its default, so a saved config without it is not another run's (without this,
+every run under way when the setting came would start afresh on resume)."""
 NAME = re.compile(r"frame-(\d+)\.ckpt")
 """A checkpoint's name; its number orders them (another tool's may differ: ``hint-tune``)."""
 
@@ -353,9 +357,13 @@ def saved_config(config: Mapping[str, Any]) -> dict[str, Any]:
 
 def differences(saved: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
     """The settings that differ between a checkpoint's run and this one, but for
-    ``RESUME_NEUTRAL``'s."""
+    ``RESUME_NEUTRAL``'s (one of ``ADDED_SETTINGS`` missing reads as its default)."""
     keys = (set(saved) | set(now)) - RESUME_NEUTRAL
-    return sorted(k for k in keys if saved.get(k) != now.get(k))
+
+    def value(config: Mapping[str, Any], key: str) -> Any:
+        return config.get(key, ADDED_SETTINGS.get(key))
+
+    return sorted(k for k in keys if value(saved, k) != value(now, k))
 
 
 def resumable(run_dir: Path, config: Mapping[str, Any]) -> tuple[Checkpoint | None, str]:
