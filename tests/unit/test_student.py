@@ -80,12 +80,14 @@ async def test_a_miss_is_unsure_at_once_and_the_model_answers_it_in_the_backgrou
     service: HintService = await make_service(backend, StudentConfig(min_confidence=0.6))
     (request,) = models([minigrid_request()])
     (hint,) = await service.hints([request])
-    assert not hint.available and hint.reason is UnavailableReason.unsure
+    assert not hint.available
+    assert hint.reason is UnavailableReason.unsure
     # The teacher's call fills the cache and trains the student.
     await until(lambda: bool(service.students and service.students.all()[0].labels == 1))
     assert backend.prompts == 1
     (again,) = await service.hints([request])
-    assert again.source is HintSource.cache and again.action_name == "forward"
+    assert again.source is HintSource.cache
+    assert again.action_name == "forward"
 
 
 async def test_the_student_answers_a_miss_once_it_has_learnt(
@@ -111,9 +113,7 @@ async def test_the_student_answers_a_miss_once_it_has_learnt(
 async def test_below_its_confidence_the_student_stays_silent(
     make_service: Callable[..., Any],
 ) -> None:
-    service: HintService = await make_service(
-        RecordingBackend(), eager(min_confidence=1.0)
-    )
+    service: HintService = await make_service(RecordingBackend(), eager(min_confidence=1.0))
     await service.hints(models(distinct_requests(5)))
     await until(lambda: service.teacher.calls == 5 and not service._inflight)
     hints = await service.hints(models(distinct_requests(8)[5:]))
@@ -132,7 +132,8 @@ async def test_the_teacher_keeps_within_its_share_of_the_hints(
     # 40 hints answered allow 4 calls at 100 per 1,000 hints: the other 36 wait.
     await until(lambda: service.teacher.calls == 4 and service.teacher.over_budget > 0)
     await until(lambda: not service._inflight)
-    assert backend.prompts == 4 and len(service.teacher) == 36
+    assert backend.prompts == 4
+    assert len(service.teacher) == 36
     # The newest states went first.
     sent = {service.key_for(r.request) for batch in backend.batches for r in batch}
     assert sent == {service.key_for(r) for r in requests[-4:]}
@@ -188,8 +189,10 @@ async def test_prompt_identical_states_share_one_model_call(
     assert all(h.available and h.source is HintSource.mock for h in hints)
     await until(lambda: not service._writes)
     (hint,) = await service.hints(later)
-    assert backend.prompts == 1 and hint.available
-    assert service.prompt_hits == 3 and service.prompt_misses == 1
+    assert backend.prompts == 1
+    assert hint.available
+    assert service.prompt_hits == 3
+    assert service.prompt_misses == 1
     assert service.model_prompts == 1
 
 
@@ -199,7 +202,8 @@ async def test_without_prompt_sharing_every_state_is_its_own_call(
     backend = RecordingBackend(needs_prompt=True)
     service: HintService = await make_service(backend, prompt_sharing=False)
     await service.hints(models(_same_prompt(3)))
-    assert backend.prompts == 3 and service.prompt_hits == 0
+    assert backend.prompts == 3
+    assert service.prompt_hits == 0
 
 
 def _student(size: int, **changes: Any) -> Student:
@@ -231,7 +235,8 @@ def test_the_students_answers_keep_to_the_domains_mask() -> None:
     student.learn([state], [None], [2])
     mask = [True, True, False, True, True, True, True]
     answer = student.answer([state], [mask])[0]
-    assert answer is not None and answer.action != 2
+    assert answer is not None
+    assert answer.action != 2
     assert "forward" not in answer.distribution
 
 
@@ -251,14 +256,16 @@ async def test_a_student_survives_a_restart_and_a_new_model_starts_a_new_one(
     (hint,) = await again.hints([request])
     assert hint.source is HintSource.student  # it answers at once: it has its labels back
     (restored,) = again.students.all()  # type: ignore[union-attr]
-    assert restored.id == trained.id and restored.labels == 6
+    assert restored.id == trained.id
+    assert restored.labels == 6
     assert restored.agreed == trained.agreed
 
     other: HintService = await make_service(RecordingBackend(model_id="recording-v2"), config)
     (hint,) = await other.hints([request])
     assert hint.reason is UnavailableReason.unsure
     (fresh,) = other.students.all()  # type: ignore[union-attr]
-    assert fresh.id != trained.id and fresh.labels == 0
+    assert fresh.id != trained.id
+    assert fresh.labels == 0
 
 
 def test_every_shipped_domain_but_text_has_student_features() -> None:
@@ -269,7 +276,9 @@ def test_every_shipped_domain_but_text_has_student_features() -> None:
         request = single.validate_python(example)
         domain = server_domain(request.domain)
         features = domain.student_features(request)
-        assert features is not None and features.ndim == 1 and features.size > 0
+        assert features is not None
+        assert features.ndim == 1
+        assert features.size > 0
         mask = domain.student_mask(request)
         assert mask is None or len(mask) == len(DOMAINS[request.domain].actions)
 
@@ -282,6 +291,7 @@ def test_students_are_one_per_options() -> None:
     assert students.for_request(DOMAINS["minigrid"], a, key, 8) is students.for_request(
         DOMAINS["minigrid"], a, key, 8
     )
-    assert students.for_request(DOMAINS["minigrid"], b, key, 8).id != students.for_request(
-        DOMAINS["minigrid"], a, key, 8
-    ).id
+    assert (
+        students.for_request(DOMAINS["minigrid"], b, key, 8).id
+        != students.for_request(DOMAINS["minigrid"], a, key, 8).id
+    )
