@@ -1,0 +1,153 @@
+"""The student hinter in training (issue 28): the embedded model at f=5, with the student.
+
+PPO on BabyAI-GoToObj, 8 envs, the trainer on one torch thread and the hint server (its
+default backend, the embedded Gemma 3 270M, ``--torch-threads 1``) on the other core, as in
+``benchmarks/trainer.py --embedded``; a fresh server per row, so the student and both caches
+start empty. For each history length: the wall time against unhinted training, the share of
+the due hints shown, the model's prompts per 1,000 frames (``GET /v1/student``'s count, the
+background teacher's included), the student's share of the answers, student = teacher (each
+label compared with the student's prediction before it trains on it), and hint = bot on the
+states the agent visited (the trainer's hint-quality sample; the best constant action
+beside it). ``--without`` adds the same rows without the student, at ``--without-frames``
+(the model then answers every miss while the trainer waits: at 50,000 frames a row takes an
+hour or more here, BENCHMARKS.md's "Trainer, embedded model").
+
+Nothing else should run on the machine meanwhile: every figure is a wall time on 2 cores.
+
+    python benchmarks/student.py [--frames 50000] [--histories 0 4] [--aligned]
+        [--without --without-frames 4096]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from benchmarks.report import machine, update_section  # noqa: E402
+from rl_trainer.core.local_server import local_hint_server  # noqa: E402
+from rl_trainer.train import TrainArgs, run_one  # noqa: E402
+
+HEADER = (
+    "| case | frames | wall s | frames/s vs no hints | due hints shown | model prompts per "
+    "1,000 frames | prompt-level hits | student answers | student = teacher (last 500) | "
+    "hint = bot (best constant) |\n"
+    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+)
+
+
+def timed(args: TrainArgs, server: str | None) -> tuple[float, dict[str, Any]]:
+    started = time.perf_counter()
+    result = run_one(args, 0, server)
+    return time.perf_counter() - started, result.summary
+
+
+def _pct(value: float | None) -> str:
+    return "–" if value is None else f"{100 * value:.1f}%"
+
+
+def row(label: str, frames: int, wall_s: float, none_s: float, summary: dict[str, Any]) -> str:
+    ledger = summary["ledger"]
+    asked = max(ledger["hints"], 1)
+    student = summary.get("student") or {}
+    students = student.get("students") or []
+    labels = sum(s["labels"] for s in students)
+    agreed = (
+        sum(s["agreement"] * s["labels"] for s in students if s["agreement"] is not None) / labels
+        if labels
+        else None
+    )
+    recent = students[0]["recent_agreement"] if students else None
+    prompts = student.get("model_prompts")
+    if prompts is None:  # without a student: the model answers the trainer waited for
+        prompts = ledger["answers"]["model"]
+    hits = (student.get("prompt_cache") or {}).get("hits")
+    quality = summary.get("hint_quality") or {}
+    best = (quality.get("best_constant") or {}).get("share")
+    bot = quality.get("matched_oracle")
+    agreement = f"{_pct(agreed)} ({_pct(recent)}) of {labels:,}" if students else "–"
+    return (
+        f"| {label} | {frames:,} | {wall_s:,.0f} | {none_s / frames * frames / wall_s:.2f} | "
+        f"{_pct(summary['hint_available'])} | {prompts / frames * 1000:.1f} | "
+        f"{'–' if hits is None else f'{hits:,}'} | "
+        f"{_pct(ledger['answers'].get('student', 0) / asked)} | {agreement} | "
+        f"{_pct(bot)} ({_pct(best)}) |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frames", type=int, default=50_000)
+    parser.add_argument("--histories", type=int, nargs="+", default=[0, 4])
+    parser.add_argument("--aligned", action="store_true", help="also --cadence aligned, p=0")
+    parser.add_argument("--without", action="store_true", help="also rows without the student")
+    parser.add_argument("--without-frames", type=int, default=4096)
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    cli = parser.parse_args()
+    base = TrainArgs(
+        env="BabyAI-GoToObj-v0",
+        frames=cli.frames,
+        out=Path(tempfile.mkdtemp(prefix="hintrl-student-")),
+        progress=False,
+        plot=False,
+        n_envs=8,
+        withheld_episodes=0,
+        torch_threads=1,  # the hint server takes the other core
+    )
+    loads = [load()]
+    timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
+    none_s, _ = timed(replace(base, name="none", hint_quality=False), None)
+    lines = [HEADER, f"| no hints | {cli.frames:,} | {none_s:,.0f} | 1.00 | – | – | – | – | – | – |"]
+    print(lines[-1], flush=True)
+    cases: list[tuple[str, TrainArgs, list[str]]] = []
+    llm = replace(base, hints="llm", hint_every=5)
+    for p in cli.histories:
+        cases.append((f"student, f=5, p={p}", replace(llm, history=p), ["--student"]))
+    if cli.aligned:
+        aligned = replace(llm, history=0, cadence="aligned")
+        cases.append(("student, f=5, p=0, aligned cadence", aligned, ["--student"]))
+    if cli.without:
+        for p in cli.histories:
+            args = replace(llm, history=p, frames=cli.without_frames)
+            cases.append((f"no student, f=5, p={p}", args, []))
+    for label, args, flags in cases:
+        unhinted_s = none_s * args.frames / cli.frames
+        with local_hint_server(["--torch-threads", "1", *flags]) as url:
+            wall_s, summary = timed(replace(args, name=label.replace(",", "")), url)
+        lines.append(row(label, args.frames, wall_s, unhinted_s, summary))
+        print(lines[-1], flush=True)
+    loads.append(load())
+    body = "\n\n".join(
+        [
+            machine(),
+            f"Load average at the start and the end: {'; '.join(loads)}.",
+            "Command: `python benchmarks/student.py "
+            + " ".join(sys.argv[1:])
+            + "`. PPO on BabyAI-GoToObj-v0, 8 envs, the trainer on 1 torch thread and the "
+            "hint server's embedded Gemma 3 270M (`--torch-threads 1`, `--student` where the "
+            "row says so, confidence 0.6) on the other core, a fresh server per row. The "
+            "frames/s ratio is against the unhinted run scaled to the row's frames. Model "
+            "prompts count the background teacher's; hint = bot is the trainer's sample of "
+            "shown hints against the BabyAI bot on the states the agent visited.",
+            "\n".join(lines),
+        ]
+    )
+    print(body)
+    if not cli.no_write:
+        update_section(ROOT / "BENCHMARKS.md", "trainer-student", "Trainer, student hinter", body)
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.1f}, {five:.1f}, {fifteen:.1f}"
+
+
+if __name__ == "__main__":
+    main()

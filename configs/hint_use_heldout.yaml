@@ -1,0 +1,28 @@
+# Issue 26's default --hint-use, chosen on a held-out seed (as issue 17 chose prompts): the
+# screen's settings (configs/hint_use_screen.yaml) on seed 2, which the screen (seeds 0, 1)
+# never ran. Every mode on each of the screen's sources; the observation mode and the
+# baseline run here too, so that the held-out comparison needs no other folder.
+#   rl-trainer sweep configs/hint_use_heldout.yaml
+#   python -m rl_trainer.reporting.hint_use_report
+out: results/hint_use_heldout
+algo: ppo
+n_envs: 8
+processes: 1
+seeds: [2]
+history: 4
+plot: false
+hint_quality: false
+envs:
+  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 20_000}
+  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 10_000}
+methods:
+  - {name: baseline, hints: none}
+  - {name: oracle f=1 observation, hints: oracle, hint_every: 1, envs: [BabyAI-PickupLoc-v0]}
+  - {name: oracle f=1 prior, hints: oracle, hint_every: 1, hint_use: prior, envs: [BabyAI-PickupLoc-v0]}
+  - {name: oracle f=1 kickstart, hints: oracle, hint_every: 1, hint_use: kickstart, envs: [BabyAI-PickupLoc-v0]}
+  - {name: noisy q=1.0 observation, hints: noisy, noise: 1.0, hint_every: 1, envs: [BabyAI-GoToObj-v0]}
+  - {name: noisy q=1.0 prior, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, envs: [BabyAI-GoToObj-v0]}
+  - {name: noisy q=1.0 kickstart, hints: noisy, noise: 1.0, hint_every: 1, hint_use: kickstart, envs: [BabyAI-GoToObj-v0]}
+  - {name: random observation, hints: random, hint_every: 1, envs: [BabyAI-GoToObj-v0]}
+  - {name: random prior, hints: random, hint_every: 1, hint_use: prior, envs: [BabyAI-GoToObj-v0]}
+  - {name: random kickstart, hints: random, hint_every: 1, hint_use: kickstart, envs: [BabyAI-GoToObj-v0]}
