@@ -46,7 +46,11 @@ def rate_columns(key: str, hits: float, n: int) -> dict[str, Any]:
 
     >>> rate_columns("exact", 8, 10)
     {'exact_pct': 80.0, 'exact_ci': '49–94'}
+
+    Of nothing (a source that never answered) both cells are empty.
     """
+    if n == 0:
+        return {f"{key}_pct": "", f"{key}_ci": ""}
     low, high = wilson_interval(round(hits), n)
     return {
         f"{key}_pct": round(100 * hits / n, 1),
