@@ -46,7 +46,8 @@ class EvalArgs:
     """Recent actions in each request (the p of the thesis)."""
     encodings: tuple[str, ...] | None = None
     """State encodings to try; unset: every one the domain supports."""
-    promptings: tuple[Prompting, ...] = tuple(Prompting)
+    promptings: tuple[Prompting, ...] | None = None
+    """Promptings to try; unset: every one."""
     abstractions: tuple[str, ...] | None = None
     """Output abstractions to try; unset: every one the domain supports."""
     batch_size: int = 8
@@ -67,6 +68,14 @@ class EvalArgs:
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
     trained DQN, in games against --opponents), dond (against the expert on the dataset) or
     text (against the oracle's next command on --envs, e.g. textworld:DIR)."""
+    student_labels: int = 0
+    """Minigrid: evaluate the student hinter alone (issue 28) instead of the variants: a
+    fresh student learns the model's hints on this many bot states of seeds 0, 1, ... (a
+    neutral hint teaches nothing), in one prompt variant (each of --encodings, --promptings
+    and --abstractions given once, or the shipped default); 0: off. Needs torch."""
+    student_heldout: int = 200
+    """With --student-labels: bot states of held-out seeds (10000, 10001, ...) on which the
+    student, the model, uniform chance and always forward meet the bot."""
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))
@@ -84,7 +93,7 @@ class EvalArgs:
             unknown = sorted(set(asked) - set(supported))
             if unknown:
                 raise SystemExit(f"{domain} has no {what} {unknown}; it has {list(supported)}")
-        promptings = [p.value for p in self.promptings]
+        promptings = [p.value for p in self.promptings or Prompting]
         return list(itertools.product(encodings, promptings, abstractions))
 
 
@@ -99,6 +108,12 @@ def run(args: EvalArgs) -> str:
     except ValueError as error:
         raise SystemExit(f"hint-eval: {error}") from None
     evaluation = domain.evaluation()
+    if args.student_labels:
+        if args.domain != "minigrid":
+            raise SystemExit("hint-eval --student-labels is for minigrid alone")
+        from rl_trainer.domains.minigrid import student_eval
+
+        evaluation = student_eval.run
     if evaluation is None:
         evaluated = [d.name for d in all_domains() if d.evaluator is not None]
         raise SystemExit(f"hint-eval knows {sorted(evaluated)}, not {args.domain!r}")
