@@ -104,7 +104,8 @@ def main() -> None:
     loads = [load()]
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     none_s, _ = timed(replace(base, name="none", hint_quality=False), None)
-    lines = [HEADER, f"| no hints | {cli.frames:,} | {none_s:,.0f} | 1.00 | – | – | – | – | – | – |"]
+    dashes = " – |" * 6
+    lines = [HEADER, f"| no hints | {cli.frames:,} | {none_s:,.0f} | 1.00 |{dashes}"]
     print(lines[-1], flush=True)
     cases: list[tuple[str, TrainArgs, list[str]]] = []
     llm = replace(base, hints="llm", hint_every=5)
