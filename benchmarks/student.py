@@ -75,7 +75,7 @@ def row(label: str, frames: int, wall_s: float, none_s: float, summary: dict[str
     agreement = f"{_pct(agreed)} ({_pct(recent)}) of {labels:,}" if students else "–"
     return (
         f"| {label} | {frames:,} | {wall_s:,.0f} | {none_s / frames * frames / wall_s:.2f} | "
-        f"{_pct(summary['hint_available'])} | {prompts / frames * 1000:.1f} | "
+        f"{_pct(1 - ledger['answers']['neutral'] / asked)} | {prompts / frames * 1000:.1f} | "
         f"{'–' if hits is None else f'{hits:,}'} | "
         f"{_pct(ledger['answers'].get('student', 0) / asked)} | {agreement} | "
         f"{_pct(bot)} ({_pct(best)}) |"

@@ -256,6 +256,9 @@ class HintService:
         # the newest states are the ones sent (the queue orders them, the batcher would not).
         self._teacher_slots = asyncio.Semaphore(config.max_batch_size)
         self._teaching: asyncio.Task[None] | None = None
+        # Students training now, and whether labels came for another round meanwhile.
+        self._training: dict[Student, bool] = {}
+        self._training_tasks: set[asyncio.Task[None]] = set()
         self.answered = 0
         """Hints answered since the start, every source: the teacher's per-1,000 budget."""
         self.model_prompts = 0
@@ -294,6 +297,8 @@ class HintService:
             self._teaching.cancel()
             await asyncio.gather(self._teaching, return_exceptions=True)
         await self._batcher.stop(drain_timeout_s)
+        if self._training_tasks:
+            await asyncio.wait(list(self._training_tasks), timeout=drain_timeout_s)
         if self.students is not None:
             self.students.save()
         if self._writes:
@@ -606,16 +611,41 @@ class HintService:
             return
         action = {key: proposal.action for key, _, proposal in labelled}
         for student, inputs in self._by_student((k, r) for k, r, _ in labelled).items():
-            agreed = student.learn(
+            agreed = student.observe(
                 [i.features for i in inputs],
                 [i.mask for i in inputs],
                 [action[i.key] for i in inputs],
             )
+            self._train_soon(student)
             self.metrics.student_labels.inc(len(inputs))
             self.metrics.student_agreed.inc(agreed)
             recent = student.recent_agreement
             if recent is not None:
                 self.metrics.student_recent_agreement.labels(student.id).set(recent)
+
+    def _train_soon(self, student: Student) -> None:
+        """Train ``student`` in a thread unless it is training already (labels that come
+        meanwhile are in its next round)."""
+        if student in self._training:
+            self._training[student] = True
+            return
+        self._training[student] = False
+        task = asyncio.create_task(self._train(student), name="student-train")
+        self._training_tasks.add(task)
+        task.add_done_callback(self._training_tasks.discard)
+
+    async def _train(self, student: Student) -> None:
+        try:
+            while True:
+                await asyncio.to_thread(student.train_round)
+                student.publish()
+                if not self._training[student]:
+                    break
+                self._training[student] = False
+        except Exception:
+            log.exception("student training failed", extra={"student": student.id})
+        finally:
+            del self._training[student]
 
     async def _teach(self) -> None:
         """Send the teacher's queue to the model, newest first, within its budget."""

@@ -9,15 +9,17 @@ the very proposals the cache holds. Before a label trains the student, the stude
 prediction for that state is compared with it: that running agreement ("student = teacher")
 is measured on states the student has not been trained on, so it is not a training score.
 
-Training runs on the event loop in small steps (a few minibatches of a few dozen labels per
-label batch, about a millisecond each on one CPU thread), so that prediction never reads a
-half-updated network; the labels arrive at the model's pace, a few per second on a CPU.
+The server trains off its event loop (``train_round`` in a thread) on a second copy of the
+network, and ``publish`` copies the trained weights into the one that answers: an answer
+never waits for training and never reads a half-updated network. ``learn`` does all three
+at once, for a caller without a loop (hint-eval, tests).
 
 torch is imported here alone, and only when a student is asked for (``HINT_STUDENT``).
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import logging
 import os
@@ -93,7 +95,8 @@ class Student:
             nn.ReLU(),
             nn.Linear(config.hidden, len(spec.actions)),
         )
-        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self._learner = copy.deepcopy(self.net)
+        self.optimizer = torch.optim.Adam(self._learner.parameters(), lr=config.lr)
         self._features: deque[np.ndarray] = deque(maxlen=config.buffer)
         self._labels: deque[int] = deque(maxlen=config.buffer)
         self._recent: deque[bool] = deque(maxlen=RECENT)
@@ -168,14 +171,14 @@ class Student:
 
     # Learning -------------------------------------------------------------------------
 
-    def learn(
+    def observe(
         self,
         features: Sequence[np.ndarray],
         masks: Sequence[Sequence[bool] | None],
         actions: Sequence[int],
     ) -> int:
-        """Count the agreement of the current network with each new label, then train on
-        them; the number agreed."""
+        """Count the answering network's agreement with each new label, then keep the
+        labels to train on; the number agreed."""
         predicted = self._probabilities(features, masks).argmax(axis=1)
         agreed = 0
         for guess, action in zip(predicted, actions, strict=True):
@@ -186,24 +189,43 @@ class Student:
         self.agreed += agreed
         self._features.extend(features)
         self._labels.extend(actions)
-        self._train()
         self._unsaved += len(actions)
-        if self.config.save_dir is not None and self._unsaved >= self.config.save_every:
-            self.save()
         return agreed
 
-    def _train(self) -> None:
+    def train_round(self) -> None:
+        """A few minibatch steps of the learning copy on the labels kept (safe in a thread
+        while the answering copy answers); saved every ``save_every`` labels."""
         torch, np = self._torch, self._np
         n = len(self._labels)
+        if not n:
+            return
         loss_fn = torch.nn.functional.cross_entropy
         for _ in range(self.config.steps_per_label_batch):
             rows = self._rng.integers(0, n, size=min(self.config.batch_size, n))
             x = torch.from_numpy(np.stack([self._features[i] for i in rows]))
             y = torch.as_tensor([self._labels[i] for i in rows])
-            loss = loss_fn(self.net(x), y)
+            loss = loss_fn(self._learner(x), y)
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()
+        if self.config.save_dir is not None and self._unsaved >= self.config.save_every:
+            self.save()
+
+    def publish(self) -> None:
+        """The trained weights into the answering network (in the thread that answers)."""
+        self.net.load_state_dict(self._learner.state_dict())
+
+    def learn(
+        self,
+        features: Sequence[np.ndarray],
+        masks: Sequence[Sequence[bool] | None],
+        actions: Sequence[int],
+    ) -> int:
+        """``observe``, ``train_round`` and ``publish`` at once; the number agreed."""
+        agreed = self.observe(features, masks, actions)
+        self.train_round()
+        self.publish()
+        return agreed
 
     # Persistence ----------------------------------------------------------------------
 
@@ -211,14 +233,15 @@ class Student:
         return None if self.config.save_dir is None else self.config.save_dir / f"{self.id}.pt"
 
     def save(self) -> None:
-        """Write the network, optimiser, labels and counts atomically (a reader sees the old
-        file or the new one, never half of one)."""
+        """Write the learning network, optimiser, labels and counts atomically (a reader sees
+        the old file or the new one, never half of one). Call it where no ``train_round``
+        runs at the same time: in the training thread, or after training has stopped."""
         path = self.path()
         if path is None:
             return
         state = {
             "id": self.id,
-            "net": self.net.state_dict(),
+            "net": self._learner.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "features": self._np.stack(self._features) if self._features else None,
             "labels": list(self._labels),
@@ -248,6 +271,7 @@ class Student:
             state = self._torch.load(path, weights_only=False)
             if state["id"] != self.id:
                 raise ValueError(f"{path} holds student {state['id']}, not {self.id}")
+            self._learner.load_state_dict(state["net"])
             self.net.load_state_dict(state["net"])
             self.optimizer.load_state_dict(state["optimizer"])
         except Exception:

@@ -62,31 +62,29 @@ def _view(request: MinigridHintRequest) -> list[list[tuple[int, int, int]]]:
 def features(request: MinigridHintRequest) -> np.ndarray:
     import numpy as np
 
-    out = np.zeros(SIZE, dtype=np.float32)
+    view = np.asarray(_view(request), dtype=np.int64).reshape(VIEW * VIEW, 3)
     target = parse_mission(request.goal)
-    kind = OBJECTS.index(target.kind) if target and target.kind in OBJECTS else None
-    color = COLORS.index(target.color) if target and target.color in COLORS else None
-    offset = 0
-    for column in _view(request):
-        for obj, col, door in column:
-            out[offset + obj] = 1
-            out[offset + len(OBJECTS) + col] = 1
-            out[offset + len(OBJECTS) + len(COLORS) + min(door, 2)] = 1
-            out[offset + _CELL - 2] = obj == kind
-            out[offset + _CELL - 1] = col == color and obj > OBJECTS.index("wall")
-            offset += _CELL
+    kind = OBJECTS.index(target.kind) if target and target.kind in OBJECTS else -1
+    color = COLORS.index(target.color) if target and target.color in COLORS else -1
+    cells = np.zeros((VIEW * VIEW, _CELL), dtype=np.float32)
+    rows = np.arange(VIEW * VIEW)
+    cells[rows, view[:, 0]] = 1
+    cells[rows, len(OBJECTS) + view[:, 1]] = 1
+    cells[rows, len(OBJECTS) + len(COLORS) + np.minimum(view[:, 2], 2)] = 1
+    cells[:, -2] = view[:, 0] == kind
+    # A colour means something only on an object (walls and floors are grey too).
+    cells[:, -1] = (view[:, 1] == color) & (view[:, 0] > OBJECTS.index("wall"))
+    mission = np.zeros(len(VERBS) + len(OBJECTS) + len(COLORS), dtype=np.float32)
     if target is not None:
-        out[offset + VERBS.index(target.verb)] = 1
-    offset += len(VERBS)
-    if kind is not None:
-        out[offset + kind] = 1
-    offset += len(OBJECTS)
-    if color is not None:
-        out[offset + color] = 1
-    offset += len(COLORS)
-    out[offset + request.state.direction] = 1
-    offset += 4
+        mission[VERBS.index(target.verb)] = 1
+    if kind >= 0:
+        mission[len(VERBS) + kind] = 1
+    if color >= 0:
+        mission[len(VERBS) + len(OBJECTS) + color] = 1
+    direction = np.zeros(4, dtype=np.float32)
+    direction[request.state.direction] = 1
+    history = np.zeros((HISTORY, len(ACTIONS)), dtype=np.float32)
     recent = request.history[-HISTORY:]
     for slot, action in enumerate(recent, start=HISTORY - len(recent)):
-        out[offset + slot * len(ACTIONS) + ACTIONS.index(action.value)] = 1
-    return out
+        history[slot, ACTIONS.index(action.value)] = 1
+    return np.concatenate([cells.ravel(), mission, direction, history.ravel()])
