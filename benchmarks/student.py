@@ -15,7 +15,7 @@ hour or more here, BENCHMARKS.md's "Trainer, embedded model").
 Nothing else should run on the machine meanwhile: every figure is a wall time on 2 cores.
 
     python benchmarks/student.py [--frames 50000] [--histories 0 4] [--aligned]
-        [--without --without-frames 4096]
+        [--teacher-rate 1] [--without --without-frames 4096]
 """
 
 from __future__ import annotations
@@ -87,6 +87,12 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=50_000)
     parser.add_argument("--histories", type=int, nargs="+", default=[0, 4])
     parser.add_argument("--aligned", action="store_true", help="also --cadence aligned, p=0")
+    parser.add_argument(
+        "--teacher-rate",
+        type=float,
+        default=None,
+        help="also a p=0 row with the teacher capped at this many model calls a second",
+    )
     parser.add_argument("--without", action="store_true", help="also rows without the student")
     parser.add_argument("--without-frames", type=int, default=4096)
     parser.add_argument("--no-write", action="store_true", help="print only")
@@ -114,6 +120,10 @@ def main() -> None:
     if cli.aligned:
         aligned = replace(llm, history=0, cadence="aligned")
         cases.append(("student, f=5, p=0, aligned cadence", aligned, ["--student"]))
+    if cli.teacher_rate:
+        capped = ["--student", "--student-teacher-rate", str(cli.teacher_rate)]
+        label = f"student, f=5, p=0, teacher at most {cli.teacher_rate:g} calls/s"
+        cases.append((label, replace(llm, history=0), capped))
     if cli.without:
         for p in cli.histories:
             args = replace(llm, history=p, frames=cli.without_frames)
@@ -121,7 +131,8 @@ def main() -> None:
     for label, args, flags in cases:
         unhinted_s = none_s * args.frames / cli.frames
         with local_hint_server(["--torch-threads", "1", *flags]) as url:
-            wall_s, summary = timed(replace(args, name=label.replace(",", "")), url)
+            name = label.replace(",", "").replace("/", " per ")
+            wall_s, summary = timed(replace(args, name=name), url)
         lines.append(row(label, args.frames, wall_s, unhinted_s, summary))
         print(lines[-1], flush=True)
     loads.append(load())

@@ -384,3 +384,34 @@ def test_log_lines_inside_a_request_carry_its_client_id() -> None:
     finally:
         client_id_var.reset(token)
     assert record.client_id == "trainer-7"  # type: ignore[attr-defined]
+
+
+async def test_the_student_route_says_how_the_student_learns(make_client: Any) -> None:
+    pytest.importorskip("torch")
+    settings = Settings(backend="mock", student=True, student_min_confidence=0.0)
+    async with make_client(settings) as client:
+        first = await client.post("/v1/hints", json={"requests": distinct_requests(3)})
+        assert [h["reason"] for h in first.json()["hints"]] == ["unsure"] * 3
+        status: dict[str, Any] = {}
+        for _ in range(400):  # the teacher's background calls
+            status = (await client.get("/v1/student")).json()
+            if status["students"] and status["students"][0]["labels"] == 3:
+                break
+            await asyncio.sleep(0.01)
+        metrics = (await client.get("/metrics")).text
+    assert status["enabled"] is True
+    (student,) = status["students"]
+    assert student["domain"] == "minigrid"
+    assert student["labels"] == 3
+    assert student["unsure"] == 3
+    assert status["teacher"]["calls"] == 3
+    assert status["model_prompts"] == 3
+    assert "hintrl_student_labels_total 3.0" in metrics
+    assert "hintrl_teacher_calls_total 3.0" in metrics
+
+
+async def test_without_a_student_the_route_says_so(make_client: Any) -> None:
+    async with make_client(Settings(backend="mock")) as client:
+        status = (await client.get("/v1/student")).json()
+    assert status["enabled"] is False
+    assert status["students"] == []
