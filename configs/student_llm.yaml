@@ -1,0 +1,24 @@
+# Issue 28's last question at a budget where it can be answered: the embedded model (the tuned
+# adapter, models/minigrid-relative) served through the server's student, with the prior
+# (docs/hint-use.md), against the baseline and the oracle at the same cadence. GoToObj at
+# 100,000 frames, 3 seeds (the issue asks for 500,000; this 2-core machine, shared, had room
+# for this). The LLM rows are one `rl-trainer train` per seed, each with a fresh local server
+# (so that no seed starts with another's student or cache):
+#   rl-trainer sweep configs/student_llm.yaml
+#   for s in 0 1 2; do rl-trainer train --env BabyAI-GoToObj-v0 --algo ppo --n-envs 8 \
+#     --frames 100000 --history 0 --hints llm --hint-every 5 --hint-use prior --student \
+#     --adapter models/minigrid-relative --encoding relative --prompting zero_shot \
+#     --abstraction primitive --withheld-eval-every 20000 --no-plot --out results/student_llm \
+#     --seeds $s; done
+out: results/student_llm
+algo: ppo
+n_envs: 8
+processes: 1
+seeds: [0, 1, 2]
+history: 0
+plot: false
+envs:
+  BabyAI-GoToObj-v0: {frames: 100_000, withheld_eval_every: 20_000}
+methods:
+  - {name: baseline, hints: none}
+  - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior}
