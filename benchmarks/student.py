@@ -14,8 +14,15 @@ hour or more here, BENCHMARKS.md's "Trainer, embedded model").
 
 Nothing else should run on the machine meanwhile: every figure is a wall time on 2 cores.
 
+``--pipeline-frames N``: then the thesis's pipeline (one blocking completion call per env that
+is due, no batching, no cache; ``benchmarks/trainer.py``'s) against hintrl with its student
+in front of the same model server, a mock OpenAI-compatible server with a set latency
+(``--pipeline-latency-ms``) per completion and no cost of its own: frames/s and the model
+server's completions, over the same run.
+
     python benchmarks/student.py [--frames 50000] [--histories 0 4] [--aligned]
         [--teacher-rate 1] [--without --without-frames 4096]
+        [--pipeline-frames 16384 --pipeline-latency-ms 50]
 """
 
 from __future__ import annotations
@@ -95,6 +102,8 @@ def main() -> None:
     )
     parser.add_argument("--without", action="store_true", help="also rows without the student")
     parser.add_argument("--without-frames", type=int, default=4096)
+    parser.add_argument("--pipeline-frames", type=int, default=0)
+    parser.add_argument("--pipeline-latency-ms", type=float, default=50.0)
     parser.add_argument("--no-write", action="store_true", help="print only")
     cli = parser.parse_args()
     base = TrainArgs(
@@ -135,6 +144,7 @@ def main() -> None:
             wall_s, summary = timed(replace(args, name=name), url)
         lines.append(row(label, args.frames, wall_s, unhinted_s, summary))
         print(lines[-1], flush=True)
+    pipeline = against_pipeline(base, cli) if cli.pipeline_frames else []
     loads.append(load())
     body = "\n\n".join(
         [
@@ -149,11 +159,82 @@ def main() -> None:
             "prompts count the background teacher's; hint = bot is the trainer's sample of "
             "shown hints against the BabyAI bot on the states the agent visited.",
             "\n".join(lines),
+            *pipeline,
         ]
     )
     print(body)
     if not cli.no_write:
         update_section(ROOT / "BENCHMARKS.md", "trainer-student", "Trainer, student hinter", body)
+
+
+def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
+    """The thesis's pipeline and hintrl with its student on one mock model server: the
+    section's second table and its sentence."""
+    import multiprocessing
+
+    from benchmarks.trainer import PRIMITIVE, _openai_mock, thesis_pipeline_run
+    from rl_trainer.core.local_server import free_port
+
+    calls = multiprocessing.get_context("spawn").Value("i", 0)
+    port = free_port()
+    mock = multiprocessing.get_context("spawn").Process(
+        target=_openai_mock, args=(port, cli.pipeline_latency_ms, calls), daemon=True
+    )
+    mock.start()
+    url = f"http://127.0.0.1:{port}/v1"
+    args = replace(
+        base,
+        frames=cli.pipeline_frames,
+        hints="llm",
+        hint_every=5,
+        history=0,
+        abstraction=PRIMITIVE["abstraction"],
+        hint_quality=False,
+    )
+    rows = []
+    try:
+        wait_for_port(port)
+        fps, _ = thesis_pipeline_run(replace(args, name="thesis"), url)
+        thesis_calls = calls.value
+        rows.append(("the thesis's pipeline", fps, thesis_calls))
+        flags = ["--backend", "openai", "--openai-base-url", url, "--model", "m", "--student"]
+        with local_hint_server(flags) as server:
+            wall_s, _ = timed(replace(args, name="hintrl student"), server)
+        rows.append(
+            ("hintrl, its student in front", args.frames / wall_s, calls.value - thesis_calls)
+        )
+    finally:
+        mock.terminate()
+        mock.join()
+    latency = f"{cli.pipeline_latency_ms:.0f} ms"
+    table = [
+        "| pipeline | frames | frames/s | model completions |",
+        "|---|---:|---:|---:|",
+        *(f"| {label} | {args.frames:,} | {fps:,.0f} | {n:,} |" for label, fps, n in rows),
+    ]
+    speedup = rows[1][1] / rows[0][1]
+    print("\n".join(table), flush=True)
+    return [
+        f"Against the thesis's pipeline on one mock model server ({latency} a completion, "
+        f"no cost of its own), PPO 8 envs, f=5, p=0, {args.frames:,} frames: hintrl with its "
+        f"student trains **{speedup:.1f}×** as fast, with {rows[1][2]:,} completions against "
+        f"{rows[0][2]:,}.",
+        "\n".join(table),
+    ]
+
+
+def wait_for_port(port: int, timeout_s: float = 30.0) -> None:
+    import http.client
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            http.client.HTTPConnection("127.0.0.1", port, timeout=1).connect()
+            return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
 
 
 def load() -> str:
