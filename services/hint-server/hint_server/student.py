@@ -24,6 +24,7 @@ import hashlib
 import logging
 import os
 import tempfile
+import threading
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -101,6 +102,8 @@ class Student:
         self._labels: deque[int] = deque(maxlen=config.buffer)
         self._recent: deque[bool] = deque(maxlen=RECENT)
         self._rng = np.random.default_rng(0)
+        # The labels grow on the event loop while a training thread samples and saves them.
+        self._buffer_lock = threading.Lock()
         self.labels = 0
         self.agreed = 0
         self.answers = 0
@@ -180,30 +183,29 @@ class Student:
         """Count the answering network's agreement with each new label, then keep the
         labels to train on; the number agreed."""
         predicted = self._probabilities(features, masks).argmax(axis=1)
-        agreed = 0
-        for guess, action in zip(predicted, actions, strict=True):
-            hit = int(guess) == action
-            agreed += hit
-            self._recent.append(hit)
-        self.labels += len(actions)
-        self.agreed += agreed
-        self._features.extend(features)
-        self._labels.extend(actions)
-        self._unsaved += len(actions)
-        return agreed
+        hits = [int(guess) == action for guess, action in zip(predicted, actions, strict=True)]
+        with self._buffer_lock:
+            self._recent.extend(hits)
+            self.labels += len(actions)
+            self.agreed += sum(hits)
+            self._features.extend(features)
+            self._labels.extend(actions)
+            self._unsaved += len(actions)
+        return sum(hits)
 
     def train_round(self) -> None:
         """A few minibatch steps of the learning copy on the labels kept (safe in a thread
         while the answering copy answers); saved every ``save_every`` labels."""
         torch, np = self._torch, self._np
-        n = len(self._labels)
-        if not n:
-            return
         loss_fn = torch.nn.functional.cross_entropy
         for _ in range(self.config.steps_per_label_batch):
-            rows = self._rng.integers(0, n, size=min(self.config.batch_size, n))
-            x = torch.from_numpy(np.stack([self._features[i] for i in rows]))
-            y = torch.as_tensor([self._labels[i] for i in rows])
+            with self._buffer_lock:
+                n = len(self._labels)
+                if not n:
+                    return
+                rows = self._rng.integers(0, n, size=min(self.config.batch_size, n))
+                x = torch.from_numpy(np.stack([self._features[i] for i in rows]))
+                y = torch.as_tensor([self._labels[i] for i in rows])
             loss = loss_fn(self._learner(x), y)
             self.optimizer.zero_grad()
             loss.backward()
@@ -239,15 +241,17 @@ class Student:
         path = self.path()
         if path is None:
             return
-        state = {
-            "id": self.id,
-            "net": self._learner.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "features": self._np.stack(self._features) if self._features else None,
-            "labels": list(self._labels),
-            "recent": list(self._recent),
-            "counts": [self.labels, self.agreed, self.answers, self.unsure],
-        }
+        with self._buffer_lock:
+            state = {
+                "id": self.id,
+                "net": self._learner.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "features": self._np.stack(self._features) if self._features else None,
+                "labels": list(self._labels),
+                "recent": list(self._recent),
+                "counts": [self.labels, self.agreed, self.answers, self.unsure],
+            }
+            self._unsaved = 0
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
         try:
@@ -259,7 +263,6 @@ class Student:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
-        self._unsaved = 0
 
     def load(self) -> bool:
         """Take up a saved student of the same id; False when there is none (or it cannot
