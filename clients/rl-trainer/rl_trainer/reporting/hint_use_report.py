@@ -2,13 +2,19 @@
 
     python -m rl_trainer.reporting.hint_use_report [--runs results/hint_use]
         [--reference results/minigrid] [--llm results/hint_use_llm]
+        [--heldout results/hint_use_heldout] [--grid results/hint_use_grid]
 
 Reads the runs of ``configs/hint_use_screen.yaml`` (``--runs``) and, for the baseline and the
 observation mode (the thesis's method), the committed Minigrid grid's runs at the same
 settings (``--reference``), on the seeds both have. Writes a table per env (mean ± sample
 standard deviation over seeds), the LLM runs (``--llm``) with what their hints were worth,
 the issue's targets with a verdict each, and one plot of learning curves per env into
-``docs/hint-use.md``'s results section.
+``docs/hint-use.md``'s results section. Two more sections, each skipped where its folder is
+absent: the default ``--hint-use`` chosen on a held-out seed (``--heldout``, by
+``rl_trainer.reporting.hint_use_default``'s rule, recorded as the line
+``tests/test_defaults.py`` reads), and the prior's full grid (``--grid``) with its tables,
+curves and targets. Each names the runs of its config (``--heldout-config``,
+``--grid-config``) that have not finished, so a page written mid-sweep says what it lacks.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from rl_trainer.reporting import hint_use_default
 from rl_trainer.reporting.report import (
     Group,
     hint_use,
@@ -32,6 +39,24 @@ from rl_trainer.reporting.report import (
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 SOURCES = ("baseline", "oracle f=1", "oracle f=5", "noisy q=1.0", "random")
 """The reference grid's methods that the screen compares with."""
+MODES = ("observation", "prior", "kickstart", "prior+kickstart")
+"""``--hint-use``'s modes in the order the pages list them (the thesis's first)."""
+
+
+def source_order(source: str) -> tuple[int, float, str]:
+    """Baseline, the oracle by cadence, the noisy oracle by its noise, random hints."""
+    for rank, prefix in enumerate(("baseline", "oracle f=", "noisy q=", "random")):
+        if source.startswith(prefix):
+            number = source.removeprefix(prefix).split(" ")[0]
+            try:
+                return rank, float(number), source
+            except ValueError:
+                return rank, 0.0, source
+    return 9, 0.0, source
+
+
+def mode_order(mode: str) -> tuple[int, str]:
+    return (MODES.index(mode) if mode in MODES else len(MODES)), mode
 
 
 @dataclass(frozen=True)
@@ -73,18 +98,24 @@ def _only_seeds(group: Group, seeds: set[int]) -> Group | None:
     return replace(group, runs=tuple(r for r, _ in kept), summaries=tuple(s for _, s in kept))
 
 
-def load(runs_dir: Path, reference_dir: Path) -> list[Row]:
+def _split(method: str, mode: str) -> tuple[str, str]:
+    """A method label's hint source and the mode as the tables name it."""
+    source = method.removesuffix(" state").removesuffix(f" {mode}")
+    return source, mode + (" (state gate)" if method.endswith(" state") else "")
+
+
+def load(runs_dir: Path, reference_dir: Path | None = None) -> list[Row]:
+    """The runs of ``runs_dir``, and where ``reference_dir`` is given, its baseline and its
+    runs of the same sources on the same envs and seeds."""
     screened = load_groups(runs_dir)
     rows: list[Row] = []
     for group in screened:
-        mode = hint_use(group.summaries[0])
-        source = group.method.removesuffix(" state").removesuffix(f" {mode}")
-        label = mode + (" (state gate)" if group.method.endswith(" state") else "")
+        source, label = _split(group.method, hint_use(group.summaries[0]))
         rows.append(Row(group.env, source, label, group))
     envs = {row.env for row in rows}
     seeds = {_seed(r) for row in rows for r in row.group.runs}
     own = {(row.env, row.source, row.mode) for row in rows}
-    for group in load_groups(reference_dir):
+    for group in load_groups(reference_dir) if reference_dir is not None else []:
         if group.env not in envs or group.method not in SOURCES:
             continue
         if (group.env, group.method, hint_use(group.summaries[0])) in own:
@@ -97,8 +128,7 @@ def load(runs_dir: Path, reference_dir: Path) -> list[Row]:
         if kept is not None:
             mode = hint_use(kept.summaries[0])
             rows.append(Row(group.env, group.method, mode, kept))
-    order = {source: i for i, source in enumerate(SOURCES)}
-    return sorted(rows, key=lambda r: (r.env, order.get(r.source, 99), r.mode != "observation"))
+    return sorted(rows, key=lambda r: (r.env, source_order(r.source), r.mode != "observation"))
 
 
 def spread(values: list[float]) -> float:
@@ -141,76 +171,108 @@ def _find(rows: list[Row], env: str, source: str, mode: str | None = None) -> li
     ]
 
 
+def short(env: str) -> str:
+    return env.removeprefix("BabyAI-").removesuffix("-v0")
+
+
+def _seeds(r: Row, base: Row | None = None) -> str:
+    """The seeds a verdict rests on: the row's, and the baseline's it is compared with."""
+    n = len(r.group.runs)
+    text = f"{n} seed{'s' if n != 1 else ''}"
+    return text if base is None else f"{text}, the baseline's {len(base.group.runs)}"
+
+
+def oracle_f1_target(r: Row) -> str:
+    mean = np.mean(r.success)
+    return (
+        f"- Oracle f=1 on {short(r.env)}, {r.mode}: {mean:.0%} final success at "
+        f"{r.group.summaries[0]['frames']:,} frames "
+        f"({'met' if mean >= 0.9 else 'not met'}: ≥ 90% within 500,000; {_seeds(r)})."
+    )
+
+
+def oracle_f5_target(r: Row, base: Row | None) -> str:
+    """50% success in at most a fifth of the baseline's frames; where the baseline (or a seed
+    of it) never got there, a bound on the ratio by the budget."""
+    budget = int(r.group.summaries[0]["frames"])
+    reached: list[float] = [f for f in r.frames_to_50 if f is not None]
+    base_reached = [] if base is None else [f for f in base.frames_to_50 if f is not None]
+    if len(reached) < len(r.frames_to_50):
+        return (
+            f"- Oracle f=5 on {short(r.env)}, {r.mode}: 50% not reached by every seed in "
+            f"{budget:,} frames (not met: target ≤ 1/5 of the baseline's frames; "
+            f"{_seeds(r, base)})."
+        )
+    if base is not None and base_reached and len(base_reached) == len(base.frames_to_50):
+        ratio = float(np.mean(reached) / np.mean(base_reached))
+        verdict = f"{'met' if ratio <= 0.2 else 'not met'}: {ratio:.2f} of the baseline's"
+    else:  # the baseline (or a seed of it) never got there: a bound on the ratio
+        bound = float(np.mean(reached) / budget)
+        verdict = (
+            f"{'met' if bound <= 0.2 else 'not known'}: the baseline did not reach 50% "
+            f"in {budget:,} frames on every seed, so the ratio is below {bound:.2f}"
+        )
+    return (
+        f"- Oracle f=5 on {short(r.env)}, {r.mode}: 50% at {np.mean(reached):,.0f} frames "
+        f"({verdict}; target ≤ 1/5 of the baseline's frames; {_seeds(r, base)})."
+    )
+
+
+def wrong_hints_target(r: Row, base: Row) -> str:
+    cost = round(float(np.mean(base.success) - np.mean(r.success)) * 100, 1)
+    return (
+        f"- Always-wrong hints (noisy q=1.0) on {short(r.env)}, {r.mode}: it costs "
+        f"{cost:.1f} points against the baseline ({'met' if cost < 10 else 'not met'}: "
+        f"< 10; {_seeds(r, base)})."
+    )
+
+
+def random_hints_target(r: Row, base: Row) -> str:
+    gap = abs(np.mean(base.success) - np.mean(r.success))
+    allowed = max(spread(base.success), spread(r.success))
+    return (
+        f"- Random hints on {short(r.env)}, {r.mode}: {np.mean(r.success):.0%} against the "
+        f"baseline's {np.mean(base.success):.0%} ("
+        f"{'met' if gap <= allowed else 'not met'}: within the seeds' spread, "
+        f"{allowed * 100:.1f} points; {_seeds(r, base)})."
+    )
+
+
+def withheld_target(r: Row, base: Row) -> str | None:
+    """The greedy success with the hints withheld against the baseline's greedy success
+    (its rolling success where it has no greedy figure); None where nothing was measured."""
+    withheld = [w for w in r.withheld if w is not None]
+    if not withheld:
+        return None
+    greedy = [w for w in base.withheld if w is not None]
+    reference, kind = (greedy, "greedy") if greedy else (base.success, "rolling")
+    good = np.mean(withheld) >= np.mean(reference)
+    n = len(withheld)
+    return (
+        f"- Oracle f=5 on {short(r.env)}, {r.mode}, with the hints withheld: "
+        f"{np.mean(withheld):.0%} greedy success against the baseline's "
+        f"{np.mean(reference):.0%} {kind} ({'met' if good else 'not met'}: at least "
+        f"as good; {n} seed{'s' if n != 1 else ''}, the baseline's {len(reference)})."
+    )
+
+
 def targets(rows: list[Row]) -> list[str]:
-    """Issue 26's targets, each with what the runs say."""
-    out: list[str] = []
+    """Issue 26's targets on the screen, each with what the runs say."""
     baseline = {r.env: r for r in rows if r.source == "baseline"}
-    for r in _find(rows, "BabyAI-PickupLoc", "oracle f=1"):
-        mean = np.mean(r.success)
-        out.append(
-            f"- Oracle f=1 on PickupLoc, {r.mode}: {mean:.0%} final success at "
-            f"{r.group.summaries[0]['frames']:,} frames "
-            f"({'met' if mean >= 0.9 else 'not met'}: ≥ 90% within 500,000)."
-        )
+    out = [oracle_f1_target(r) for r in _find(rows, "BabyAI-PickupLoc", "oracle f=1")]
+    out += [
+        oracle_f5_target(r, baseline.get(r.env))
+        for r in _find(rows, "BabyAI-PickupLoc", "oracle f=5")
+    ]
+    for source, target in (("noisy q=1.0", wrong_hints_target), ("random", random_hints_target)):
+        out += [
+            target(r, baseline[r.env])
+            for r in _find(rows, "BabyAI-GoToObj", source)
+            if r.env in baseline
+        ]
     for r in _find(rows, "BabyAI-PickupLoc", "oracle f=5"):
-        base = baseline.get(r.env)
-        budget = int(r.group.summaries[0]["frames"])
-        reached: list[float] = [f for f in r.frames_to_50 if f is not None]
-        base_reached = [] if base is None else [f for f in base.frames_to_50 if f is not None]
-        if len(reached) < len(r.frames_to_50):
-            out.append(
-                f"- Oracle f=5 on PickupLoc, {r.mode}: 50% not reached by every seed in "
-                f"{budget:,} frames (not met: target ≤ 1/5 of the baseline's frames)."
-            )
-            continue
-        if base is not None and base_reached and len(base_reached) == len(base.frames_to_50):
-            ratio = float(np.mean(reached) / np.mean(base_reached))
-            verdict = f"{'met' if ratio <= 0.2 else 'not met'}: {ratio:.2f} of the baseline's"
-        else:  # the baseline (or a seed of it) never got there: a bound on the ratio
-            bound = float(np.mean(reached) / budget)
-            verdict = (
-                f"{'met' if bound <= 0.2 else 'not known'}: the baseline did not reach 50% "
-                f"in {budget:,} frames on every seed, so the ratio is below {bound:.2f}"
-            )
-        out.append(
-            f"- Oracle f=5 on PickupLoc, {r.mode}: 50% at {np.mean(reached):,.0f} frames "
-            f"({verdict}; target ≤ 1/5 of the baseline's frames)."
-        )
-    for r in _find(rows, "BabyAI-GoToObj", "noisy q=1.0"):
-        base = baseline.get(r.env)
-        if base is None:
-            continue
-        cost = round(float(np.mean(base.success) - np.mean(r.success)) * 100, 1)
-        out.append(
-            f"- Always-wrong hints (noisy q=1.0) on GoToObj, {r.mode}: it costs {cost:.1f} "
-            f"points against the baseline ({'met' if cost < 10 else 'not met'}: < 10)."
-        )
-    for r in _find(rows, "BabyAI-GoToObj", "random"):
-        base = baseline.get(r.env)
-        if base is None:
-            continue
-        gap = abs(np.mean(base.success) - np.mean(r.success))
-        allowed = max(spread(base.success), spread(r.success))
-        out.append(
-            f"- Random hints on GoToObj, {r.mode}: {np.mean(r.success):.0%} against the "
-            f"baseline's {np.mean(base.success):.0%} ("
-            f"{'met' if gap <= allowed else 'not met'}: within the seeds' spread, "
-            f"{allowed * 100:.1f} points)."
-        )
-    for r in _find(rows, "BabyAI-PickupLoc", "oracle f=5"):
-        base = baseline.get(r.env)
-        withheld = [w for w in r.withheld if w is not None]
-        if base is None or not withheld:
-            continue
-        greedy = [w for w in base.withheld if w is not None]
-        reference, kind = (greedy, "greedy") if greedy else (base.success, "rolling")
-        good = np.mean(withheld) >= np.mean(reference)
-        out.append(
-            f"- Oracle f=5 on PickupLoc, {r.mode}, with the hints withheld: "
-            f"{np.mean(withheld):.0%} greedy success against the baseline's "
-            f"{np.mean(reference):.0%} {kind} ({'met' if good else 'not met'}: at least "
-            "as good)."
-        )
+        line = withheld_target(r, baseline[r.env]) if r.env in baseline else None
+        out += [line] if line else []
     return out
 
 
@@ -261,21 +323,251 @@ def llm_targets(groups: list[Group]) -> list[str]:
     return out
 
 
-def write(runs_dir: Path, reference_dir: Path, doc: Path, llm_dir: Path | None = None) -> str:
+@dataclass(frozen=True)
+class NotRun:
+    """Runs of a config without a finished summary: one env, source and mode, its seeds."""
+
+    env: str
+    source: str
+    mode: str
+    seeds: tuple[int, ...]
+
+    @property
+    def label(self) -> str:
+        hints = self.source if self.source == "baseline" else f"{self.source}, {self.mode}"
+        return f"{short(self.env)} {hints}, seed{'s' if len(self.seeds) > 1 else ''} " + (
+            ", ".join(str(s) for s in self.seeds)
+        )
+
+
+def not_run(config: Path | None, out: Path) -> list[NotRun]:
+    """The runs of ``config``, written to ``out``, that have not finished; none without a
+    config to say what should be there."""
+    if config is None or not config.exists():
+        return []
+    from rl_trainer.running.sweep import load_runs, pending
+    from rl_trainer.train import env_label, method_label
+
+    runs, _ = load_runs(config, out=out)
+    found: dict[tuple[str, str, str], list[int]] = {}
+    for args, seed in pending(runs):
+        mode = "–" if args.hints == "none" else args.hint_use
+        source, label = _split(method_label(args), mode)
+        found.setdefault((env_label(args), source, label), []).append(seed)
+    return [NotRun(*key, tuple(seeds)) for key, seeds in found.items()]
+
+
+def _not_run_text(missing: list[NotRun], config: Path | None) -> str:
+    if not missing:
+        return f"Every run of `{config}` has finished." if config is not None else ""
+    runs = sum(len(m.seeds) for m in missing)
+    return f"Not finished yet ({runs} run{'s' if runs != 1 else ''} of `{config}`): " + (
+        "; ".join(m.label for m in missing) + "."
+    )
+
+
+def _pct(value: float) -> str:
+    return f"{value * 100:.1f}"
+
+
+def _points(value: float) -> str:
+    return f"{value:+.1f}".replace("-", "−")
+
+
+def _gain(row: Row, base: Row) -> float | None:
+    """The row's final success minus the baseline's on the same seeds, in points (mean over
+    the seeds both have; None where they share none)."""
+    base_by_seed = dict(zip(map(_seed, base.group.runs), base.success, strict=True))
+    paired = [
+        success - base_by_seed[seed]
+        for seed, success in zip(map(_seed, row.group.runs), row.success, strict=True)
+        if seed in base_by_seed
+    ]
+    return round(float(np.mean(paired)) * 100, 1) if paired else None
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """The held-out runs as the rule reads them: per source (env and hint source), per
+    ``--hint-use`` mode, the run (None: not finished) and its gain over the baseline."""
+
+    rows: list[Row]
+    sources: list[tuple[str, str]]
+    modes: list[str]
+
+    def name(self, env: str, source: str) -> str:
+        return f"{short(env)} {source}"
+
+    def row(self, env: str, source: str, mode: str) -> Row | None:
+        return next(
+            (r for r in self.rows if (r.env, r.source, r.mode) == (env, source, mode)), None
+        )
+
+    def baseline(self, env: str) -> Row | None:
+        return next((r for r in self.rows if r.env == env and r.source == "baseline"), None)
+
+    def gains(self) -> dict[str, dict[str, float | None]]:
+        """Per source, per mode: the gain in points; None where the mode has not run there
+        (or no baseline has), so that a mode is not judged on the sources it has alone."""
+        out: dict[str, dict[str, float | None]] = {}
+        for env, source in self.sources:
+            base = self.baseline(env)
+            per_mode = out.setdefault(self.name(env, source), {})
+            for mode in self.modes:
+                row = self.row(env, source, mode)
+                per_mode[mode] = None if row is None or base is None else _gain(row, base)
+        return out
+
+
+def held_out(rows: list[Row], missing: list[NotRun]) -> HeldOut:
+    """The sources and modes of the finished runs and of those still to finish."""
+    keys = {(r.env, r.source, r.mode) for r in rows} | {(m.env, m.source, m.mode) for m in missing}
+    sources = sorted(
+        {(env, source) for env, source, _ in keys if source != "baseline"},
+        key=lambda k: (k[0], source_order(k[1])),
+    )
+    modes = sorted({mode for _, _, mode in keys if mode in MODES}, key=mode_order)
+    if hint_use_default.FALLBACK not in modes:
+        modes.insert(0, hint_use_default.FALLBACK)
+    return HeldOut(rows, sources, modes)
+
+
+def heldout_section(rows: list[Row], missing: list[NotRun], config: Path | None) -> str:
+    """The held-out seed's table (source × mode: final success and its gain over the
+    baseline), the rule, its verdict and the line that records it."""
+    data = held_out(rows, missing)
+    gains = data.gains()
+    modes = data.modes
+    choice = hint_use_default.choose(gains, modes)
+    seeds = sorted({_seed(run) for r in rows for run in r.group.runs})
+    lines = [
+        "| source | baseline % | " + " | ".join(modes) + " |",
+        "|---|---:|" + "---:|" * len(modes),
+    ]
+    for env, source in data.sources:
+        base = data.baseline(env)
+        cells = []
+        for mode in modes:
+            row = data.row(env, source, mode)
+            gain = gains[data.name(env, source)][mode]
+            if row is None:
+                cells.append("not run")
+            else:
+                tail = f" ({_points(gain)})" if gain is not None else " (no baseline)"
+                cells.append(f"{_pct(float(np.mean(row.success)))}{tail}")
+        base_cell = _pct(float(np.mean(base.success))) if base is not None else "not run"
+        lines.append(f"| {data.name(env, source)} | {base_cell} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| mean gain | | "
+        + " | ".join(_points(choice.mean_gain[m]) if m in choice.mean_gain else "–" for m in modes)
+        + " |"
+    )
+    verdicts = [
+        f"- {m}: mean gain {_points(choice.mean_gain[m]) if m in choice.mean_gain else '–'} "
+        f"points; {'not eligible: ' + choice.excluded[m] if m in choice.excluded else 'eligible'}."
+        for m in modes
+    ]
+    if all(m in choice.excluded for m in modes if m != hint_use_default.FALLBACK):
+        why = "no mode other than observation is eligible, so observation (the thesis's method)"
+    else:
+        why = (
+            "the eligible mode with the largest mean gain "
+            f"({_points(choice.mean_gain[choice.mode])} points)"
+        )
+    missing_text = _not_run_text(missing, config)
+    provisional = (
+        " Provisional: the held-out runs listed below have not all finished." if missing else ""
+    )
+    parts = [
+        "### Choosing the default on a held-out seed",
+        f"Seed{'s' if len(seeds) != 1 else ''} {', '.join(map(str, seeds)) or 'none yet'}, "
+        "which the screen never ran. Each cell: final success %, and in brackets its gain "
+        "over the baseline on the same seed, in points.",
+        "\n".join(lines),
+        f"The rule (`{hint_use_default.__name__}`): a mode's gain on a source is its final "
+        "success minus the baseline's on the same seed; a mode is eligible when it ran on "
+        f"every source and costs none of them {hint_use_default.ROBUSTNESS:.0f} points or "
+        "more (the robustness target: always-wrong hints cost < 10 points); the default is "
+        "the eligible mode with the largest mean gain over the sources, and observation (the "
+        "thesis's method) where no other mode is eligible.",
+        "\n".join(verdicts),
+        f"**The default: `{choice.mode}`**, {why}.{provisional}",
+        choice.record,
+    ]
+    return "\n\n".join([*parts, *([missing_text] if missing_text else [])])
+
+
+def grid_targets(rows: list[Row]) -> list[str]:
+    """Issue 26's targets on the full grid: the oracle at f=1 on PickupLoc; on every env,
+    the oracle at f=5 against the baseline's frames and with the hints withheld, and what
+    always-wrong and random hints cost."""
+    baseline = {r.env: r for r in rows if r.source == "baseline"}
+    out = [oracle_f1_target(r) for r in _find(rows, "BabyAI-PickupLoc", "oracle f=1")]
+    for env in sorted({r.env for r in rows}):
+        base = baseline.get(env)
+        out += [oracle_f5_target(r, base) for r in _find(rows, env, "oracle f=5")]
+        if base is None:
+            out.append(f"- {short(env)}: no baseline has finished; its other targets wait.")
+            continue
+        out += [wrong_hints_target(r, base) for r in _find(rows, env, "noisy q=1.0")]
+        out += [random_hints_target(r, base) for r in _find(rows, env, "random")]
+        for r in _find(rows, env, "oracle f=5"):
+            line = withheld_target(r, base)
+            out += [line] if line else []
+    return out
+
+
+def grid_section(rows: list[Row], doc: Path, missing: list[NotRun], config: Path | None) -> str:
+    """The prior's full grid: a table and learning curves per env, and the targets."""
+    seeds = sorted({_seed(run) for r in rows for run in r.group.runs})
+    parts = [
+        "### The full grid (prior)",
+        f"Seeds {', '.join(map(str, seeds)) or 'none yet'}; mean ± sample standard deviation "
+        "over the seeds each row has (its seeds column).",
+    ]
+    for env in sorted({r.env for r in rows}):
+        name = short(env)
+        groups = [replace(r.group, method=r.label) for r in rows if r.env == env]
+        image = plot_learning_curves(groups, doc.parent / f"hint-use-grid-{name}.png", name)
+        parts.append(f"#### {name}\n\n{table(rows, env)}\n\n![{name}, full grid]({image.name})")
+    lines = grid_targets(rows)
+    parts += ["#### Targets on the full grid", "\n".join(lines) or "No finished runs yet."]
+    missing_text = _not_run_text(missing, config)
+    return "\n\n".join([*parts, *([missing_text] if missing_text else [])])
+
+
+def write(
+    runs_dir: Path,
+    reference_dir: Path,
+    doc: Path,
+    llm_dir: Path | None = None,
+    *,
+    heldout_dir: Path | None = None,
+    heldout_config: Path | None = None,
+    grid_dir: Path | None = None,
+    grid_config: Path | None = None,
+) -> str:
     rows = load(runs_dir, reference_dir)
     if not rows:
         raise FileNotFoundError(f"no runs under {runs_dir}")
     parts: list[str] = []
     for env in sorted({r.env for r in rows}):
-        short = env.removeprefix("BabyAI-").removesuffix("-v0")
+        name = short(env)
         groups = [replace(r.group, method=r.label) for r in rows if r.env == env]
-        image = plot_learning_curves(groups, doc.parent / f"hint-use-{short}.png", short)
-        parts.append(f"### {short}\n\n{table(rows, env)}\n\n![{short}]({image.name})")
+        image = plot_learning_curves(groups, doc.parent / f"hint-use-{name}.png", name)
+        parts.append(f"### {name}\n\n{table(rows, env)}\n\n![{name}]({image.name})")
     llm = load_groups(llm_dir) if llm_dir is not None and llm_dir.exists() else []
     if llm:
         parts.append(f"### The embedded LLM with the prior\n\n{llm_table(llm)}")
     lines = targets(rows) + llm_targets(llm)
-    body = "\n\n".join([*parts, "### Targets", "\n".join(lines)])
+    parts += ["### Targets", "\n".join(lines)]
+    if heldout_dir is not None and heldout_dir.exists():
+        missing = not_run(heldout_config, heldout_dir)
+        parts.append(heldout_section(load(heldout_dir), missing, heldout_config))
+    if grid_dir is not None and grid_dir.exists():
+        missing = not_run(grid_config, grid_dir)
+        parts.append(grid_section(load(grid_dir), doc, missing, grid_config))
+    body = "\n\n".join(parts)
     text = doc.read_text() if doc.exists() else f"# How the agent takes a hint\n\n{BEGIN}\n{END}\n"
     head, rest = text.split(BEGIN, 1)
     doc.write_text(f"{head}{BEGIN}\n{body}\n{END}{rest.split(END, 1)[1]}")
@@ -287,9 +579,25 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("results/hint_use"))
     parser.add_argument("--reference", type=Path, default=Path("results/minigrid"))
     parser.add_argument("--llm", type=Path, default=Path("results/hint_use_llm"))
+    parser.add_argument("--heldout", type=Path, default=Path("results/hint_use_heldout"))
+    parser.add_argument(
+        "--heldout-config", type=Path, default=Path("configs/hint_use_heldout.yaml")
+    )
+    parser.add_argument("--grid", type=Path, default=Path("results/hint_use_grid"))
+    parser.add_argument("--grid-config", type=Path, default=Path("configs/hint_use_grid.yaml"))
     parser.add_argument("--doc", type=Path, default=Path("docs/hint-use.md"))
     args = parser.parse_args()
-    print(write(args.runs, args.reference, args.doc, args.llm))
+    body = write(
+        args.runs,
+        args.reference,
+        args.doc,
+        args.llm,
+        heldout_dir=args.heldout,
+        heldout_config=args.heldout_config,
+        grid_dir=args.grid,
+        grid_config=args.grid_config,
+    )
+    print(body)
 
 
 if __name__ == "__main__":
