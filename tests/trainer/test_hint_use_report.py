@@ -187,28 +187,53 @@ def test_with_every_other_mode_too_costly_the_record_is_observation(tmp_path: Pa
     assert "no mode other than observation is eligible" in section
 
 
+def goto_config(path: Path, runs: Path, methods: list[str]) -> Path:
+    """A held-out config of GoToObj's baseline and ``methods`` ("random prior", ...)."""
+    lines = "".join(
+        f"  - {{name: {m}, hints: {m.split()[0]}, hint_use: {m.rsplit(' ', 1)[1]}}}\n"
+        for m in methods
+    )
+    path.write_text(
+        f"out: {runs}\nseeds: [2]\nenvs:\n  {GOTO}: {{frames: 20_000}}\n"
+        f"methods:\n  - {{name: baseline, hints: none}}\n{lines}"
+    )
+    return path
+
+
 def test_unfinished_runs_of_the_config_are_named_and_keep_their_mode_out(tmp_path: Path) -> None:
     runs = tmp_path / "heldout"
-    finished = {k: v for k, v in HELD_OUT.items() if k != (GOTO, "random kickstart")}
-    heldout_runs(runs, finished)
-    config = tmp_path / "heldout.yaml"
-    methods = "".join(
-        f"  - {{name: {m}, hints: {m.split()[0]}, hint_use: {m.rsplit(' ', 1)[1]}}}\n"
-        for m in ("random prior", "random kickstart")
+    heldout_runs(runs, {k: v for k, v in HELD_OUT.items() if k[1] != "random kickstart"})
+    # random prior is under way: 50 episodes logged, no summary yet
+    (runs / GOTO / "ppo-random_prior" / "seed2" / "summary.json").unlink()
+    rows = (runs / GOTO / "ppo-random_prior" / "seed2" / "episodes.csv").read_text().splitlines()
+    (runs / GOTO / "ppo-random_prior" / "seed2" / "episodes.csv").write_text(
+        "\n".join(rows[:51]) + "\n"
     )
-    config.write_text(
-        f"out: {runs}\nseeds: [2]\nenvs:\n  {GOTO}: {{frames: 20_000}}\n"
-        f"methods:\n  - {{name: baseline, hints: none}}\n{methods}"
-    )
+    config = goto_config(tmp_path / "heldout.yaml", runs, ["random prior", "random kickstart"])
     _, section = page(tmp_path, heldout_dir=runs, heldout_config=config)
-    assert f"Not finished yet (1 run of `{config}`): GoToObj random, kickstart, seed 2." in section
+
+    assert (
+        f"Not finished yet (2 runs of `{config}`): "
+        "GoToObj random, prior, seed 2 (under way: 5,000 frames); "
+        "GoToObj random, kickstart, seed 2." in section
+    )
     random = next(line for line in section.splitlines() if line.startswith("| GoToObj random"))
-    assert random.rstrip(" |").endswith("not run")
+    assert [c.strip() for c in random.split("|")[1:-1]][-2:] == ["not run", "not run"]
     assert "- kickstart: mean gain +7.5 points; not eligible: not measured on GoToObj random" in (
         section
     )
     assert "<!-- default-hint-use: observation -->" in section  # kickstart (+7.5 on two) waits
     assert "Provisional" in section
+
+
+def test_a_config_whose_runs_have_all_finished_says_so(tmp_path: Path) -> None:
+    runs = tmp_path / "heldout"
+    heldout_runs(runs, HELD_OUT)
+    config = goto_config(tmp_path / "heldout.yaml", runs, ["random prior", "random kickstart"])
+    _, section = page(tmp_path, heldout_dir=runs, heldout_config=config)
+    assert f"Every run of `{config}` has finished." in section
+    assert "Provisional" not in section
+    assert "<!-- default-hint-use: kickstart -->" in section
 
 
 def test_absent_folders_leave_their_sections_out(tmp_path: Path) -> None:

@@ -35,6 +35,7 @@ from rl_trainer.reporting.report import (
     seed_sd,
     withheld_success,
 )
+from rl_trainer.running.runlog import read_episodes
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 SOURCES = ("baseline", "oracle f=1", "oracle f=5", "noisy q=1.0", "random")
@@ -325,41 +326,50 @@ def llm_targets(groups: list[Group]) -> list[str]:
 
 @dataclass(frozen=True)
 class NotRun:
-    """Runs of a config without a finished summary: one env, source and mode, its seeds."""
+    """Runs of a config without a finished summary: one env, source and mode, its seeds and
+    the frames each has logged so far (None: not started)."""
 
     env: str
     source: str
     mode: str
-    seeds: tuple[int, ...]
+    seeds: tuple[tuple[int, int | None], ...]
 
     @property
     def label(self) -> str:
         hints = self.source if self.source == "baseline" else f"{self.source}, {self.mode}"
-        return f"{short(self.env)} {hints}, seed{'s' if len(self.seeds) > 1 else ''} " + (
-            ", ".join(str(s) for s in self.seeds)
+        seeds = ", ".join(
+            f"{seed}" + ("" if frames is None else f" (under way: {frames:,} frames)")
+            for seed, frames in self.seeds
         )
+        return f"{short(self.env)} {hints}, seed{'s' if len(self.seeds) > 1 else ''} {seeds}"
 
 
-def not_run(config: Path | None, out: Path) -> list[NotRun]:
-    """The runs of ``config``, written to ``out``, that have not finished; none without a
+def not_run(config: Path | None, out: Path) -> list[NotRun] | None:
+    """The runs of ``config``, written to ``out``, that have not finished; None without a
     config to say what should be there."""
     if config is None or not config.exists():
-        return []
+        return None
     from rl_trainer.running.sweep import load_runs, pending
-    from rl_trainer.train import env_label, method_label
+    from rl_trainer.train import env_label, method_label, run_dir_for
 
     runs, _ = load_runs(config, out=out)
-    found: dict[tuple[str, str, str], list[int]] = {}
+    found: dict[tuple[str, str, str], list[tuple[int, int | None]]] = {}
     for args, seed in pending(runs):
         mode = "–" if args.hints == "none" else args.hint_use
         source, label = _split(method_label(args), mode)
-        found.setdefault((env_label(args), source, label), []).append(seed)
+        log = run_dir_for(args, seed) / "episodes.csv"
+        episodes = read_episodes(log) if log.exists() else []
+        frames = episodes[-1].frames if episodes else (0 if log.exists() else None)
+        found.setdefault((env_label(args), source, label), []).append((seed, frames))
     return [NotRun(*key, tuple(seeds)) for key, seeds in found.items()]
 
 
-def _not_run_text(missing: list[NotRun], config: Path | None) -> str:
+def _not_run_text(missing: list[NotRun] | None, config: Path | None) -> str:
+    """What the section lacks; nothing where no config says what it should have."""
+    if missing is None:
+        return ""
     if not missing:
-        return f"Every run of `{config}` has finished." if config is not None else ""
+        return f"Every run of `{config}` has finished."
     runs = sum(len(m.seeds) for m in missing)
     return f"Not finished yet ({runs} run{'s' if runs != 1 else ''} of `{config}`): " + (
         "; ".join(m.label for m in missing) + "."
@@ -419,9 +429,11 @@ class HeldOut:
         return out
 
 
-def held_out(rows: list[Row], missing: list[NotRun]) -> HeldOut:
+def held_out(rows: list[Row], missing: list[NotRun] | None) -> HeldOut:
     """The sources and modes of the finished runs and of those still to finish."""
-    keys = {(r.env, r.source, r.mode) for r in rows} | {(m.env, m.source, m.mode) for m in missing}
+    keys = {(r.env, r.source, r.mode) for r in rows} | {
+        (m.env, m.source, m.mode) for m in missing or []
+    }
     sources = sorted(
         {(env, source) for env, source, _ in keys if source != "baseline"},
         key=lambda k: (k[0], source_order(k[1])),
@@ -432,7 +444,7 @@ def held_out(rows: list[Row], missing: list[NotRun]) -> HeldOut:
     return HeldOut(rows, sources, modes)
 
 
-def heldout_section(rows: list[Row], missing: list[NotRun], config: Path | None) -> str:
+def heldout_section(rows: list[Row], missing: list[NotRun] | None, config: Path | None) -> str:
     """The held-out seed's table (source × mode: final success and its gain over the
     baseline), the rule, its verdict and the line that records it."""
     data = held_out(rows, missing)
@@ -517,7 +529,9 @@ def grid_targets(rows: list[Row]) -> list[str]:
     return out
 
 
-def grid_section(rows: list[Row], doc: Path, missing: list[NotRun], config: Path | None) -> str:
+def grid_section(
+    rows: list[Row], doc: Path, missing: list[NotRun] | None, config: Path | None
+) -> str:
     """The prior's full grid: a table and learning curves per env, and the targets."""
     seeds = sorted({_seed(run) for r in rows for run in r.group.runs})
     parts = [
