@@ -11,10 +11,13 @@ from __future__ import annotations
 import importlib
 import re
 from pathlib import Path
+from typing import get_args
 
 import pytest
 
 from hintrl_schemas import DOMAINS
+from rl_trainer.algos.hint_use import HintUse
+from rl_trainer.reporting import hint_use_default, hint_use_report
 from rl_trainer.train import TrainArgs, prompt_options
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "hint-eval.md"
@@ -69,12 +72,37 @@ HINT_USE_DOC = DOC.with_name("hint-use.md")
 HINT_USE_RECORD = re.compile(r"<!-- default-hint-use: ([\w+]+) -->")
 
 
-def test_the_default_hint_use_is_the_recorded_choice() -> None:
-    """docs/hint-use.md records the --hint-use default that its runs chose; changing
-    TrainArgs' default without new runs (and a new record) fails here."""
-    choices = HINT_USE_RECORD.findall(HINT_USE_DOC.read_text())
+def recorded_hint_use() -> str:
+    """The --hint-use that docs/hint-use.md records, from its generated results section:
+    the held-out seed's rule wrote it (``rl_trainer.reporting.hint_use_default``), not a
+    hand."""
+    text = HINT_USE_DOC.read_text()
+    choices = HINT_USE_RECORD.findall(text)
     assert len(choices) == 1, f"{HINT_USE_DOC.name} must record one default-hint-use line"
-    assert TrainArgs().hint_use == choices[0]
+    generated = text.split(hint_use_report.BEGIN, 1)[1].split(hint_use_report.END, 1)[0]
+    assert HINT_USE_RECORD.search(generated), (
+        f"{HINT_USE_DOC.name}'s default-hint-use line is outside its generated results: "
+        "write it with python -m rl_trainer.reporting.hint_use_report (the held-out runs)"
+    )
+    return str(choices[0])
+
+
+def test_the_report_writes_the_line_this_test_reads() -> None:
+    for mode in get_args(HintUse):
+        line = hint_use_default.RECORD.format(mode=mode)
+        assert HINT_USE_RECORD.fullmatch(line), line
+
+
+def test_the_default_hint_use_is_the_held_out_choice() -> None:
+    """docs/hint-use.md records the --hint-use default that the held-out runs chose;
+    changing TrainArgs' default without new runs (and a new record) fails here, and so does
+    a record the trainer does not ship."""
+    choice = recorded_hint_use()
+    assert choice in get_args(HintUse), f"{choice} is not a --hint-use mode"
+    assert TrainArgs().hint_use == choice, (
+        f"TrainArgs().hint_use is {TrainArgs().hint_use!r} but the held-out rule chose "
+        f"{choice!r} ({HINT_USE_DOC.name}): ship the choice, or rerun the held-out seed"
+    )
 
 
 def test_the_first_run_benchmark_times_the_readme_s_main_job() -> None:
