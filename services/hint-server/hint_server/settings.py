@@ -199,7 +199,7 @@ class Settings(BaseSettings):
     )
     student_dir: Path | None = Field(
         default=None,
-        description="Where students are saved (every 200 labels and at shutdown) and taken up "
+        description="Where students are saved (every 1,000 labels and at shutdown) and taken up "
         "at start; one file per student id, so a changed model or template starts anew.",
     )
     student_queue: int = Field(

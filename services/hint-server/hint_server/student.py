@@ -52,13 +52,14 @@ class StudentConfig:
     lr: float = 1e-3
     batch_size: int = 64
     steps_per_label_batch: int = 4
-    buffer: int = 50_000
-    """Labels kept to train on (the oldest go first)."""
+    buffer: int = 20_000
+    """Labels kept to train on (the oldest go first): about 90 MB of Minigrid features."""
     min_labels: int = 32
     """The student stays silent until it has trained on this many labels."""
     save_dir: Path | None = None
-    save_every: int = 200
-    """Labels between two saves (and one at shutdown), when ``save_dir`` is set."""
+    save_every: int = 1_000
+    """Labels between two saves (and one at shutdown), when ``save_dir`` is set: a save
+    writes the labels kept too (tens of MB when the buffer is full)."""
 
 
 @dataclass(frozen=True)
