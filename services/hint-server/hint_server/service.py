@@ -197,19 +197,26 @@ def _shared(answer: BackendAnswer, item: BackendRequest) -> BackendAnswer:
     return BackendAnswer(answer.text, distribution, candidates=answer.candidates)
 
 
+def _proposed_hint(
+    proposal: Proposal | StudentAnswer, source: HintSource, latency_ms: float, spec: DomainSpec
+) -> Hint:
+    """The available hint of a model's proposal or a student's answer."""
+    return Hint(
+        action=proposal.action,
+        action_name=proposal.action_name,
+        proposal=spec.structure(proposal.action) if spec.structure else None,
+        distribution=proposal.distribution,
+        confidence=proposal.confidence,
+        available=True,
+        source=source,
+        latency_ms=latency_ms,
+    )
+
+
 def _student_hint(answer: StudentAnswer | None, latency_ms: float, spec: DomainSpec) -> Hint:
     if answer is None:
         return Hint.neutral(UnavailableReason.unsure, latency_ms)
-    return Hint(
-        action=answer.action,
-        action_name=answer.action_name,
-        proposal=spec.structure(answer.action) if spec.structure else None,
-        distribution=answer.distribution,
-        confidence=answer.confidence,
-        available=True,
-        source=HintSource.student,
-        latency_ms=latency_ms,
-    )
+    return _proposed_hint(answer, HintSource.student, latency_ms, spec)
 
 
 def _has_student(domain: ServerDomain[Any]) -> bool:
@@ -546,16 +553,7 @@ class HintService:
         outcome = future.result()
         if isinstance(outcome, UnavailableReason):
             return Hint.neutral(outcome, latency_ms)
-        return Hint(
-            action=outcome.action,
-            action_name=outcome.action_name,
-            proposal=spec.structure(outcome.action) if spec.structure else None,
-            distribution=outcome.distribution,
-            confidence=outcome.confidence,
-            available=True,
-            source=self.backend.source,
-            latency_ms=latency_ms,
-        )
+        return _proposed_hint(outcome, self.backend.source, latency_ms, spec)
 
     # The student and its teacher ---------------------------------------------------------
 
@@ -591,6 +589,7 @@ class HintService:
     ) -> dict[Student, list[_StudentInput]]:
         """Each (key, request)'s student input, grouped by the student that reads it."""
         assert self.students is not None
+        key_params = self.key_params()
         groups: dict[Student, list[_StudentInput]] = {}
         for key, request in requests:
             domain = server_domain(request.domain)
@@ -598,7 +597,7 @@ class HintService:
             if features is None:
                 continue
             student = self.students.for_request(
-                DOMAINS[request.domain], request, self.key_params(), features.size
+                DOMAINS[request.domain], request, key_params, features.size
             )
             groups.setdefault(student, []).append(
                 _StudentInput(key, features, domain.student_mask(request))

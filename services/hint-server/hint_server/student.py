@@ -297,10 +297,16 @@ class Students:
     def __init__(self, config: StudentConfig) -> None:
         self.config = config
         self._students: dict[str, Student] = {}
+        # Options models are frozen, so hashable: a lookup on the per-request path costs no
+        # JSON dump and no digest once the student exists.
+        self._known: dict[tuple[str, Any, str, int], Student] = {}
 
     def for_request(
         self, spec: DomainSpec, request: HintRequestBase, key_params: dict[str, Any], size: int
     ) -> Student:
+        known = (spec.name, request.options, key_params["id"], size)
+        if (student := self._known.get(known)) is not None:
+            return student
         options = request.options.model_dump(mode="json")
         sid = student_id(spec.name, options, key_params, size)
         student = self._students.get(sid)
@@ -309,6 +315,7 @@ class Students:
             if student.load():
                 log.info("student taken up", extra={"student": sid, "labels": student.labels})
             self._students[sid] = student
+        self._known[known] = student
         return student
 
     def all(self) -> list[Student]:

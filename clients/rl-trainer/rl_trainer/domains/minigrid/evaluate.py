@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import statistics
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -170,6 +170,20 @@ def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Vis
     return out
 
 
+def hints_in_batches(
+    client: httpx.Client, args: EvalArgs, visits: Sequence[Visit], options: dict[str, str]
+) -> Iterator[tuple[Visit, dict[str, Any], dict[str, Any]]]:
+    """Each visit, its request in ``options`` and the server's hint for it, asked
+    ``--batch-size`` at a time."""
+    for start in range(0, len(visits), args.batch_size):
+        chunk = visits[start : start + args.batch_size]
+        requests = [
+            {**v.request, "options": options, "deadline_ms": args.deadline_ms} for v in chunk
+        ]
+        hints = ask(client, requests, retries=args.timeout_retries)
+        yield from zip(chunk, requests, hints, strict=True)
+
+
 def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> list[VariantResult]:
     results = []
     domain = visits[0].request["domain"]
@@ -177,24 +191,18 @@ def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> l
         result = VariantResult(encoding, prompting, abstraction)
         results.append(result)
         options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
-        for start in range(0, len(visits), args.batch_size):
-            chunk = visits[start : start + args.batch_size]
-            requests = [
-                {**v.request, "options": options, "deadline_ms": args.deadline_ms} for v in chunk
-            ]
-            hints = ask(client, requests, retries=args.timeout_retries)
-            for visit, request, hint in zip(chunk, requests, hints, strict=True):
-                prompt = client.post("/v1/prompt", json=request).json()
-                result.answers.append(
-                    Answer(
-                        visit=visit,
-                        available=hint["available"],
-                        action=hint["action_name"] if hint["available"] else None,
-                        reason=hint.get("reason"),
-                        latency_ms=hint["latency_ms"],
-                        prompt_tokens=prompt.get("prompt_tokens"),
-                    )
+        for visit, request, hint in hints_in_batches(client, args, visits, options):
+            prompt = client.post("/v1/prompt", json=request).json()
+            result.answers.append(
+                Answer(
+                    visit=visit,
+                    available=hint["available"],
+                    action=hint["action_name"] if hint["available"] else None,
+                    reason=hint.get("reason"),
+                    latency_ms=hint["latency_ms"],
+                    prompt_tokens=prompt.get("prompt_tokens"),
                 )
+            )
     return results
 
 

@@ -35,10 +35,11 @@ from rl_trainer.domains.minigrid.evaluate import (
     Visit,
     bot_visits,
     envs_of,
+    hints_in_batches,
     observation_of,
     uniform_agreement,
 )
-from rl_trainer.evaluation.core import ask, rate_columns, write_csv
+from rl_trainer.evaluation.core import rate_columns, write_csv
 
 if TYPE_CHECKING:
     import numpy as np
@@ -113,29 +114,23 @@ def label(
     domain = server_domain(DOMAIN)
     model = DOMAINS[DOMAIN].request_model
     out = []
-    for start in range(0, len(visits), args.batch_size):
-        chunk = visits[start : start + args.batch_size]
-        requests = [
-            {**v.request, "options": options, "deadline_ms": args.deadline_ms} for v in chunk
-        ]
-        hints = ask(client, requests, retries=args.timeout_retries)
-        for visit, request, hint in zip(chunk, requests, hints, strict=True):
-            if hint["source"] == "student" or hint.get("reason") == "unsure":
-                raise SystemExit(
-                    "hint-eval --student-labels needs the model's own hints: this server "
-                    "answers misses with its student (start it without --student)"
-                )
-            validated = model.model_validate(request)
-            features = domain.student_features(validated)
-            assert features is not None  # Minigrid's student reads every state
-            out.append(
-                Labelled(
-                    visit=visit,
-                    features=features,
-                    mask=domain.student_mask(validated),
-                    model=hint["action_name"] if hint["available"] else None,
-                )
+    for visit, request, hint in hints_in_batches(client, args, visits, options):
+        if hint["source"] == "student" or hint.get("reason") == "unsure":
+            raise SystemExit(
+                "hint-eval --student-labels needs the model's own hints: this server "
+                "answers misses with its student (start it without --student)"
             )
+        validated = model.model_validate(request)
+        features = domain.student_features(validated)
+        assert features is not None  # Minigrid's student reads every state
+        out.append(
+            Labelled(
+                visit=visit,
+                features=features,
+                mask=domain.student_mask(validated),
+                model=hint["action_name"] if hint["available"] else None,
+            )
+        )
     return out
 
 
