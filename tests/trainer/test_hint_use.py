@@ -69,7 +69,10 @@ class HintedToy(gym.Env[Any, Any]):
     def step(self, action: int) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self._t += 1
         done = self._t >= 10
-        return self._obs(), float(action == 0), done, False, {"is_success": action == 0}
+        # the hint wrapper's per-step record (rl_trainer.core.wrappers), which the prior's
+        # head start counts
+        info = {"is_success": action == 0, "hint": {"available": self.hint is not None}}
+        return self._obs(), float(action == 0), done, False, info
 
     def action_masks(self) -> np.ndarray:
         mask = np.ones(K, dtype=bool)
@@ -131,6 +134,46 @@ def test_prior_trust_is_learnt_and_can_fall_below_its_start() -> None:
     trust0 = model.policy.hint_trust(batch(hint=2)).mean().item()
     model.learn(1_024)
     assert model.policy.hint_trust(batch(hint=2)).mean().item() < trust0
+
+
+@pytest.mark.parametrize(("hint", "expected"), [(2, [1.0, 0.5, 0.0, 0.0]), (None, [1.0] * 4)])
+def test_the_head_start_falls_with_the_hinted_steps_and_leaves_the_earned_trust(
+    hint: int | None, expected: list[float]
+) -> None:
+    """--prior-decay: the head start g0 falls over hinted steps only, set at each rollout's
+    start; the learnt part speed·w is untouched."""
+    from rl_trainer.algos.callbacks import PriorHeadStart
+
+    model = prior_ppo(env=HintedToy(hint=hint))
+    head = model.policy.action_net
+    assert head.head_start.item() == 1.0
+    seen: list[float] = []
+
+    class Record(PriorHeadStart):
+        def _on_rollout_start(self) -> None:
+            super()._on_rollout_start()
+            seen.append(head.head_start.item())
+
+    model.learn(128, callback=Record(over=64))  # rollouts start at 0, 32, 64 and 96 frames
+    assert seen == pytest.approx(expected)
+    assert head.hinted_steps.item() == (128 if hint is not None else 0)
+    if hint is not None:
+        trust = model.policy.hint_trust(batch(hint=2)).mean().item()
+        assert trust == pytest.approx(head.speed * head.w.item())
+
+
+def test_a_prior_model_saves_and_loads_its_head_start(tmp_path: Any) -> None:
+    model = prior_ppo()
+    with torch.no_grad():
+        model.policy.action_net.head_start.fill_(0.25)
+        model.policy.action_net.hinted_steps.fill_(1234)
+    model.save(tmp_path / "model.zip")
+    loaded = PPO.load(tmp_path / "model.zip")
+    head: Any = loaded.policy.action_net
+    assert head.head_start.item() == 0.25
+    assert head.hinted_steps.item() == 1234  # a resumed run goes on from it
+    obs = batch(hint=2)
+    assert torch.allclose(probs(loaded, obs), probs(model, obs))
 
 
 def test_state_gate_starts_at_the_scalar_trust() -> None:
@@ -299,6 +342,34 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     assert summary["config"]["env"] == env
 
 
+def test_a_run_lets_the_head_start_fall_with_prior_decay(tmp_path: Any) -> None:
+    from rl_trainer.train import TrainArgs, run_one
+
+    def head_start(decay: float) -> float:
+        args = TrainArgs(
+            hints="oracle",
+            hint_use="prior",
+            prior_decay=decay,
+            frames=512,
+            n_envs=2,
+            ppo_steps=128,  # rollouts start at 0 and 256 frames
+            withheld_episodes=0,
+            out=tmp_path / str(decay),
+            progress=False,
+            plot=False,
+            torch_threads=1,
+        )
+        summary = run_one(args, 0, None).summary
+        # runs with another decay do not share a folder
+        assert summary["method"] == "oracle f=1 prior" + (f" d={decay:g}" if decay else "")
+        return float(summary["hint_prior"]["head_start"])
+
+    # the oracle is shown at every step: 256 hinted steps at the second rollout's start
+    assert head_start(0.5) == 0.0
+    assert head_start(1.0) == 0.5
+    assert head_start(0.0) == 1.0  # no decay: the head start stays
+
+
 @pytest.mark.slow
 def test_a_baseline_gets_the_same_greedy_evaluation_without_hints(tmp_path: Any) -> None:
     """The figure a hinted agent's withheld success compares with: a greedy policy can loop
@@ -413,6 +484,7 @@ def test_a_kickstarted_model_saves_and_loads(tmp_path: Any) -> None:
         ({"follow": 0.0}, "prior-follow"),
         ({"kickstart_weight": -1.0}, "at least 0"),
         ({"kickstart_decay": -0.1}, "at least 0"),
+        ({"prior_decay": -0.5}, "at least 0"),
     ],
 )
 def test_bad_mode_settings_are_refused_before_a_run_starts(

@@ -26,6 +26,7 @@ def fake_run(
     *,
     hint_use: str | None = None,
     withheld: float | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> None:
     """A finished run's two files, as run_one writes them: 100 frames an episode; a hinted
     run (``hint_use`` given) shows a hint at every step."""
@@ -49,6 +50,8 @@ def fake_run(
         summary["hint_use"] = hint_use
     if withheld is not None:
         summary["withheld"] = {"final_success": withheld}
+    if settings is not None:
+        summary["config"] = settings
     (run / "summary.json").write_text(json.dumps(summary))
 
 
@@ -234,6 +237,33 @@ def test_a_config_whose_runs_have_all_finished_says_so(tmp_path: Path) -> None:
     assert f"Every run of `{config}` has finished." in section
     assert "Provisional" not in section
     assert "<!-- default-hint-use: kickstart -->" in section
+
+
+def test_the_prior_s_decay_runs_join_the_screen_s_rows_under_their_own_mode(
+    tmp_path: Path,
+) -> None:
+    screen, decay = tmp_path / "screen", tmp_path / "decay"
+    fake_run(screen, GOTO, "baseline", 0, ending_at(100))
+    fake_run(screen, GOTO, "noisy q=1.0 prior", 0, ending_at(80), hint_use="prior")
+    fake_run(
+        decay,
+        GOTO,
+        "noisy q=1.0 prior d=0.1",
+        0,
+        ending_at(95),
+        hint_use="prior",
+        settings={"prior_decay": 0.1, "prior_gate": "scalar"},
+    )
+    doc = tmp_path / "hint-use.md"
+    write(screen, tmp_path / "no-reference", doc, decay_dir=decay)
+    rows = [line for line in doc.read_text().splitlines() if line.startswith("| noisy q=1.0")]
+    assert [[c.strip() for c in r.split("|")[1:4]] for r in rows] == [
+        ["noisy q=1.0", "prior", "1"],
+        ["noisy q=1.0", "prior (decay 0.1)", "1"],
+    ]
+    text = doc.read_text()
+    assert "Always-wrong hints (noisy q=1.0) on GoToObj, prior: it costs 20.0 points" in text
+    assert "on GoToObj, prior (decay 0.1): it costs 5.0 points against the baseline (met" in text
 
 
 def test_absent_folders_leave_their_sections_out(tmp_path: Path) -> None:

@@ -128,6 +128,10 @@ class TrainArgs:
     prior_gate: Gate = "scalar"
     """prior: scalar (one trust for every state) or state (plus a linear gate on the actor's
     latent)."""
+    prior_decay: float = 0.0
+    """prior: the trust's head start g0 falls linearly to 0 over this share of --frames
+    counted in hinted steps (where a hint was shown), leaving the trust the source earned
+    (speed·w); 0: the head start stays."""
     kickstart_weight: float = 1.0
     """kickstart: the cross-entropy's weight λ0 at the first update."""
     kickstart_decay: float = 0.5
@@ -287,6 +291,7 @@ def resolved(args: TrainArgs) -> TrainArgs:
         follow=args.prior_follow,
         kickstart_weight=args.kickstart_weight,
         kickstart_decay=args.kickstart_decay,
+        prior_decay=args.prior_decay,
     )
     return replace(args, domain=domain.name, env=args.env or domain.default_env)
 
@@ -335,6 +340,8 @@ def method_label(args: TrainArgs) -> str:
         label += f" {args.hint_encoding}"
     if args.hints != "none" and args.hint_use != "observation":
         label += f" {args.hint_use}"
+        if args.hint_use.startswith("prior") and args.prior_decay > 0:
+            label += f" d={args.prior_decay:g}"
     if args.student:  # another hint source: its runs must not share a folder with the LLM's
         label += " student"
         if args.student_min_confidence is not None:
@@ -834,6 +841,10 @@ def _learn(
     from rl_trainer.algos.callbacks import CheckpointRunCallback, EpisodeLogCallback
 
     callbacks: list[Any] = [EpisodeLogCallback(episodes), *(extra_callbacks or [])]
+    if args.hints != "none" and args.hint_use.startswith("prior") and args.prior_decay > 0:
+        from rl_trainer.algos.callbacks import PriorHeadStart
+
+        callbacks.append(PriorHeadStart(args.prior_decay * args.frames))
     if self_play:
         callbacks.append(SelfPlayCallback(args.self_play_every))
     if run is not None:

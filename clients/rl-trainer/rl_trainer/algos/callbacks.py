@@ -1,7 +1,9 @@
-"""The SB3 callbacks of a run: the episode log with TensorBoard's hint figures, and the
-run's checkpoints."""
+"""The SB3 callbacks of a run: the episode log with TensorBoard's hint figures, the run's
+checkpoints, and the prior's head start."""
 
 from __future__ import annotations
+
+from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -42,4 +44,42 @@ class CheckpointRunCallback(BaseCallback):
         self.checkpoints.at_boundary(self.model)
 
     def _on_step(self) -> bool:
+        return True
+
+
+class PriorHeadStart(BaseCallback):
+    """Lets the prior's head start ``g0`` fall linearly to 0 over ``over`` hinted steps
+    (``--prior-decay``), counting the steps where a hint was shown and setting it at each
+    rollout's start (so that a rollout and its update see one policy). A source must earn
+    its trust (the learnt ``speed·w``) before the head start is gone, or the policy is left
+    to read the hint as an observation only.
+
+    Why: a bad source's trust is unlearnt only from returns, and following a wrong hint half
+    the time keeps them near 0 (GoToObj, always-wrong hints: 5% success after 5,000 frames
+    against the baseline's 20%, the hint still followed 48% of the time; docs/hint-use.md),
+    while a good source's returns come at once (the oracle on PickupLoc: 50% success after
+    1,700 frames). Hinted steps, not frames: the evidence about a source comes only where it
+    was shown, so a hint every fifth step keeps its head start five times as many frames
+    (the oracle at f=5 on PickupLoc, by frames over 10% of the budget: 50% success after
+    about 45,000 frames against 11,000 without the decay).
+    """
+
+    def __init__(self, over: float) -> None:
+        super().__init__()
+        if over <= 0:
+            raise ValueError(f"the head start falls over a positive number of steps, not {over}")
+        self.over = over
+
+    def _head(self) -> Any:
+        return self.model.policy.action_net  # the prior's PriorHead
+
+    def _on_rollout_start(self) -> None:
+        head = self._head()
+        head.head_start.fill_(max(0.0, 1.0 - head.hinted_steps.item() / self.over))
+
+    def _on_step(self) -> bool:
+        infos = self.locals["infos"]
+        self._head().hinted_steps += sum(
+            bool((i.get("hint") or {}).get("available")) for i in infos
+        )
         return True

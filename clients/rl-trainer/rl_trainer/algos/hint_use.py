@@ -140,7 +140,9 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             return critic
 
     class PriorHead(nn.Module):
-        """``logits = W·latent + g(s)·hint`` with ``g(s) = g0 + speed·(w + gate(latent))``."""
+        """``logits = W·latent + g(s)·hint`` with ``g(s) = h·g0 + speed·(w + gate(latent))``,
+        ``h`` the head start's share left (1 unless ``--prior-decay``: ``PriorHeadStart``
+        lowers it as hinted steps go by, counted in ``hinted_steps``)."""
 
         def __init__(
             self, latent_dim: int, n_actions: int, trust0: float, speed: float, gate: Gate
@@ -153,6 +155,12 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             self.trust0 = trust0
             self.speed = speed
             self.w = nn.Parameter(th.zeros(()))
+            # Buffers: saved with the model (and a run's checkpoints), so that a loaded or
+            # resumed one acts and goes on as it was left.
+            self.head_start: th.Tensor
+            self.hinted_steps: th.Tensor
+            self.register_buffer("head_start", th.ones(()))
+            self.register_buffer("hinted_steps", th.zeros((), dtype=th.float64))
             self.gate: nn.Linear | None = None
             if gate == "state":
                 self.gate = nn.Linear(latent_dim, 1)
@@ -165,7 +173,7 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             if self.gate is not None:
                 # detached: the speed-scaled gate must not shake the shared features
                 w = w + self.gate(latent.detach()).squeeze(-1)
-            trust: th.Tensor = self.trust0 + self.speed * w
+            trust: th.Tensor = self.head_start * self.trust0 + self.speed * w
             return trust
 
         def forward(self, latent_with_hint: th.Tensor) -> th.Tensor:
@@ -362,6 +370,7 @@ def check_hint_use(
     follow: float = 0.5,
     kickstart_weight: float = 1.0,
     kickstart_decay: float = 0.5,
+    prior_decay: float = 0.0,
 ) -> None:
     """Refuse, before a run starts, a mode the algorithm or the hint encoding cannot take."""
     if hint_use == "observation" or hints == "none":
@@ -378,8 +387,10 @@ def check_hint_use(
         )
     if not 0 < follow < 1:
         raise ValueError(f"--prior-follow must be in (0, 1), got {follow}")
-    if kickstart_weight < 0 or kickstart_decay < 0:
-        raise ValueError("--kickstart-weight and --kickstart-decay must be at least 0")
+    if kickstart_weight < 0 or kickstart_decay < 0 or prior_decay < 0:
+        raise ValueError(
+            "--kickstart-weight, --kickstart-decay and --prior-decay must be at least 0"
+        )
 
 
 def hint_modules(policy: nn.Module | None) -> dict[str, float]:
@@ -387,4 +398,10 @@ def hint_modules(policy: nn.Module | None) -> dict[str, float]:
     head = getattr(policy, "action_net", None)
     if head is None or not hasattr(head, "trust0"):
         return {}
-    return {"trust0": head.trust0, "speed": head.speed, "w": float(head.w.item())}
+    return {
+        "trust0": head.trust0,
+        "speed": head.speed,
+        "w": float(head.w.item()),
+        "head_start": float(head.head_start.item()),
+        "hinted_steps": int(head.hinted_steps.item()),
+    }

@@ -2,15 +2,17 @@
 
     python -m rl_trainer.reporting.hint_use_report [--runs results/hint_use]
         [--reference results/minigrid] [--llm results/hint_use_llm]
-        [--heldout results/hint_use_heldout] [--grid results/hint_use_grid]
+        [--decay results/hint_use_decay] [--heldout results/hint_use_heldout]
+        [--grid results/hint_use_grid]
 
 Reads the runs of ``configs/hint_use_screen.yaml`` (``--runs``) and, for the baseline and the
 observation mode (the thesis's method), the committed Minigrid grid's runs at the same
-settings (``--reference``), on the seeds both have. Writes a table per env (mean ± sample
-standard deviation over seeds), the LLM runs (``--llm``) with what their hints were worth,
-the issue's targets with a verdict each, and one plot of learning curves per env into
-``docs/hint-use.md``'s results section. Two more sections, each skipped where its folder is
-absent: the default ``--hint-use`` chosen on a held-out seed (``--heldout``, by
+settings (``--reference``), on the seeds both have; the prior with its head start falling
+(``--decay``, ``configs/hint_use_decay.yaml``) joins the screen's rows. Writes a table per
+env (mean ± sample standard deviation over seeds), the LLM runs (``--llm``) with what their
+hints were worth, the issue's targets with a verdict each, and one plot of learning curves
+per env into ``docs/hint-use.md``'s results section. Two more sections, each skipped where
+its folder is absent: the default ``--hint-use`` chosen on a held-out seed (``--heldout``, by
 ``rl_trainer.reporting.hint_use_default``'s rule, recorded as the line
 ``tests/test_defaults.py`` reads), and the prior's full grid (``--grid``) with its tables,
 curves and targets. Each names the runs of its config (``--heldout-config``,
@@ -20,6 +22,8 @@ curves and targets. Each names the runs of its config (``--heldout-config``,
 from __future__ import annotations
 
 import argparse
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -56,8 +60,14 @@ def source_order(source: str) -> tuple[int, float, str]:
     return 9, 0.0, source
 
 
+def base_mode(label: str) -> str:
+    """The ``--hint-use`` mode of a table's mode label."""
+    return label.split(" (", 1)[0]
+
+
 def mode_order(mode: str) -> tuple[int, str]:
-    return (MODES.index(mode) if mode in MODES else len(MODES)), mode
+    base = base_mode(mode)
+    return (MODES.index(base) if base in MODES else len(MODES)), mode
 
 
 @dataclass(frozen=True)
@@ -99,10 +109,24 @@ def _only_seeds(group: Group, seeds: set[int]) -> Group | None:
     return replace(group, runs=tuple(r for r, _ in kept), summaries=tuple(s for _, s in kept))
 
 
-def _split(method: str, mode: str) -> tuple[str, str]:
+_MODE_WORDS = re.compile(r" (observation|prior\+kickstart|prior|kickstart)( state)?( d=\S+)?$")
+"""A sweep method's trailing mode words (``oracle f=5 prior d=0.1``): its source is the rest."""
+
+
+def mode_label(mode: str, settings: Mapping[str, Any]) -> str:
+    """A ``--hint-use`` mode as the tables name it, with the prior's variant from the run's
+    settings (``TrainArgs`` fields: a state gate, a head start that falls)."""
+    if mode.startswith("prior"):
+        if settings.get("prior_gate") == "state":
+            mode += " (state gate)"
+        if decay := settings.get("prior_decay") or 0.0:
+            mode += f" (decay {decay:g})"
+    return mode
+
+
+def _split(method: str, mode: str, settings: Mapping[str, Any]) -> tuple[str, str]:
     """A method label's hint source and the mode as the tables name it."""
-    source = method.removesuffix(" state").removesuffix(f" {mode}")
-    return source, mode + (" (state gate)" if method.endswith(" state") else "")
+    return _MODE_WORDS.sub("", method), mode_label(mode, settings)
 
 
 def load(runs_dir: Path, reference_dir: Path | None = None) -> list[Row]:
@@ -111,7 +135,8 @@ def load(runs_dir: Path, reference_dir: Path | None = None) -> list[Row]:
     screened = load_groups(runs_dir)
     rows: list[Row] = []
     for group in screened:
-        source, label = _split(group.method, hint_use(group.summaries[0]))
+        first = group.summaries[0]
+        source, label = _split(group.method, hint_use(first), first.get("config") or {})
         rows.append(Row(group.env, source, label, group))
     envs = {row.env for row in rows}
     seeds = {_seed(r) for row in rows for r in row.group.runs}
@@ -356,7 +381,7 @@ def not_run(config: Path | None, out: Path) -> list[NotRun] | None:
     found: dict[tuple[str, str, str], list[tuple[int, int | None]]] = {}
     for args, seed in pending(runs):
         mode = "–" if args.hints == "none" else args.hint_use
-        source, label = _split(method_label(args), mode)
+        source, label = _split(method_label(args), mode, vars(args))
         log = run_dir_for(args, seed) / "episodes.csv"
         episodes = read_episodes(log) if log.exists() else []
         frames = episodes[-1].frames if episodes else (0 if log.exists() else None)
@@ -438,7 +463,7 @@ def held_out(rows: list[Row], missing: list[NotRun] | None) -> HeldOut:
         {(env, source) for env, source, _ in keys if source != "baseline"},
         key=lambda k: (k[0], source_order(k[1])),
     )
-    modes = sorted({mode for _, _, mode in keys if mode in MODES}, key=mode_order)
+    modes = sorted({mode for _, _, mode in keys if base_mode(mode) in MODES}, key=mode_order)
     if hint_use_default.FALLBACK not in modes:
         modes.insert(0, hint_use_default.FALLBACK)
     return HeldOut(rows, sources, modes)
@@ -556,6 +581,7 @@ def write(
     doc: Path,
     llm_dir: Path | None = None,
     *,
+    decay_dir: Path | None = None,
     heldout_dir: Path | None = None,
     heldout_config: Path | None = None,
     grid_dir: Path | None = None,
@@ -564,6 +590,12 @@ def write(
     rows = load(runs_dir, reference_dir)
     if not rows:
         raise FileNotFoundError(f"no runs under {runs_dir}")
+    if decay_dir is not None and decay_dir.exists():
+        # the prior with its head start falling, beside the screen's prior on the same seeds
+        rows = sorted(
+            rows + load(decay_dir),
+            key=lambda r: (r.env, source_order(r.source), r.mode != "observation"),
+        )
     parts: list[str] = []
     for env in sorted({r.env for r in rows}):
         name = short(env)
@@ -593,6 +625,7 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("results/hint_use"))
     parser.add_argument("--reference", type=Path, default=Path("results/minigrid"))
     parser.add_argument("--llm", type=Path, default=Path("results/hint_use_llm"))
+    parser.add_argument("--decay", type=Path, default=Path("results/hint_use_decay"))
     parser.add_argument("--heldout", type=Path, default=Path("results/hint_use_heldout"))
     parser.add_argument(
         "--heldout-config", type=Path, default=Path("configs/hint_use_heldout.yaml")
@@ -606,6 +639,7 @@ def main() -> None:
         args.reference,
         args.doc,
         args.llm,
+        decay_dir=args.decay,
         heldout_dir=args.heldout,
         heldout_config=args.heldout_config,
         grid_dir=args.grid,
