@@ -15,7 +15,7 @@ from enum import Enum
 from functools import cache
 from typing import Any, Literal
 
-from rl_trainer.train import TrainArgs, resolved, server_urls
+from rl_trainer.train import TrainArgs, domain_of, resolved, server_urls
 
 
 class UsageError(ValueError):
@@ -29,7 +29,7 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
     try:
         _check_choices(args)
         args = resolved(args)
-        _check_env(str(args.domain), str(args.env))
+        _check_env(str(args.domain), str(args.env), domain_of(args).options_from(args))
         _check_server_urls(server_urls(args))
         if args.checkpoint_every is not None and args.checkpoint_every < 0:
             raise UsageError(f"--checkpoint-every {args.checkpoint_every} is below 0")
@@ -138,17 +138,23 @@ def _listed(values: Iterable[object]) -> str:
 
 
 @cache
-def _check_env(domain_name: str, env_id: str) -> None:
-    """The env can be made (once per env: a sweep names each many times)."""
+def _check_env(domain_name: str, env_id: str, options: Any) -> None:
+    """The env can be made with the run's env options, and reset (once per env and options:
+    a sweep names each many times). A reset runs the user's code that a generic domain's
+    options name (the text domain's describer and actions)."""
     import gymnasium
 
     from rl_trainer.domains import get_domain
 
     domain = get_domain(domain_name)
-    if not domain.owns_env(env_id):
+    if not domain.takes(env_id):
         raise UsageError(f"domain {domain_name} has no env {env_id!r}")
     try:
-        domain.make_env(env_id).close()
+        env = domain.make_env(env_id, options=options)
+        try:
+            env.reset(seed=0)
+        finally:
+            env.close()
     except gymnasium.error.Error as exc:
         raise UsageError(f"unknown env {env_id!r} for domain {domain_name}: {exc}") from None
 

@@ -207,6 +207,10 @@ class TrainerDomain:
     features_extractor: Callable[[], type[Any]]
     """Returns the SB3 ``BaseFeaturesExtractor`` subclass for this domain's observations
     (with the hint keys); a function, so that torch is imported only when a model is built."""
+    takes_env: Callable[[str], bool] | None = None
+    """Whether the domain plays an env id that a run names with the domain (``--domain``);
+    None: the ids it owns. A generic domain plays more than it claims from ``--env`` alone
+    (the text domain any env registered with Gymnasium)."""
     env_options: type[Any] = NoOptions
     """A dataclass of the env's options, declared here only: ``TrainArgs`` gets a field of
     the same name for each (``rl_trainer.config``), so each option is set in one place, on
@@ -245,6 +249,10 @@ class TrainerDomain:
     eval_options: type[Any] = NoOptions
     """A dataclass of its evaluation's options: ``hint-eval``'s ``EvalArgs`` gets a field
     of the same name for each, as ``TrainArgs`` does for ``env_options``."""
+
+    def takes(self, env_id: str) -> bool:
+        """Whether a run that names this domain may name ``env_id`` (``takes_env``)."""
+        return (self.owns_env if self.takes_env is None else self.takes_env)(env_id)
 
     def options_from(self, settings: object, kind: type[Any] | None = None) -> Any:
         """The env options (or ``kind``, another of its options dataclasses, such as

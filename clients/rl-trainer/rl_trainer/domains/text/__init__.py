@@ -6,10 +6,13 @@ what one gives) as ``Discrete(MAX_COMMANDS)`` slots over its admissible commands
 - ``TextKeyDoor-v0``: the domain's own small game (``demo``), the default;
 - ``textworld:PATH``: TextWorld games, a file or a folder (``text-games`` makes them);
 - ``module:function``: a user's function returning a text env (``examples/own_env.py``);
-- any id registered with Gymnasium whose env is a text env (with ``--domain text``: such an
-  id is not found from ``--env`` alone).
+- any id registered with Gymnasium (with ``--domain text``: such an id is not found from
+  ``--env`` alone).
 
-An env's ``info["oracle_command"]``, where it gives one, is the oracle.
+An env that is not a text env becomes one through ``--text-describer`` and
+``--text-actions`` (``described``): a function that says its state in words, and the
+commands that name its own actions. The oracle is ``--text-oracle``'s function where one is
+given, else the env's ``info["oracle_command"]``, where it gives one.
 
 >>> env = DOMAIN.make_env(oracle=True)
 >>> obs, info = env.reset(seed=0)
@@ -20,7 +23,6 @@ An env's ``info["oracle_command"]``, where it gives one, is the oracle.
 
 from __future__ import annotations
 
-import pkgutil
 from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING, Any
@@ -30,6 +32,8 @@ import gymnasium as gym
 from hintrl_schemas.domains.text import ACTIONS, NAME
 from rl_trainer.domains.base import EnvSettings, TrainerDomain
 from rl_trainer.domains.text import demo
+from rl_trainer.domains.text.described import DescribedEnv
+from rl_trainer.domains.text.hooks import named_callable
 from rl_trainer.domains.text.textworld import PREFIX, TextWorldEnv, game_files
 from rl_trainer.domains.text.wrapper import TextCommands, goal_of, state_of
 
@@ -43,30 +47,47 @@ class TextEnvOptions:
 
     text_step_limit: int = 50
     """Steps before a text episode is cut short."""
+    text_describer: str | None = None
+    """For an env whose observations are not text: a function ``module:function``,
+    (observation, info) → the state in words, or (those words, the goal)."""
+    text_actions: str | None = None
+    """For an env whose actions are not commands: ``module:NAME``, a list of commands
+    (command i plays the env's Discrete action i), a mapping {command: action}, or a
+    function (observation, info) → either, the commands admissible in that state."""
+    text_oracle: str | None = None
+    """The oracle (``--hints oracle``, hint quality) instead of ``info["oracle_command"]``:
+    a function ``module:function``, (description, admissible commands, info) → the command
+    to hint, or None."""
 
 
-def base_env(env_id: str, limit: int) -> gym.Env[Any, str]:
-    """The text env ``env_id`` names (the module docstring's three forms)."""
+def base_env(env_id: str, limit: int, *, commands: bool = True) -> gym.Env[Any, Any]:
+    """The env ``env_id`` names (the module docstring's forms); ``commands``: its actions are
+    command strings (else its own, which ``--text-actions`` names)."""
     if env_id == demo.ENV_ID:
         return demo.KeyDoorEnv()
     if env_id.startswith(PREFIX):
         return TextWorldEnv(game_files(env_id.removeprefix(PREFIX)), max_steps=limit + 1)
     if env_id in gym.registry:
-        # Unwrapped: Gymnasium's checker wrapper expects its action space's own actions.
-        registered: gym.Env[Any, str] = gym.make(env_id, disable_env_checker=True).unwrapped
-        return registered
-    factory = pkgutil.resolve_name(env_id)
-    env: gym.Env[Any, str] = factory()
+        made: gym.Env[Any, Any] = gym.make(env_id, disable_env_checker=True)
+        # Unwrapped for command strings: Gymnasium's wrappers expect the action space's own
+        # actions (and the text domain has its own step limit).
+        return made.unwrapped if commands else made
+    env: gym.Env[Any, Any] = named_callable(env_id, "--env")()
     return env
 
 
 def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
     options = settings.options or TextEnvOptions()
+    env = base_env(settings.env_id, options.text_step_limit, commands=not options.text_actions)
+    if options.text_describer or options.text_actions:
+        env = DescribedEnv(env, describer=options.text_describer, actions=options.text_actions)
+    hook = named_callable(options.text_oracle, "--text-oracle") if options.text_oracle else None
     return TextCommands(
-        base_env(settings.env_id, options.text_step_limit),
+        env,
         limit=options.text_step_limit,
         oracle=settings.oracle,
         oracle_sample=settings.oracle_sample,
+        oracle_hook=hook,
     )
 
 
@@ -74,6 +95,11 @@ def owns_env(env_id: str) -> bool:
     """The demo, TextWorld games, and any ``module:function``: no other domain's ids have a
     colon."""
     return env_id == demo.ENV_ID or ":" in env_id
+
+
+def takes_env(env_id: str) -> bool:
+    """What it owns, and, named with ``--domain text``, any id registered with Gymnasium."""
+    return owns_env(env_id) or env_id in gym.registry
 
 
 @cache
@@ -101,6 +127,7 @@ DOMAIN = TrainerDomain(
     actions=ACTIONS,
     default_env=demo.ENV_ID,
     owns_env=owns_env,
+    takes_env=takes_env,
     env_factory=env_factory,
     state_of=state_of,
     goal_of=goal_of,

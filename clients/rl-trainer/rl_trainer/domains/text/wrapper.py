@@ -40,6 +40,7 @@ from hintrl_schemas.domains.text import (
     MAX_INVENTORY_CHARS,
     MAX_OBSERVATION_CHARS,
 )
+from rl_trainer.domains.text.hooks import TextOracle
 
 TEXT_FEATURES = 256
 COMMAND_FEATURES = 64
@@ -89,7 +90,10 @@ def goal_of(info: Mapping[str, Any]) -> str:
 def _commands_of(info: Mapping[str, Any]) -> list[str]:
     """The admissible commands that fit the wire, first occurrence of each kept."""
     if "admissible_commands" not in info:
-        raise KeyError("a text env's info must carry 'admissible_commands' at every reset and step")
+        raise ValueError(
+            "a text env's info must carry 'admissible_commands' at every reset and step "
+            "(or name its actions with --text-actions)"
+        )
     kept: list[str] = []
     seen: set[str] = set()
     for command in info["admissible_commands"]:
@@ -103,9 +107,10 @@ def _commands_of(info: Mapping[str, Any]) -> list[str]:
 class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
     """A text env with slot actions, a mask, features and the wire state (module docstring).
 
-    ``oracle`` puts ``info["oracle_action"]`` (the slot of ``info["oracle_command"]``, None
-    when the env gives none or it is not admissible) into every reset and non-final step, in
-    a share ``oracle_sample`` of the episodes. ``limit`` truncates an episode after that many
+    ``oracle`` puts ``info["oracle_action"]`` (the slot of ``info["oracle_command"]``, or of
+    what ``oracle_hook`` answers where one is given; None when there is no answer or it is
+    not admissible) into every reset and non-final step, in a share ``oracle_sample`` of the
+    episodes. ``limit`` truncates an episode after that many
     steps. A masked slot is a wasted turn: the state stays, the step counts, no reward.
     """
 
@@ -116,10 +121,12 @@ class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
         limit: int = 50,
         oracle: bool = False,
         oracle_sample: float = 1.0,
+        oracle_hook: TextOracle | None = None,
     ) -> None:
         super().__init__(env)
         self.limit = limit
         self.oracle = oracle
+        self.oracle_hook = oracle_hook
         self.oracle_sample = oracle_sample
         self.observation_space = spaces.Dict(
             {
@@ -143,7 +150,7 @@ class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
         return mask
 
     def _observe(
-        self, obs: Any, info: dict[str, Any]
+        self, obs: Any, info: dict[str, Any], *, final: bool = False
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self.commands = _commands_of(info)
         text = _text_of(obs, info)
@@ -160,8 +167,14 @@ class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
         info = dict(info)
         info["action_mask"] = self.action_masks()
         info["goal"] = goal
-        if self.oracle and self._on:
-            expert = info.get("oracle_command")
+        if self.oracle and self._on and not final:  # a final step carries no oracle
+            expert = (
+                info.get("oracle_command")
+                if self.oracle_hook is None
+                else self.oracle_hook(text, list(self.commands), info)
+            )
+            if expert is not None and not isinstance(expert, str):
+                raise ValueError(f"the text oracle gave {expert!r}, not a command or None")
             wanted = " ".join(str(expert).lower().split()) if expert else None
             slots = [" ".join(c.lower().split()) for c in self.commands]
             info["oracle_action"] = slots.index(wanted) if wanted in slots else None
@@ -187,7 +200,7 @@ class TextCommands(gym.Wrapper[Any, Any, Any, Any]):
         if 0 <= index < len(self.commands):
             command = self.commands[index]
             obs, reward, terminated, truncated, info = self.env.step(command)
-            out, info = self._observe(obs, dict(info))
+            out, info = self._observe(obs, dict(info), final=bool(terminated or truncated))
             info["action_text"] = command
         else:
             (out, info), reward, terminated, truncated = self._last, 0.0, False, False
