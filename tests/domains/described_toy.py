@@ -1,5 +1,6 @@
 """A toy env with no text in it, and the user's code that makes it a text env (the text
-domain's ``--text-describer``, ``--text-actions`` and ``--text-oracle``), good and bad.
+domain's ``--text-describer``, ``--text-actions`` and ``--text-oracle``), good and bad; and
+the least such code for a Minigrid env.
 
 A corridor of ``LENGTH`` cells: the observation is the cell's number, the actions
 ``Discrete(3)`` (0 west, 1 wait, 2 east), the episode won at the east end. Its info says
@@ -87,3 +88,10 @@ def no_hint(description: str, commands: Sequence[str], info: Mapping[str, Any]) 
 def look_around(description: str, commands: Sequence[str], info: Mapping[str, Any]) -> str:
     """For the domain's own text game, whose info names another command."""
     return "look"
+
+
+MINIGRID_ACTIONS = ["turn left", "turn right", "go forward", "pick up", "drop", "toggle", "done"]
+
+
+def describe_minigrid(obs: Mapping[str, Any], info: Mapping[str, Any]) -> tuple[str, str]:
+    return f"You face direction {int(obs['direction'])}.", str(obs["mission"])

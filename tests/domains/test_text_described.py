@@ -167,6 +167,10 @@ def test_oracle_hints_show_the_users_oracles_command() -> None:
         ),
         ({"env": f"{TOY}:make_it"}, f"--env '{TOY}:make_it': module '{TOY}' has no attribute"),
         ({"text_actions": None}, "info must carry 'admissible_commands'"),
+        (
+            {"env": "minigrid:MiniGrid-Nowhere-v0"},
+            "--env 'minigrid:MiniGrid-Nowhere-v0': importing minigrid registers no env",
+        ),
     ],
 )
 def test_a_bad_hook_is_refused_before_a_run(settings: dict[str, Any], message: str) -> None:
@@ -215,6 +219,31 @@ def test_an_env_registered_with_gymnasium_keeps_its_own_wrappers() -> None:
         assert (truncated, info["is_success"]) == (True, False)  # its TimeLimit
     finally:
         gym.registry.pop("TestCorridor-v0")
+
+
+def test_a_minigrid_env_named_by_its_module_plays_through_a_describer() -> None:
+    settings: dict[str, Any] = {
+        "env": "minigrid:MiniGrid-Empty-5x5-v0",
+        "text_describer": f"{TOY}:describe_minigrid",
+        "text_actions": f"{TOY}:MINIGRID_ACTIONS",
+    }
+    args = train_args(domain="text", **settings)
+    check_train_args(args)
+    env = TRAINER.make_env(settings["env"], options=TRAINER.options_from(args))
+    obs, info = env.reset(seed=0)
+    assert observed(obs) == {
+        "observation": "You face direction 0.",
+        "admissible": toy.MINIGRID_ACTIONS,
+    }
+    assert info["goal"] == "get to the green goal square"
+    slots = [toy.MINIGRID_ACTIONS.index(c) for c in ["go forward", "go forward", "turn right"]]
+    for slot in [*slots, slots[0]]:
+        *_, terminated, _, info = env.step(slot)
+        assert not terminated
+    _, reward, terminated, _, info = env.step(slots[0])
+    assert float(reward) > 0
+    assert terminated
+    assert info["is_success"]  # from the reward: Minigrid's info does not say
 
 
 @pytest.mark.slow

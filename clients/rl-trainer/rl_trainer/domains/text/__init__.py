@@ -6,8 +6,9 @@ what one gives) as ``Discrete(MAX_COMMANDS)`` slots over its admissible commands
 - ``TextKeyDoor-v0``: the domain's own small game (``demo``), the default;
 - ``textworld:PATH``: TextWorld games, a file or a folder (``text-games`` makes them);
 - ``module:function``: a user's function returning a text env (``examples/own_env.py``);
-- any id registered with Gymnasium (with ``--domain text``: such an id is not found from
-  ``--env`` alone).
+- any id registered with Gymnasium, or Gymnasium's ``module:ID`` (the module imported first,
+  as it registers its envs: ``minigrid:MiniGrid-Empty-5x5-v0``); with ``--domain text``,
+  since such an id is not found from ``--env`` alone.
 
 An env that is not a text env becomes one through ``--text-describer`` and
 ``--text-actions`` (``described``): a function that says its state in words, and the
@@ -33,7 +34,7 @@ from hintrl_schemas.domains.text import ACTIONS, NAME
 from rl_trainer.domains.base import EnvSettings, TrainerDomain
 from rl_trainer.domains.text import demo
 from rl_trainer.domains.text.described import DescribedEnv
-from rl_trainer.domains.text.hooks import named_callable
+from rl_trainer.domains.text.hooks import imported, named_callable
 from rl_trainer.domains.text.textworld import PREFIX, TextWorldEnv, game_files
 from rl_trainer.domains.text.wrapper import TextCommands, goal_of, state_of
 
@@ -67,13 +68,28 @@ def base_env(env_id: str, limit: int, *, commands: bool = True) -> gym.Env[Any, 
         return demo.KeyDoorEnv()
     if env_id.startswith(PREFIX):
         return TextWorldEnv(game_files(env_id.removeprefix(PREFIX)), max_steps=limit + 1)
-    if env_id in gym.registry:
-        made: gym.Env[Any, Any] = gym.make(env_id, disable_env_checker=True)
+    registered = registered_id(env_id)
+    if registered is not None:
+        made: gym.Env[Any, Any] = gym.make(registered, disable_env_checker=True)
         # Unwrapped for command strings: Gymnasium's wrappers expect the action space's own
         # actions (and the text domain has its own step limit).
         return made.unwrapped if commands else made
     env: gym.Env[Any, Any] = named_callable(env_id, "--env")()
     return env
+
+
+def registered_id(env_id: str) -> str | None:
+    """The Gymnasium id that ``env_id`` names: itself, or the ID of ``module:ID`` (an ID is
+    no Python name: it has a dash, as in ``-v0``); None for neither."""
+    if env_id in gym.registry:
+        return env_id
+    module, colon, name = env_id.partition(":")
+    if not colon or all(part.isidentifier() for part in name.split(".")):
+        return None
+    imported(module, env_id, "--env")
+    if name not in gym.registry:
+        raise ValueError(f"--env {env_id!r}: importing {module} registers no env {name!r}")
+    return name
 
 
 def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:

@@ -35,17 +35,22 @@ def named(name: str, flag: str) -> Any:
     module, colon, attribute = name.partition(":")
     if not (colon and module and attribute):
         raise ValueError(f"{flag} {name!r} is not module:attribute")
-    try:
-        found: Any = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        # The module itself, or one it imports: the error names which.
-        raise ValueError(f"{flag} {name!r}: no module named {exc.name!r}") from None
+    found: Any = imported(module, name, flag)
     for part in attribute.split("."):
         if not hasattr(found, part):
             where = getattr(found, "__name__", repr(found))
             raise ValueError(f"{flag} {name!r}: module {where!r} has no attribute {part!r}")
         found = getattr(found, part)
     return found
+
+
+def imported(module: str, name: str, flag: str) -> Any:
+    """``module``, imported for ``flag``'s value ``name``."""
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        # The module itself, or one it imports: the error names which.
+        raise ValueError(f"{flag} {name!r}: no module named {exc.name!r}") from None
 
 
 def named_callable(name: str, flag: str) -> Callable[..., Any]:
