@@ -103,6 +103,14 @@ def test_seeds_pick_the_given_env_seeds() -> None:
     assert all(v.request["history"] == [] for v in bot_visits(GOTO, [103], 4, history=0))
 
 
+def test_each_visits_history_is_the_bots_last_actions_up_to_the_asked_number() -> None:
+    visits = bot_visits(GOTO, [100], max_states=8, history=4)
+    played = [v.reference for v in visits]
+    assert len(visits) > 5
+    for v in visits:
+        assert v.request["history"] == played[max(0, v.step - 4) : v.step]
+
+
 def test_full_grid_visits_are_the_same_bot_states_shown_whole() -> None:
     view = bot_visits(GOTO, [5], max_states=4, history=2)
     full = bot_visits(GOTO, [5], max_states=4, history=2, observation="full")

@@ -143,7 +143,10 @@ def bot_visits(
             action = info["oracle_action"]
             if action is None:  # the bot gave up: there is nothing to compare with
                 break
-            request = hint_request(obs, info["mission"], history=past[len(past) - history :])
+            # From max(0, ...): a negative start would keep too few ([-1:] of 3 for 4), and
+            # [-0:] would keep all of it.
+            recent = past[max(0, len(past) - history) :]
+            request = hint_request(obs, info["mission"], history=recent)
             visits.append(Visit(env_id, seed, step, request, ACTIONS[action]))
             past.append(ACTIONS[action])
             obs, _, terminated, truncated, info = env.step(action)
