@@ -152,6 +152,8 @@ DOMAIN = TrainerDomain(
     has_action_masks=True,
     wire_only_keys=("wire",),
     evaluator="rl_trainer.domains.text.evaluate:run_text",
+    # hint-eval makes its envs with the options that train on them: the same flags.
+    eval_options=TextEnvOptions,
 )
 
 __all__ = ["DOMAIN", "TextEnvOptions", "base_env", "env_factory", "state_of"]

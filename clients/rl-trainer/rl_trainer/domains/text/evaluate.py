@@ -2,7 +2,10 @@
 
 States come from following each env's oracle (TextWorld's walkthrough) from a seeded reset,
 ``--max-states`` at most per episode; for ``textworld:DIR``, seeds 0 to n-1 play each of the
-folder's n games once (``TextWorldEnv``). Every prompt variant is asked in every state.
+folder's n games once (``TextWorldEnv``). An env that is not a text env is evaluated through
+the same settings that train on it, ``--text-describer``, ``--text-actions`` and
+``--text-oracle`` (``TextEnvOptions``, the domain's ``eval_options`` too). Every prompt
+variant is asked in every state.
 
 Reported per variant: agreement (the hint is the oracle's command) and validity (a hint
 came back at all: an answer outside the admissible commands is the neutral hint), each with
@@ -20,6 +23,7 @@ import httpx
 
 from hintrl_schemas.domains.text import overlap_rule
 from rl_trainer.domains.base import wire_request
+from rl_trainer.domains.text import DOMAIN, TextEnvOptions
 from rl_trainer.domains.text.wrapper import decode_wire
 from rl_trainer.evaluation.core import ask, median_latency, rate_columns, write_csv
 
@@ -38,14 +42,20 @@ class Visited:
 
 
 def oracle_states(
-    env_ids: tuple[str, ...], seeds: tuple[int, ...], max_states: int, history: int
+    env_ids: tuple[str, ...],
+    seeds: tuple[int, ...],
+    max_states: int,
+    history: int,
+    options: TextEnvOptions | None = None,
 ) -> list[Visited]:
+    """The states on the oracle's path, each env made with ``options`` (unset: the
+    defaults)."""
     from rl_trainer.domains import get_domain
 
     domain = get_domain("text")
     visited: list[Visited] = []
     for env_id in env_ids:
-        env = domain.make_env(env_id, oracle=True)
+        env = domain.make_env(env_id, oracle=True, options=options)
         for seed in seeds:
             obs, info = env.reset(seed=seed)
             past: list[str] = []
@@ -153,7 +163,11 @@ def run_text(client: httpx.Client, args: Any) -> str:
     from rl_trainer.domains.text.demo import ENV_ID
 
     env_ids = tuple(args.envs) or (ENV_ID,)
-    states = oracle_states(env_ids, args.env_seeds(), args.max_states, args.history)
+    options: TextEnvOptions = DOMAIN.options_from(args, TextEnvOptions)
+    try:
+        states = oracle_states(env_ids, args.env_seeds(), args.max_states, args.history, options)
+    except ValueError as error:  # a bad describer, action list or oracle: the user's to fix
+        raise SystemExit(f"hint-eval: {error}") from None
     if not states:
         raise SystemExit("hint-eval: the oracle gave no states on these envs and seeds")
     variants = [
@@ -172,10 +186,20 @@ def run_text(client: httpx.Client, args: Any) -> str:
     write_csv(args.out / "text_hints.csv", hints)
     first = wire_request("text", states[0].state, states[0].goal, deadline_ms=1000)
     model = client.post("/v1/prompt", json=first).json()["model_id"]
+    hooks = [
+        f"{flag} {value}"
+        for flag, value in (
+            ("--text-describer", options.text_describer),
+            ("--text-actions", options.text_actions),
+            ("--text-oracle", options.text_oracle),
+        )
+        if value
+    ]
     header = (
         f"Model `{model}`; {len(states)} states on the oracle's path in {', '.join(env_ids)} "
         f"(seeds {', '.join(map(str, args.env_seeds()))}, at most {args.max_states} per "
-        "episode). Agreement: the hint is the oracle's next command.\n\n"
+        f"episode{''.join(f'; {h}' for h in hooks)}). Agreement: the hint is the oracle's "
+        "next command.\n\n"
     )
     table = header + markdown(rows) + "\n"
     (args.out / "text_eval.md").write_text(table)
