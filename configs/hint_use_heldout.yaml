@@ -7,7 +7,7 @@
 out: results/hint_use_heldout
 algo: ppo
 n_envs: 8
-processes: 1
+processes: 2
 seeds: [2]
 history: 4
 plot: false
@@ -26,3 +26,8 @@ methods:
   - {name: random observation, hints: random, hint_every: 1, envs: [BabyAI-GoToObj-v0]}
   - {name: random prior, hints: random, hint_every: 1, hint_use: prior, envs: [BabyAI-GoToObj-v0]}
   - {name: random kickstart, hints: random, hint_every: 1, hint_use: kickstart, envs: [BabyAI-GoToObj-v0]}
+  # The prior with its head start falling over 10% of the budget's hinted steps, the
+  # decay the screen chose on seeds 0 and 1 (configs/hint_use_decay.yaml)
+  - {name: oracle f=1 prior d=0.1, hints: oracle, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-PickupLoc-v0]}
+  - {name: noisy q=1.0 prior d=0.1, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}
+  - {name: random prior d=0.1, hints: random, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}
