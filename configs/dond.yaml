@@ -10,6 +10,8 @@
 # The thesis's network: one hidden layer of 64 for the policy and the value, lr 3e-4 (as
 # benchmarks/dond.py); the report gives the 100-episode rolling return and deal rate.
 out: results/dond
+# The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
+prior_decay: 0
 domain: dond
 env: DoND-value-aware-v0
 algo: ppo

@@ -5,6 +5,8 @@
 #   rl-trainer sweep configs/hint_use_heldout.yaml
 #   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use_heldout
+# The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
+prior_decay: 0
 algo: ppo
 n_envs: 8
 processes: 1

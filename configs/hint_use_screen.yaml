@@ -9,6 +9,8 @@
 #   rl-trainer sweep configs/hint_use_screen.yaml
 #   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use
+# The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
+prior_decay: 0
 algo: ppo
 n_envs: 8
 processes: 2

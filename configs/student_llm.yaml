@@ -11,6 +11,8 @@
 #     --abstraction primitive --withheld-eval-every 20000 --no-plot --out results/student_llm \
 #     --seeds $s; done
 out: results/student_llm
+# The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
+prior_decay: 0
 algo: ppo
 n_envs: 8
 processes: 1

@@ -69,10 +69,10 @@ def test_the_trainer_sends_no_options_of_its_own_by_default() -> None:
 
 
 HINT_USE_DOC = DOC.with_name("hint-use.md")
-HINT_USE_RECORD = re.compile(r"<!-- default-hint-use: ([\w+]+) -->")
+HINT_USE_RECORD = re.compile(r"<!-- default-hint-use: ([\w+]+)(?: \(decay ([\d.]+)\))? -->")
 
 
-def recorded_hint_use() -> str:
+def recorded_hint_use() -> tuple[str, float]:
     """The --hint-use that docs/hint-use.md records, from its generated results section:
     the held-out seed's rule wrote it (``rl_trainer.reporting.hint_use_default``), not a
     hand."""
@@ -84,25 +84,31 @@ def recorded_hint_use() -> str:
         f"{HINT_USE_DOC.name}'s default-hint-use line is outside its generated results: "
         "write it with python -m rl_trainer.reporting.hint_use_report (the held-out runs)"
     )
-    return str(choices[0])
+    mode, decay = choices[0]
+    return str(mode), float(decay or 0.0)
 
 
 def test_the_report_writes_the_line_this_test_reads() -> None:
-    for mode in get_args(HintUse):
+    for mode in [*get_args(HintUse), "prior (decay 0.1)"]:
         line = hint_use_default.RECORD.format(mode=mode)
         assert HINT_USE_RECORD.fullmatch(line), line
 
 
 def test_the_default_hint_use_is_the_held_out_choice() -> None:
-    """docs/hint-use.md records the --hint-use default that the held-out runs chose;
-    changing TrainArgs' default without new runs (and a new record) fails here, and so does
-    a record the trainer does not ship."""
-    choice = recorded_hint_use()
-    assert choice in get_args(HintUse), f"{choice} is not a --hint-use mode"
-    assert TrainArgs().hint_use == choice, (
+    """docs/hint-use.md records the --hint-use default that the held-out runs chose (with
+    the prior's decay, where it has one); changing TrainArgs' default without new runs (and
+    a new record) fails here, and so does a record the trainer does not ship."""
+    mode, decay = recorded_hint_use()
+    assert mode in get_args(HintUse), f"{mode} is not a --hint-use mode"
+    assert TrainArgs().hint_use == mode, (
         f"TrainArgs().hint_use is {TrainArgs().hint_use!r} but the held-out rule chose "
-        f"{choice!r} ({HINT_USE_DOC.name}): ship the choice, or rerun the held-out seed"
+        f"{mode!r} ({HINT_USE_DOC.name}): ship the choice, or rerun the held-out seed"
     )
+    if mode.startswith("prior"):
+        assert TrainArgs().prior_decay == decay, (
+            f"the prior's default --prior-decay is {TrainArgs().prior_decay}, the held-out "
+            f"choice {decay}"
+        )
 
 
 def test_the_first_run_benchmark_times_the_readme_s_main_job() -> None:

@@ -197,7 +197,8 @@ def goto_config(path: Path, runs: Path, methods: list[str]) -> Path:
         for m in methods
     )
     path.write_text(
-        f"out: {runs}\nseeds: [2]\nenvs:\n  {GOTO}: {{frames: 20_000}}\n"
+        # the prior as the screen's runs were made, its head start kept
+        f"out: {runs}\nprior_decay: 0\nseeds: [2]\nenvs:\n  {GOTO}: {{frames: 20_000}}\n"
         f"methods:\n  - {{name: baseline, hints: none}}\n{lines}"
     )
     return path

@@ -19,7 +19,13 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.base import MAX_DEADLINE_MS
-from rl_trainer.algos.hint_use import Gate, HintUse, KickstartSchedule, check_hint_use, hint_modules
+from rl_trainer.algos.hint_use import (
+    Gate,
+    HintUse,
+    KickstartSchedule,
+    check_hint_use,
+    hint_modules,
+)
 from rl_trainer.config import with_domain_options
 from rl_trainer.core.client import ClientStats, HintClient
 from rl_trainer.core.hint_quality import SAMPLE as quality_sample
@@ -128,10 +134,10 @@ class TrainArgs:
     prior_gate: Gate = "scalar"
     """prior: scalar (one trust for every state) or state (plus a linear gate on the actor's
     latent)."""
-    prior_decay: float = 0.0
+    prior_decay: float = 0.1
     """prior: the trust's head start g0 falls linearly to 0 over this share of --frames
     counted in hinted steps (where a hint was shown), leaving the trust the source earned
-    (speed·w); 0: the head start stays."""
+    (speed·w); 0: the head start stays (0.1: chosen on the screen's seeds, docs/hint-use.md)."""
     kickstart_weight: float = 1.0
     """kickstart: the cross-entropy's weight λ0 at the first update."""
     kickstart_decay: float = 0.5
