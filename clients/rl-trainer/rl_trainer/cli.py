@@ -55,6 +55,9 @@ class ReportArgs:
     thesis_budget: Path | None = None
     """With --markdown: a folder of Minigrid runs at the thesis's own settings and budget
     (configs/thesis_budget.yaml's), a section of their own beside Tables 5.4-5.6."""
+    student: Path | None = None
+    """With --markdown: a folder of Minigrid runs whose LLM hints came through the server's
+    student (configs/student_llm.yaml's), a section beside the grid's baseline."""
 
 
 LOCAL_RAY = "local"
@@ -125,6 +128,7 @@ def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
                 command.intro,
                 command.extended,
                 command.thesis_budget,
+                command.student,
             )
             print(f"results page: {command.markdown}")
 

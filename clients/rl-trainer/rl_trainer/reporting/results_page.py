@@ -394,6 +394,64 @@ def thesis_budget_section(runs_dir: Path, figures: Path) -> list[str]:
     return parts
 
 
+def student_section(runs_dir: Path, baselines: Sequence[Group], figures: Path) -> list[str]:
+    """The embedded LLM's hints served through the server's student (issue 28,
+    configs/student_llm.yaml), beside the grid's baseline on the same env, and what the
+    student itself did: its labels, its agreement with the model before each label trained
+    it, and where the hints came from (the run's ledger)."""
+    groups = load_groups(runs_dir)
+    parts = [
+        "",
+        "## The embedded LLM through the student",
+        "",
+        "The tuned model's hints (models/minigrid-relative) answered at once by the server's "
+        "student, a small network trained online on the model's answers, which keeps "
+        "labelling in the background (docs/student.md), with the hint as a prior "
+        "(docs/hint-use.md); the baseline row is the grid's above, at its own budget. "
+        + _provenance(runs_dir),
+    ]
+    for env in sorted({g.env for g in groups}):
+        env_groups = [g for g in groups if g.env == env]
+        base = [b for b in baselines if b.env == env and b.method == "baseline"]
+        name = f"{env}_student_curves.png"
+        curves = plot_banded_curves(env, [*base, *env_groups], figures / name)
+        parts += ["", f"### {env}", "", env_table(env, [*base, *env_groups]), ""]
+        parts += [f"![{env} through the student]({figures.name}/{curves.name})"]
+        parts += ["", _student_table(env_groups)]
+    if not groups:
+        parts += ["", f"No runs in `{runs_dir}` yet."]
+    return parts
+
+
+def _student_table(groups: Sequence[Group]) -> str:
+    """Per run: the student's labels and agreement, and the shares of its hints by source."""
+    lines = [
+        "| method | seed | labels | student = teacher % | hints | by the student % "
+        "| near cache % | server cache % | neutral (unsure) % | model prompts |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for g in groups:
+        for run, summary in zip(g.runs, g.summaries, strict=True):
+            student = summary.get("student") or {}
+            ledger = summary.get("ledger") or {}
+            answers = ledger.get("answers") or {}
+            hints = int(ledger.get("hints") or 0)
+            labels = sum(int(s.get("labels", 0)) for s in student.get("students", []))
+            agreed = [float(s["agreement"]) for s in student.get("students", [])]
+            agreement = f"{100 * np.mean(agreed):.1f}" if agreed else "–"
+
+            def share(key: str, answers: dict[str, Any] = answers, hints: int = hints) -> str:
+                return f"{100 * answers.get(key, 0) / hints:.1f}" if hints else "–"
+
+            lines.append(
+                f"| {g.method} | {run.name.removeprefix('seed')} | {labels:,} "
+                f"| {agreement} | {hints:,} | {share('student')} | {share('near')} "
+                f"| {share('server_cache')} | {share('neutral')} "
+                f"| {int(student.get('model_prompts', 0)):,} |"
+            )
+    return "\n".join(lines)
+
+
 def under_way(runs_dir: Path) -> list[tuple[Path, int]]:
     """Runs with episodes but no summary yet, and the frames of their last episode."""
     out = []
@@ -460,13 +518,15 @@ def results_page(
     intro: Path | None = None,
     extended: Sequence[Path] = (),
     thesis_budget: Path | None = None,
+    student: Path | None = None,
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
     ``intro``: a hand-written markdown file put first instead of the comparison's
     ``differences``;
     ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's;
-    ``thesis_budget``: a folder of Minigrid runs at the thesis's settings and budget.
+    ``thesis_budget``: a folder of Minigrid runs at the thesis's settings and budget;
+    ``student``: a folder of Minigrid runs whose LLM hints came through the server's student.
     """
     domain, comparison = thesis_domain()
     groups = [g for g in load_groups(runs_dir) if domain.owns_env(g.env)]
@@ -480,6 +540,8 @@ def results_page(
         command += " --extended " + " ".join(str(e) for e in extended)
     if thesis_budget is not None:
         command += f" --thesis-budget {thesis_budget}"
+    if student is not None:
+        command += f" --student {student}"
     parts = [
         "# Results",
         "",
@@ -524,6 +586,8 @@ def results_page(
             ]
     if thesis_budget is not None:
         parts += thesis_budget_section(thesis_budget, figures)
+    if student is not None:
+        parts += student_section(student, groups, figures)
     data = robustness(groups)
     plot = plot_robustness(data, figures / "robustness.png")
     parts += [
