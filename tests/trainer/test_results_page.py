@@ -271,28 +271,23 @@ def test_the_student_runs_get_their_section_beside_the_grid_s_baseline(tmp_path:
     fake_run(student, "llm f=5 prior student", 0, [True] * 300)
     summary_path = student / ENV / "ppo-llm_f5_prior_student" / "seed0" / "summary.json"
     summary = json.loads(summary_path.read_text())
+    summary["domain"] = "minigrid"
     summary["student"] = {
-        "students": [{"labels": 1_200, "agreement": 0.9}, {"labels": 800, "agreement": 0.7}],
-        "model_prompts": 150,
+        "enabled": True,
+        "students": [
+            {"domain": "minigrid", "labels": 1_500, "agreement": 0.9, "recent_agreement": 1.0},
+            {"domain": "minigrid", "labels": 500, "agreement": 0.5, "recent_agreement": 0.5},
+        ],
     }
     summary["ledger"] = {"hints": 400, "answers": {"student": 300, "near": 60, "neutral": 40}}
     summary_path.write_text(json.dumps(summary))
     fake_run(tmp_path / "minigrid", "baseline", 0, [False] * 300)
     text = results_page(tmp_path / "minigrid", tmp_path / "results.md", student=student)
-    section = text.split("## The embedded LLM through the student", 1)[1]
+    section = text.split("## The embedded LLM through the student", 1)[1].split("\n## ", 1)[0]
     methods = [line.split("|")[1].strip() for line in section.splitlines() if "| 200K |" in line]
     assert methods == ["baseline", "llm f=5 prior student"]  # the grid's baseline beside it
-    row = next(
-        line for line in section.splitlines() if line.startswith("| llm f=5 prior student | 0 |")
-    )
-    assert [c.strip() for c in row.split("|")[3:-1]] == [
-        "2,000",
-        "80.0",
-        "400",
-        "75.0",
-        "15.0",
-        "0.0",
-        "10.0",
-        "150",
-    ]
+    row = next(line for line in section.splitlines() if "| llm f=5 prior student | 1 |" in line)
+    # the student's agreement weighted by its labels, and its share of the run's hints
+    assert "| 80.0 ± 0.0 |" in row
+    assert row.rstrip().endswith("| 75.0 ± 0.0 |")
     assert "--student" in text.splitlines()[2]

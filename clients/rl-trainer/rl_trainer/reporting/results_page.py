@@ -34,6 +34,7 @@ from rl_trainer.reporting.report import (
     reference_table,
     return_table,
     same_experiments,
+    student_table,
     success_table,
 )
 from rl_trainer.reporting.thesis import ThesisComparison, ThesisEnv
@@ -397,8 +398,8 @@ def thesis_budget_section(runs_dir: Path, figures: Path) -> list[str]:
 def student_section(runs_dir: Path, baselines: Sequence[Group], figures: Path) -> list[str]:
     """The embedded LLM's hints served through the server's student (issue 28,
     configs/student_llm.yaml), beside the grid's baseline on the same env, and what the
-    student itself did: its labels, its agreement with the model before each label trained
-    it, and where the hints came from (the run's ledger)."""
+    student itself did: its agreement with the model before each label trained it, and its
+    share of the hints (``rl-trainer report``'s student table)."""
     groups = load_groups(runs_dir)
     parts = [
         "",
@@ -417,39 +418,10 @@ def student_section(runs_dir: Path, baselines: Sequence[Group], figures: Path) -
         curves = plot_banded_curves(env, [*base, *env_groups], figures / name)
         parts += ["", f"### {env}", "", env_table(env, [*base, *env_groups]), ""]
         parts += [f"![{env} through the student]({figures.name}/{curves.name})"]
-        parts += ["", _student_table(env_groups)]
+        parts += ["", student_table(env_groups)]
     if not groups:
         parts += ["", f"No runs in `{runs_dir}` yet."]
     return parts
-
-
-def _student_table(groups: Sequence[Group]) -> str:
-    """Per run: the student's labels and agreement, and the shares of its hints by source."""
-    lines = [
-        "| method | seed | labels | student = teacher % | hints | by the student % "
-        "| near cache % | server cache % | neutral (unsure) % | model prompts |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for g in groups:
-        for run, summary in zip(g.runs, g.summaries, strict=True):
-            student = summary.get("student") or {}
-            ledger = summary.get("ledger") or {}
-            answers = ledger.get("answers") or {}
-            hints = int(ledger.get("hints") or 0)
-            labels = sum(int(s.get("labels", 0)) for s in student.get("students", []))
-            agreed = [float(s["agreement"]) for s in student.get("students", [])]
-            agreement = f"{100 * np.mean(agreed):.1f}" if agreed else "–"
-
-            def share(key: str, answers: dict[str, Any] = answers, hints: int = hints) -> str:
-                return f"{100 * answers.get(key, 0) / hints:.1f}" if hints else "–"
-
-            lines.append(
-                f"| {g.method} | {run.name.removeprefix('seed')} | {labels:,} "
-                f"| {agreement} | {hints:,} | {share('student')} | {share('near')} "
-                f"| {share('server_cache')} | {share('neutral')} "
-                f"| {int(student.get('model_prompts', 0)):,} |"
-            )
-    return "\n".join(lines)
 
 
 def under_way(runs_dir: Path) -> list[tuple[Path, int]]:
