@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import doctest
 import functools
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -160,6 +161,22 @@ def test_the_head_start_falls_with_the_hinted_steps_and_leaves_the_earned_trust(
     if hint is not None:
         trust = model.policy.hint_trust(batch(hint=2)).mean().item()
         assert trust == pytest.approx(head.speed * head.w.item())
+
+
+def test_a_floor_keeps_the_trust_from_going_below_it() -> None:
+    """--prior-floor 0: a source learnt to be useless is ignored, not followed against."""
+    model = prior_ppo(floor=0.0)
+    obs = batch(hint=2)
+    with torch.no_grad():
+        model.policy.action_net.w.fill_(-1.0)  # a trust of log 4 - 50 without the floor
+    assert torch.all(model.policy.hint_trust(obs) == 0.0)
+    unfloored = prior_ppo()
+    with torch.no_grad():
+        unfloored.policy.action_net.w.fill_(-1.0)
+    assert torch.all(unfloored.policy.hint_trust(obs) < -40)
+    with torch.no_grad():
+        model.policy.action_net.w.fill_(0.0)  # above the floor it changes nothing
+    assert model.policy.hint_trust(obs).mean().item() == pytest.approx(math.log(K - 1))
 
 
 def test_a_prior_model_saves_and_loads_its_head_start(tmp_path: Any) -> None:

@@ -138,6 +138,9 @@ class TrainArgs:
     """prior: the trust's head start g0 falls linearly to 0 over this share of --frames
     counted in hinted steps (where a hint was shown), leaving the trust the source earned
     (speed·w); 0: the head start stays (0.1: chosen on the screen's seeds, docs/hint-use.md)."""
+    prior_floor: float | None = None
+    """prior: the least the trust may be (0: a source learnt to be useless is ignored, never
+    followed against); unset: none, the trust may go below 0."""
     kickstart_weight: float = 1.0
     """kickstart: the cross-entropy's weight λ0 at the first update."""
     kickstart_decay: float = 0.5
@@ -348,6 +351,8 @@ def method_label(args: TrainArgs) -> str:
         label += f" {args.hint_use}"
         if args.hint_use.startswith("prior") and args.prior_decay > 0:
             label += f" d={args.prior_decay:g}"
+        if args.hint_use.startswith("prior") and args.prior_floor is not None:
+            label += f" floor={args.prior_floor:g}"
     if args.student:  # another hint source: its runs must not share a folder with the LLM's
         label += " student"
         if args.student_min_confidence is not None:
@@ -542,6 +547,7 @@ def with_hint_use(
             "follow": args.prior_follow,
             "speed": args.prior_speed,
             "gate": args.prior_gate,
+            "floor": args.prior_floor,
         }
         return algo, prior_policy_class(policy), extra
     return algo, "MultiInputPolicy", extra

@@ -145,7 +145,13 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
         lowers it as hinted steps go by, counted in ``hinted_steps``)."""
 
         def __init__(
-            self, latent_dim: int, n_actions: int, trust0: float, speed: float, gate: Gate
+            self,
+            latent_dim: int,
+            n_actions: int,
+            trust0: float,
+            speed: float,
+            gate: Gate,
+            floor: float | None = None,
         ) -> None:
             super().__init__()
             self.n_actions = n_actions
@@ -154,6 +160,7 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             nn.init.zeros_(self.logits.bias)
             self.trust0 = trust0
             self.speed = speed
+            self.floor = floor
             self.w = nn.Parameter(th.zeros(()))
             # Buffers: saved with the model (and a run's checkpoints), so that a loaded or
             # resumed one acts and goes on as it was left.
@@ -174,6 +181,10 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
                 # detached: the speed-scaled gate must not shake the shared features
                 w = w + self.gate(latent.detach()).squeeze(-1)
             trust: th.Tensor = self.head_start * self.trust0 + self.speed * w
+            if self.floor is not None:
+                # Below the floor the trust has no gradient: a source learnt down to it is
+                # ignored from then on, not followed against.
+                trust = trust.clamp(min=self.floor)
             return trust
 
         def forward(self, latent_with_hint: th.Tensor) -> th.Tensor:
@@ -201,10 +212,11 @@ def prior_policy_class(base: type[Any]) -> type[Any]:
             follow: float = 0.5,
             speed: float = 50.0,
             gate: Gate = "scalar",
+            floor: float | None = None,
             **kwargs: Any,
         ) -> None:
             self.n_hint_actions = n_actions
-            self.prior_settings = (initial_trust(follow, n_actions), speed, gate)
+            self.prior_settings = (initial_trust(follow, n_actions), speed, gate, floor)
             from stable_baselines3.common.torch_layers import CombinedExtractor
 
             inner = kwargs.pop("features_extractor_class", CombinedExtractor)
@@ -225,10 +237,12 @@ def prior_policy_class(base: type[Any]) -> type[Any]:
 
         def _build(self, lr_schedule: Any) -> None:
             super()._build(lr_schedule)
-            trust0, speed, gate = self.prior_settings
+            trust0, speed, gate, floor = self.prior_settings
             passing: Any = self.mlp_extractor
             latent_dim = passing.latent_dim_pi - self.n_hint_actions
-            self.action_net = prior_head(latent_dim, self.n_hint_actions, trust0, speed, gate)
+            self.action_net = prior_head(
+                latent_dim, self.n_hint_actions, trust0, speed, gate, floor
+            )
             # The optimiser was made over the replaced head's parameters.
             self.optimizer = self.optimizer_class(
                 self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs

@@ -109,7 +109,9 @@ def _only_seeds(group: Group, seeds: set[int]) -> Group | None:
     return replace(group, runs=tuple(r for r, _ in kept), summaries=tuple(s for _, s in kept))
 
 
-_MODE_WORDS = re.compile(r" (observation|prior\+kickstart|prior|kickstart)( state)?( d=\S+)?$")
+_MODE_WORDS = re.compile(
+    r" (observation|prior\+kickstart|prior|kickstart)( state)?( d=\S+)?( floor=\S+)?$"
+)
 """A sweep method's trailing mode words (``oracle f=5 prior d=0.1``): its source is the rest."""
 
 
@@ -121,6 +123,8 @@ def mode_label(mode: str, settings: Mapping[str, Any]) -> str:
             mode += " (state gate)"
         if decay := settings.get("prior_decay") or 0.0:
             mode += f" (decay {decay:g})"
+        if (floor := settings.get("prior_floor")) is not None:
+            mode += f" (floor {floor:g})"
     return mode
 
 
