@@ -33,3 +33,8 @@ methods:
   - {name: oracle f=1 prior d=0.1, hints: oracle, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-PickupLoc-v0]}
   - {name: noisy q=1.0 prior d=0.1, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}
   - {name: random prior d=0.1, hints: random, hint_every: 1, hint_use: prior, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}
+  # ... and with its trust held at or above 0 (--prior-floor 0), which the screen's seeds
+  # chose over no floor (configs/hint_use_floor.yaml)
+  - {name: oracle f=1 prior d=0.1 floor=0, hints: oracle, hint_every: 1, hint_use: prior, prior_decay: 0.1, prior_floor: 0, envs: [BabyAI-PickupLoc-v0]}
+  - {name: noisy q=1.0 prior d=0.1 floor=0, hints: noisy, noise: 1.0, hint_every: 1, hint_use: prior, prior_decay: 0.1, prior_floor: 0, envs: [BabyAI-GoToObj-v0]}
+  - {name: random prior d=0.1 floor=0, hints: random, hint_every: 1, hint_use: prior, prior_decay: 0.1, prior_floor: 0, envs: [BabyAI-GoToObj-v0]}
