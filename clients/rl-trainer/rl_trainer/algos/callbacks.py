@@ -60,8 +60,8 @@ class PriorHeadStart(BaseCallback):
     while a good source's returns come at once (the oracle on PickupLoc: 50% success after
     1,700 frames). Hinted steps, not frames: the evidence about a source comes only where it
     was shown, so a hint every fifth step keeps its head start five times as many frames
-    (the oracle at f=5 on PickupLoc, by frames over 10% of the budget: 50% success after
-    about 45,000 frames against 11,000 without the decay).
+    (the oracle at f=5 on PickupLoc, seed 0, d = 0.1: 50% success after 40,280 frames
+    counted in frames, 11,832 counted in hinted steps, 10,968 without the decay).
     """
 
     def __init__(self, over: float) -> None:
