@@ -69,6 +69,7 @@ class PriorHeadStart(BaseCallback):
         if over <= 0:
             raise ValueError(f"the head start falls over a positive number of steps, not {over}")
         self.over = over
+        self._shown = 0
 
     def _head(self) -> Any:
         return self.model.policy.action_net  # the prior's PriorHead
@@ -78,8 +79,12 @@ class PriorHeadStart(BaseCallback):
         head.head_start.fill_(max(0.0, 1.0 - head.hinted_steps.item() / self.over))
 
     def _on_step(self) -> bool:
-        infos = self.locals["infos"]
-        self._head().hinted_steps += sum(
-            bool((i.get("hint") or {}).get("available")) for i in infos
+        # Counted in Python on the per-step path; the buffer is written once per rollout.
+        self._shown += sum(
+            bool((i.get("hint") or {}).get("available")) for i in self.locals["infos"]
         )
         return True
+
+    def _on_rollout_end(self) -> None:
+        self._head().hinted_steps += self._shown
+        self._shown = 0

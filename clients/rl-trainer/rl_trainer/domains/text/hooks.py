@@ -19,6 +19,7 @@ ValueError: --text-actions 'jsn:loads': no module named 'jsn'
 from __future__ import annotations
 
 import importlib
+import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -35,13 +36,11 @@ def named(name: str, flag: str) -> Any:
     module, colon, attribute = name.partition(":")
     if not (colon and module and attribute):
         raise ValueError(f"{flag} {name!r} is not module:attribute")
-    found: Any = imported(module, name, flag)
-    for part in attribute.split("."):
-        if not hasattr(found, part):
-            where = getattr(found, "__name__", repr(found))
-            raise ValueError(f"{flag} {name!r}: module {where!r} has no attribute {part!r}")
-        found = getattr(found, part)
-    return found
+    imported(module, name, flag)  # a missing module, named as the error says it
+    try:
+        return pkgutil.resolve_name(name)
+    except AttributeError as exc:  # "module 'm' has no attribute 'a'"
+        raise ValueError(f"{flag} {name!r}: {exc}") from None
 
 
 def imported(module: str, name: str, flag: str) -> Any:
