@@ -38,11 +38,13 @@ def test_oracle_examples_are_the_bots_actions_on_its_own_and_eps_greedy_states(
 
 
 def test_history_holds_the_last_n_actions_and_none_at_zero(tmp_path: Path) -> None:
-    for n in (0, 2):
+    # n = 4 at step 3 once kept one action, not three (past[3 - 4:] is the last one).
+    for n in (0, 2, 4):
         args = CollectArgs(out=tmp_path / f"h{n}.jsonl", envs=GOTO, seeds=(3,), history=n)
         path, _ = collect(args)
         examples = [e for e in read_examples([path]) if e.behaviour == "teacher"]
-        assert [len(e.request["history"]) for e in examples[:4]] == [min(n, i) for i in range(4)]
+        assert len(examples) >= 5
+        assert [len(e.request["history"]) for e in examples[:5]] == [min(n, i) for i in range(5)]
 
 
 def test_requests_are_kept_once(tmp_path: Path) -> None:
