@@ -91,7 +91,7 @@ def rollouts(args: CollectArgs, label: Any, *, oracle: bool, teacher: str) -> It
                             domain.name,
                             domain.state_of(_batched(obs), 0),
                             domain.goal_of(info),
-                            history=past[max(0, len(past) - args.history) :],  # [-0:] would be all of it
+                            history=past[max(0, len(past) - args.history) :],  # not [-n:]: n = 0
                         )
                         action = label(request, info)
                         if action is None:
