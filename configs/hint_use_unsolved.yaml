@@ -2,6 +2,10 @@
 # BabyAI-UnlockPickup (get the key, open the door, pick up the box behind it; the BabyAI bot
 # solves it in 15-20 steps, the episode ends after 72), the baseline against the oracle at
 # f=5 with the prior; one seed at 100,000 frames, what a shared 2-core machine had room for.
+# Then the oracle at every step (f=1), the head start kept, to tell whether f=5 fails for its
+# sparsity or the prior cannot carry this level at all. (f=1 with the default decay, 0.1, was
+# stopped at 40,000 frames: 19 wins in its first 4,504 frames, none after, the hint followed
+# on 11% of steps by then; docs/hint-use.md.)
 #   rl-trainer sweep configs/hint_use_unsolved.yaml
 #   python -m rl_trainer.reporting.hint_use_report
 out: results/hint_use
@@ -19,3 +23,4 @@ envs:
 methods:
   - {name: baseline, hints: none}
   - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior}
+  - {name: oracle f=1 prior, hints: oracle, hint_every: 1, hint_use: prior}

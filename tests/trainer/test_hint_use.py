@@ -350,8 +350,8 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     )
     summary = run_one(args, 0, None).summary
     assert summary["hint_use"] == hint_use
-    decay = " d=0.1" if hint_use.startswith("prior") else ""  # the prior's default decay
-    assert summary["method"] == f"oracle f=1 {hint_use}{decay}"
+    # The prior's default keeps its head start: no decay in the label.
+    assert summary["method"] == f"oracle f=1 {hint_use}"
     assert [frames for frames, _ in summary["withheld"]["curve"]] == [256, 512]
     assert 0.0 <= summary["withheld"]["final_success"] <= 1.0
     assert ("hint_prior" in summary) == hint_use.startswith("prior")
