@@ -62,6 +62,11 @@ class PriorHeadStart(BaseCallback):
     was shown, so a hint every fifth step keeps its head start five times as many frames
     (the oracle at f=5 on PickupLoc, seed 0, d = 0.1: 50% success after 40,280 frames
     counted in frames, 11,832 counted in hinted steps, 10,968 without the decay).
+
+    Not on every level do a good source's returns come at once: on UnlockPickup, where a win
+    needs most of about 20 steps followed, a decay of 0.1 lost the oracle after 4,504 frames
+    (the kept head start learnt the level), so ``--prior-decay`` is 0, and this callback
+    absent, unless asked for.
     """
 
     def __init__(self, over: float) -> None:
