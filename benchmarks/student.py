@@ -104,6 +104,12 @@ def main() -> None:
     parser.add_argument("--without-frames", type=int, default=4096)
     parser.add_argument("--pipeline-frames", type=int, default=0)
     parser.add_argument("--pipeline-latency-ms", type=float, default=50.0)
+    parser.add_argument(
+        "--pipeline-server",
+        default=None,
+        help="only the pipeline comparison, against this running OpenAI-compatible server "
+        "(llama.cpp's, one slot) instead of the mock; its own section of BENCHMARKS.md",
+    )
     parser.add_argument("--no-write", action="store_true", help="print only")
     cli = parser.parse_args()
     base = TrainArgs(
@@ -116,6 +122,9 @@ def main() -> None:
         withheld_episodes=0,
         torch_threads=1,  # the hint server takes the other core
     )
+    if cli.pipeline_server:
+        real_server(base, cli)
+        return
     loads = [load()]
     timed(replace(base, frames=2048, name="warm-up"), None)  # imports, allocator, threads
     none_s, _ = timed(replace(base, name="none", hint_quality=False), None)
@@ -167,6 +176,28 @@ def main() -> None:
         update_section(ROOT / "BENCHMARKS.md", "trainer-student", "Trainer, student hinter", body)
 
 
+def real_server(base: TrainArgs, cli: argparse.Namespace) -> None:
+    """The pipeline comparison alone, on a real model server the user started."""
+    loads = [load()]
+    lines = against_pipeline(base, cli)
+    loads.append(load())
+    body = "\n\n".join(
+        [
+            machine(),
+            f"Load average at the start and the end: {'; '.join(loads)}.",
+            "Command: `python benchmarks/student.py " + " ".join(sys.argv[1:]) + "`, against "
+            f"an OpenAI-compatible server at {cli.pipeline_server} (its completions counted "
+            "by the callers: the thesis's pipeline's hints asked, the hint server's model "
+            "prompts). PPO on BabyAI-GoToObj-v0, 8 envs, the trainer on 1 torch thread.",
+            *lines,
+        ]
+    )
+    print(body)
+    if not cli.no_write:
+        title = "Trainer, student against the thesis's pipeline on a real model server"
+        update_section(ROOT / "BENCHMARKS.md", "trainer-student-real", title, body)
+
+
 def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     """The thesis's pipeline and hintrl with its student on one mock model server: the
     section's second table and its sentence."""
@@ -176,12 +207,16 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     from rl_trainer.core.local_server import free_port
 
     calls = multiprocessing.get_context("spawn").Value("i", 0)
-    port = free_port()
-    mock = multiprocessing.get_context("spawn").Process(
-        target=_openai_mock, args=(port, cli.pipeline_latency_ms, calls), daemon=True
-    )
-    mock.start()
-    url = f"http://127.0.0.1:{port}/v1"
+    mock = None
+    if cli.pipeline_server:
+        url = cli.pipeline_server.rstrip("/")
+    else:
+        port = free_port()
+        mock = multiprocessing.get_context("spawn").Process(
+            target=_openai_mock, args=(port, cli.pipeline_latency_ms, calls), daemon=True
+        )
+        mock.start()
+        url = f"http://127.0.0.1:{port}/v1"
     args = replace(
         base,
         frames=cli.pipeline_frames,
@@ -193,20 +228,36 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     )
     rows = []
     try:
-        wait_for_port(port)
-        fps, _ = thesis_pipeline_run(replace(args, name="thesis"), url)
-        thesis_calls = calls.value
+        if mock is not None:
+            wait_for_port(port)
+        fps, thesis = thesis_pipeline_run(replace(args, name="thesis"), url)
+        # One blocking completion per hint asked; the mock counts its own.
+        thesis_calls = calls.value if mock is not None else thesis["ledger"]["hints"]
         rows.append(("the thesis's pipeline", fps, thesis_calls))
         flags = ["--backend", "openai", "--openai-base-url", url, "--model", "m", "--student"]
         with local_hint_server(flags) as server:
-            wall_s, _ = timed(replace(args, name="hintrl student"), server)
-        rows.append(
-            ("hintrl, its student in front", args.frames / wall_s, calls.value - thesis_calls)
+            wall_s, ours = timed(replace(args, name="hintrl student"), server)
+        ours_calls = (
+            calls.value - thesis_calls if mock is not None else ours["student"]["model_prompts"]
         )
+        rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls))
+        if not ours_calls or not ours["student"]["students"][0]["labels"]:
+            # Measured against llama.cpp with one slot: the openai backend sends a batch at
+            # once, the slot serves one a second, and every call past --openai-timeout-s
+            # fails, so the student learnt nothing and every hint was neutral.
+            raise SystemExit(
+                "the hint server's model answered nothing (no labels): a row of neutral hints "
+                "is no comparison; raise its --openai-timeout-s for a one-slot server"
+            )
     finally:
-        mock.terminate()
-        mock.join()
-    latency = f"{cli.pipeline_latency_ms:.0f} ms"
+        if mock is not None:
+            mock.terminate()
+            mock.join()
+    where = (
+        f"one mock model server ({cli.pipeline_latency_ms:.0f} ms a completion, no cost of its own)"
+        if mock is not None
+        else f"one model server ({cli.pipeline_server})"
+    )
     table = [
         "| pipeline | frames | frames/s | model completions |",
         "|---|---:|---:|---:|",
@@ -215,8 +266,8 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     speedup = rows[1][1] / rows[0][1]
     print("\n".join(table), flush=True)
     return [
-        f"Against the thesis's pipeline on one mock model server ({latency} a completion, "
-        f"no cost of its own), PPO 8 envs, f=5, p=0, {args.frames:,} frames: hintrl with its "
+        f"Against the thesis's pipeline on {where}, PPO 8 envs, f=5, p=0, "
+        f"{args.frames:,} frames: hintrl with its "
         f"student trains **{speedup:.1f}×** as fast, with {rows[1][2]:,} completions against "
         f"{rows[0][2]:,}.",
         "\n".join(table),
