@@ -242,9 +242,8 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         )
         rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls))
         if not ours_calls or not ours["student"]["students"][0]["labels"]:
-            # Measured against llama.cpp with one slot: the openai backend sends a batch at
-            # once, the slot serves one a second, and every call past --openai-timeout-s
-            # fails, so the student learnt nothing and every hint was neutral.
+            # Seen against llama.cpp with one slot (docs/student.md): the teacher's calls got
+            # no answer, the student learnt nothing and every hint was neutral.
             raise SystemExit(
                 "the hint server's model answered nothing (no labels): a row of neutral hints "
                 "is no comparison; raise its --openai-timeout-s for a one-slot server"
