@@ -241,7 +241,8 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
             calls.value - thesis_calls if mock is not None else ours["student"]["model_prompts"]
         )
         rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls))
-        if not ours_calls or not ours["student"]["students"][0]["labels"]:
+        students = (ours.get("student") or {}).get("students") or []
+        if not sum(s["labels"] for s in students):
             # Seen against llama.cpp with one slot (docs/student.md): the teacher's calls got
             # no answer, the student learnt nothing and every hint was neutral.
             raise SystemExit(

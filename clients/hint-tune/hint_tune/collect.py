@@ -14,6 +14,7 @@ states an RL agent wanders into are covered too. Teachers:
 from __future__ import annotations
 
 import random
+from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,13 +86,14 @@ def rollouts(args: CollectArgs, label: Any, *, oracle: bool, teacher: str) -> It
                 behaviour = "teacher" if epsilon == 0 else f"eps={epsilon:g}"
                 for seed in args.seeds:
                     obs, info = env.reset(seed=seed)
-                    past: list[str] = []
+                    # The last n actions, as the trainer's wrapper keeps them (n = 0: none).
+                    past: deque[str] = deque(maxlen=args.history)
                     for step in range(args.max_steps):
                         request = wire_request(
                             domain.name,
                             domain.state_of(_batched(obs), 0),
                             domain.goal_of(info),
-                            history=past[max(0, len(past) - args.history) :],  # not [-n:]: n = 0
+                            history=past,  # wire_request copies it
                         )
                         action = label(request, info)
                         if action is None:
