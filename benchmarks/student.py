@@ -23,6 +23,7 @@ server's completions, over the same run.
     python benchmarks/student.py [--frames 50000] [--histories 0 4] [--aligned]
         [--teacher-rate 1] [--without --without-frames 4096]
         [--pipeline-frames 16384 --pipeline-latency-ms 50]
+    python benchmarks/student.py --pipeline-frames 4096 --pipeline-server URL [--pipeline-slots 1]
 """
 
 from __future__ import annotations
@@ -109,6 +110,12 @@ def main() -> None:
         default=None,
         help="only the pipeline comparison, against this running OpenAI-compatible server "
         "(llama.cpp's, one slot) instead of the mock; its own section of BENCHMARKS.md",
+    )
+    parser.add_argument(
+        "--pipeline-slots",
+        type=int,
+        default=1,
+        help="with --pipeline-server: its slots, the hint server's --openai-max-in-flight",
     )
     parser.add_argument("--no-write", action="store_true", help="print only")
     cli = parser.parse_args()
@@ -233,21 +240,24 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         fps, thesis = thesis_pipeline_run(replace(args, name="thesis"), url)
         # One blocking completion per hint asked; the mock counts its own.
         thesis_calls = calls.value if mock is not None else thesis["ledger"]["hints"]
-        rows.append(("the thesis's pipeline", fps, thesis_calls))
+        rows.append(("the thesis's pipeline", fps, thesis_calls, shown(thesis)))
         flags = ["--backend", "openai", "--openai-base-url", url, "--model", "m", "--student"]
+        if mock is None:
+            flags += ["--openai-max-in-flight", str(cli.pipeline_slots)]
         with local_hint_server(flags) as server:
             wall_s, ours = timed(replace(args, name="hintrl student"), server)
         ours_calls = (
             calls.value - thesis_calls if mock is not None else ours["student"]["model_prompts"]
         )
-        rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls))
+        rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls, shown(ours)))
         students = (ours.get("student") or {}).get("students") or []
         if not sum(s["labels"] for s in students):
-            # Seen against llama.cpp with one slot (docs/student.md): the teacher's calls got
-            # no answer, the student learnt nothing and every hint was neutral.
+            # Seen against llama.cpp with one slot before --openai-max-in-flight: a batch's
+            # calls timed out waiting for the slot, the student learnt nothing and every hint
+            # was neutral.
             raise SystemExit(
                 "the hint server's model answered nothing (no labels): a row of neutral hints "
-                "is no comparison; raise its --openai-timeout-s for a one-slot server"
+                "is no comparison; check --pipeline-slots against the server's slots"
             )
     finally:
         if mock is not None:
@@ -259,9 +269,12 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         else f"one model server ({cli.pipeline_server})"
     )
     table = [
-        "| pipeline | frames | frames/s | model completions |",
-        "|---|---:|---:|---:|",
-        *(f"| {label} | {args.frames:,} | {fps:,.0f} | {n:,} |" for label, fps, n in rows),
+        "| pipeline | frames | frames/s | model completions | due hints shown |",
+        "|---|---:|---:|---:|---:|",
+        *(
+            f"| {label} | {args.frames:,} | {fps:,.0f} | {n:,} | {_pct(share)} |"
+            for label, fps, n, share in rows
+        ),
     ]
     speedup = rows[1][1] / rows[0][1]
     print("\n".join(table), flush=True)
@@ -272,6 +285,12 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         f"{rows[0][2]:,}.",
         "\n".join(table),
     ]
+
+
+def shown(summary: dict[str, Any]) -> float:
+    """The share of the due hints that carried an action."""
+    ledger = summary["ledger"]
+    return 1 - ledger["answers"]["neutral"] / max(ledger["hints"], 1)
 
 
 def wait_for_port(port: int, timeout_s: float = 30.0) -> None:

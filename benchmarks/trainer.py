@@ -201,7 +201,10 @@ def _openai_mock(port: int, latency_ms: float, calls: Any) -> None:
 
 class ThesisPipeline:
     """What the thesis did: for each env due, render its prompt and make one blocking
-    completion call, parse the answer; no batching, no cache."""
+    completion call, parse the answer; no batching, no cache. The completion is asked as
+    the openai backend asks it (16 tokens, one line) and goes through the hint server's own
+    parser, so that the two pipelines differ in how often they call the model, not in which
+    answers they accept (an exact match took none of this model's)."""
 
     needs_oracle = False
 
@@ -211,6 +214,8 @@ class ThesisPipeline:
         self._path = parts.path.rstrip("/") + "/completions"
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
+        from hint_server.backends.base import BackendAnswer
+        from hint_server.parsing import parse_answer
         from hint_server.prompts import render
         from rl_trainer.domains.base import wire_request
 
@@ -222,13 +227,26 @@ class ThesisPipeline:
             )
             prompt = render(spec, request)
             body = orjson.dumps(
-                {"model": "m", "prompt": prompt.text, "max_tokens": 16, "temperature": 0}
+                {
+                    "model": "m",
+                    "prompt": prompt.text,
+                    "max_tokens": 16,
+                    "temperature": 0,
+                    "stop": ["\n"],
+                }
             )
             self._conn.request("POST", self._path, body, {"content-type": "application/json"})
-            text = orjson.loads(self._conn.getresponse().read())["choices"][0]["text"].strip()
-            if text in spec.actions:
-                index = spec.actions.index(text)
-                out.append(Hint(action=index, action_name=text, available=True, source="model"))
+            text = orjson.loads(self._conn.getresponse().read())["choices"][0]["text"]
+            proposal = parse_answer(spec, request, BackendAnswer(text))
+            if proposal is not None:
+                out.append(
+                    Hint(
+                        action=proposal.action,
+                        action_name=proposal.action_name,
+                        available=True,
+                        source="model",
+                    )
+                )
             else:
                 out.append(Hint.neutral(UnavailableReason.invalid_output))
         return out

@@ -148,3 +148,34 @@ async def test_start_takes_the_served_model_or_refuses_a_missing_one() -> None:
     wrong = backend(handler)
     with pytest.raises(UpstreamError, match="not 'gemma'"):
         await wrong.start()
+
+
+async def test_max_in_flight_holds_a_batch_to_the_servers_slots() -> None:
+    import asyncio
+
+    in_flight, most = 0, 0
+
+    async def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal in_flight, most
+        in_flight += 1
+        most = max(most, in_flight)
+        await asyncio.sleep(0)  # let the batch's other prompts in, if the backend lets them
+        in_flight -= 1
+        return completion(" left")
+
+    batch = [backend_request() for _ in range(4)]
+    unbounded = OpenAIBackend(
+        base_url="http://peer/v1", model="gemma", transport=httpx.MockTransport(handler)
+    )
+    assert len(await unbounded.propose(batch)) == 4
+    assert most == 4
+    most = 0
+    one_slot = OpenAIBackend(
+        base_url="http://peer/v1",
+        model="gemma",
+        max_in_flight=1,
+        transport=httpx.MockTransport(handler),
+    )
+    answers = await one_slot.propose(batch)
+    assert [a.text for a in answers] == [" left"] * 4
+    assert most == 1

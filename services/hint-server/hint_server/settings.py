@@ -114,6 +114,13 @@ class Settings(BaseSettings):
     openai_timeout_s: float = Field(default=10.0, gt=0, description="openai: per request.")
     openai_retries: int = Field(default=2, ge=0, description="openai: retries with backoff.")
     openai_max_connections: int = Field(default=32, ge=1)
+    openai_max_in_flight: int | None = Field(
+        default=None,
+        ge=1,
+        description="openai: most completions in flight at once (the server's slots: 1 for "
+        "llama.cpp's default); the others wait their turn, their timeout not yet running. "
+        "Default: openai_max_connections.",
+    )
     openai_breaker_failures: int = Field(
         default=5, ge=1, description="openai: consecutive failures that open the breaker."
     )

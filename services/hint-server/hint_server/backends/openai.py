@@ -1,11 +1,13 @@
 """The openai backend: any OpenAI-compatible server (``vllm serve``, llama.cpp, Ollama).
 
-One pooled ``httpx.AsyncClient``; each prompt of a batch is one request, all in flight at
-once. Transport errors, 429 and 5xx are retried with exponential backoff (tenacity); after
-``breaker_failures`` failed prompts in a row the circuit breaker (pybreaker) opens and
-prompts fail at once for ``breaker_reset_s``, then one probe decides. A constraint can
-hold the answer to the allowed ones (vLLM's structured outputs ``choice``, or a llama.cpp
-GBNF grammar); whatever comes back is validated by the parser all the same.
+One pooled ``httpx.AsyncClient``; each prompt of a batch is one request, at most
+``max_in_flight`` of them in flight at once (the rest wait their turn before their timeout
+starts, so that a one-slot server such as llama.cpp's default works through a batch instead
+of timing out its tail). Transport errors, 429 and 5xx are retried with exponential backoff
+(tenacity); after ``breaker_failures`` failed prompts in a row the circuit breaker
+(pybreaker) opens and prompts fail at once for ``breaker_reset_s``, then one probe decides.
+A constraint can hold the answer to the allowed ones (vLLM's structured outputs ``choice``,
+or a llama.cpp GBNF grammar); whatever comes back is validated by the parser all the same.
 """
 
 from __future__ import annotations
@@ -74,6 +76,7 @@ class OpenAIBackend:
         timeout_s: float = 10.0,
         retries: int = 2,
         max_connections: int = 32,
+        max_in_flight: int | None = None,
         breaker_failures: int = 5,
         breaker_reset_s: float = 10.0,
         cot_max_tokens: int = 64,
@@ -100,6 +103,7 @@ class OpenAIBackend:
         self.breaker = pybreaker.CircuitBreaker(
             fail_max=breaker_failures, reset_timeout=breaker_reset_s
         )
+        self._in_flight = asyncio.Semaphore(min(max_in_flight or max_connections, max_connections))
         self._ready = False
 
     @classmethod
@@ -114,6 +118,7 @@ class OpenAIBackend:
             timeout_s=settings.openai_timeout_s,
             retries=settings.openai_retries,
             max_connections=settings.openai_max_connections,
+            max_in_flight=settings.openai_max_in_flight,
             breaker_failures=settings.openai_breaker_failures,
             breaker_reset_s=settings.openai_breaker_reset_s,
             cot_max_tokens=settings.cot_max_tokens,
@@ -181,8 +186,10 @@ class OpenAIBackend:
                 retry=retry_if_exception(_retryable),
                 reraise=True,
             ):
+                # The slot is held per attempt: a backoff's sleep leaves it to the others.
                 with attempt:
-                    response = await self._client.post(path, json=body)
+                    async with self._in_flight:
+                        response = await self._client.post(path, json=body)
                     response.raise_for_status()
         return BackendAnswer(self._text(response.json()))
 
