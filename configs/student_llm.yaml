@@ -10,6 +10,10 @@
 #     --adapter models/minigrid-relative --encoding relative --prompting zero_shot \
 #     --abstraction primitive --withheld-eval-every 20000 --no-plot --out results/student_llm \
 #     --seeds $s; done
+# PickupLoc (stop 34): the same command with --env BabyAI-PickupLoc-v0 --prior-decay 0.1 (the
+# mode issue 26's grid ran), its 3 seeds side by side; its baseline and oracle are issue 26's
+# (results/hint_use_grid: the baseline, and the oracle at f=5 with the same prior), the same
+# PPO settings at 100,000 frames.
 out: results/student_llm
 # The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
 prior_decay: 0
