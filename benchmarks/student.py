@@ -24,6 +24,7 @@ server's completions, over the same run.
         [--teacher-rate 1] [--without --without-frames 4096]
         [--pipeline-frames 16384 --pipeline-latency-ms 50]
     python benchmarks/student.py --pipeline-frames 4096 --pipeline-server URL [--pipeline-slots 1]
+        [--pipeline-grammar]
 """
 
 from __future__ import annotations
@@ -117,6 +118,21 @@ def main() -> None:
         default=1,
         help="with --pipeline-server: its slots, the hint server's --openai-max-in-flight",
     )
+    parser.add_argument(
+        "--pipeline-thesis-frames",
+        type=int,
+        default=0,
+        help="the thesis's side only this many frames (0: --pipeline-frames): every due env "
+        "blocks on its call, so its frames/s holds over a short run, while the student's "
+        "side needs a run long enough for a slow model's answers to come back",
+    )
+    parser.add_argument(
+        "--pipeline-grammar",
+        action="store_true",
+        help="with --pipeline-server: both sides hold the answer to the allowed actions with "
+        "a llama.cpp grammar (the hint server's --openai-constraint grammar); the untuned "
+        "model's free answers list every action and parse as none",
+    )
     parser.add_argument("--no-write", action="store_true", help="print only")
     cli = parser.parse_args()
     base = TrainArgs(
@@ -186,8 +202,14 @@ def main() -> None:
 def real_server(base: TrainArgs, cli: argparse.Namespace) -> None:
     """The pipeline comparison alone, on a real model server the user started."""
     loads = [load()]
+    unhinted_s, _ = timed(replace(base, name="no hints", frames=cli.pipeline_frames), None)
     lines = against_pipeline(base, cli)
     loads.append(load())
+    lines.append(
+        f"Unhinted, the same PPO on this machine: {cli.pipeline_frames / unhinted_s:,.0f} "
+        "frames/s over "
+        f"{cli.pipeline_frames:,} frames."
+    )
     body = "\n\n".join(
         [
             machine(),
@@ -237,27 +259,41 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     try:
         if mock is not None:
             wait_for_port(port)
-        fps, thesis = thesis_pipeline_run(replace(args, name="thesis"), url)
+        grammar = mock is None and cli.pipeline_grammar
+        thesis_args = replace(args, name="thesis", frames=cli.pipeline_thesis_frames or args.frames)
+        fps, thesis = thesis_pipeline_run(thesis_args, url, grammar)
         # One blocking completion per hint asked; the mock counts its own.
         thesis_calls = calls.value if mock is not None else thesis["ledger"]["hints"]
-        rows.append(("the thesis's pipeline", fps, thesis_calls, shown(thesis)))
+        rows.append(("the thesis's pipeline", thesis_args.frames, fps, thesis_calls, shown(thesis)))
         flags = ["--backend", "openai", "--openai-base-url", url, "--model", "m", "--student"]
         if mock is None:
             flags += ["--openai-max-in-flight", str(cli.pipeline_slots)]
+        if grammar:
+            flags += ["--openai-constraint", "grammar"]
         with local_hint_server(flags) as server:
             wall_s, ours = timed(replace(args, name="hintrl student"), server)
         ours_calls = (
             calls.value - thesis_calls if mock is not None else ours["student"]["model_prompts"]
         )
-        rows.append(("hintrl, its student in front", args.frames / wall_s, ours_calls, shown(ours)))
+        rows.append(
+            (
+                "hintrl, its student in front",
+                args.frames,
+                args.frames / wall_s,
+                ours_calls,
+                shown(ours),
+            )
+        )
         students = (ours.get("student") or {}).get("students") or []
         if not sum(s["labels"] for s in students):
-            # Seen against llama.cpp with one slot before --openai-max-in-flight: a batch's
-            # calls timed out waiting for the slot, the student learnt nothing and every hint
-            # was neutral.
+            # Seen against llama.cpp with one slot: before --openai-max-in-flight a batch's
+            # calls timed out waiting for the slot; without a grammar the untuned model's
+            # answers parsed as none; over 2,048 frames the run ended (in 3 s) before the
+            # model's first batch of 32 came back.
             raise SystemExit(
                 "the hint server's model answered nothing (no labels): a row of neutral hints "
-                "is no comparison; check --pipeline-slots against the server's slots"
+                "is no comparison; check --pipeline-slots against the server's slots, "
+                "--pipeline-grammar, and that --pipeline-frames outlasts the model's first batch"
             )
     finally:
         if mock is not None:
@@ -266,23 +302,31 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     where = (
         f"one mock model server ({cli.pipeline_latency_ms:.0f} ms a completion, no cost of its own)"
         if mock is not None
-        else f"one model server ({cli.pipeline_server})"
+        else f"one model server ({cli.pipeline_server}"
+        + (", both sides' answers held to the actions by a grammar)" if grammar else ")")
     )
     table = [
-        "| pipeline | frames | frames/s | model completions | due hints shown |",
-        "|---|---:|---:|---:|---:|",
+        "| pipeline | frames | frames/s | model completions | per 1,000 frames | due hints shown |",
+        "|---|---:|---:|---:|---:|---:|",
         *(
-            f"| {label} | {args.frames:,} | {fps:,.0f} | {n:,} | {_pct(share)} |"
-            for label, fps, n, share in rows
+            f"| {label} | {frames:,} | {fps:,.0f} | {n:,} | {1000 * n / frames:,.1f} "
+            f"| {_pct(share)} |"
+            for label, frames, fps, n, share in rows
         ),
     ]
-    speedup = rows[1][1] / rows[0][1]
+    speedup = rows[1][2] / rows[0][2]
     print("\n".join(table), flush=True)
+    thesis_frames, our_frames = rows[0][1], rows[1][1]
+    frames = (
+        f"{our_frames:,}"
+        if thesis_frames == our_frames
+        else f"{thesis_frames:,} (the thesis's side) and {our_frames:,} (hintrl's)"
+    )
     return [
         f"Against the thesis's pipeline on {where}, PPO 8 envs, f=5, p=0, "
-        f"{args.frames:,} frames: hintrl with its "
-        f"student trains **{speedup:.1f}×** as fast, with {rows[1][2]:,} completions against "
-        f"{rows[0][2]:,}.",
+        f"{frames} frames: hintrl with its "
+        f"student trains **{speedup:.1f}×** as fast, with {rows[1][3]:,} completions against "
+        f"{rows[0][3]:,}.",
         "\n".join(table),
     ]
 

@@ -204,17 +204,21 @@ class ThesisPipeline:
     completion call, parse the answer; no batching, no cache. The completion is asked as
     the openai backend asks it (16 tokens, one line) and goes through the hint server's own
     parser, so that the two pipelines differ in how often they call the model, not in which
-    answers they accept (an exact match took none of this model's)."""
+    answers they accept (an exact match took none of this model's). ``grammar``: the answer
+    held to the allowed ones by a llama.cpp GBNF grammar, as ``--openai-constraint grammar``
+    holds the hint server's."""
 
     needs_oracle = False
 
-    def __init__(self, base_url: str) -> None:
+    def __init__(self, base_url: str, grammar: bool = False) -> None:
+        self._grammar = grammar
         parts = urllib.parse.urlsplit(base_url)
         self._conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=10)
         self._path = parts.path.rstrip("/") + "/completions"
 
     def hints(self, queries: Sequence[HintQuery]) -> list[Hint]:
         from hint_server.backends.base import BackendAnswer
+        from hint_server.backends.openai import gbnf_choice
         from hint_server.parsing import parse_answer
         from hint_server.prompts import render
         from rl_trainer.domains.base import wire_request
@@ -226,16 +230,18 @@ class ThesisPipeline:
                 wire_request(q.domain, q.state, q.goal, history=q.history, options=PRIMITIVE)
             )
             prompt = render(spec, request)
-            body = orjson.dumps(
-                {
-                    "model": "m",
-                    "prompt": prompt.text,
-                    "max_tokens": 16,
-                    "temperature": 0,
-                    "stop": ["\n"],
-                }
+            body: dict[str, Any] = {
+                "model": "m",
+                "prompt": prompt.text,
+                "max_tokens": 16,
+                "temperature": 0,
+                "stop": ["\n"],
+            }
+            if self._grammar:
+                body["grammar"] = gbnf_choice(list(prompt.allowed_answers))
+            self._conn.request(
+                "POST", self._path, orjson.dumps(body), {"content-type": "application/json"}
             )
-            self._conn.request("POST", self._path, body, {"content-type": "application/json"})
             text = orjson.loads(self._conn.getresponse().read())["choices"][0]["text"]
             proposal = parse_answer(spec, request, BackendAnswer(text))
             if proposal is not None:
@@ -413,12 +419,14 @@ PRIMITIVE = {"abstraction": "primitive"}
 default abstraction for Minigrid answers with instructions)."""
 
 
-def thesis_pipeline_run(args: TrainArgs, openai_url: str) -> tuple[float, dict[str, Any]]:
+def thesis_pipeline_run(
+    args: TrainArgs, openai_url: str, grammar: bool = False
+) -> tuple[float, dict[str, Any]]:
     """``run_one`` with the thesis's pipeline as the hint source."""
     from rl_trainer import train as train_module
 
     original = train_module.provider_for
-    train_module.provider_for = lambda *_: ThesisPipeline(openai_url)
+    train_module.provider_for = lambda *_: ThesisPipeline(openai_url, grammar)
     try:
         return timed(replace(args, hints="random"), None)  # any local source; replaced
     finally:
