@@ -334,7 +334,7 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
 def shown(summary: dict[str, Any]) -> float:
     """The share of the due hints that carried an action."""
     ledger = summary["ledger"]
-    return 1 - ledger["answers"]["neutral"] / max(ledger["hints"], 1)
+    return 1 - float(ledger["answers"]["neutral"]) / max(ledger["hints"], 1)
 
 
 def wait_for_port(port: int, timeout_s: float = 30.0) -> None:

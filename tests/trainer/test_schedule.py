@@ -106,7 +106,8 @@ def test_uncertainty_asks_only_where_the_policy_is_unsure_on_the_neutral_observa
     def entropy(obs: Mapping[str, np.ndarray], masks: np.ndarray | None) -> np.ndarray:
         assert masks is None  # Minigrid has no action masks
         seen.append(obs)
-        return np.array([0.9, 0.1]) * math.log(len(ACTIONS))  # env 0 unsure, env 1 sure
+        most = math.log(len(ACTIONS))
+        return np.array([0.9 * most, 0.1 * most])  # env 0 unsure, env 1 sure
 
     venv = HintObservation(uneven_venv(), source, schedule=plan)
     venv.reset()  # before the policy exists: every due env is asked

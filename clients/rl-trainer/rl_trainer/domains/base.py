@@ -19,7 +19,7 @@ from __future__ import annotations
 import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -272,8 +272,10 @@ class TrainerDomain:
         """What ``references`` gives for ``env_id`` ([] without one)."""
         if self.references is None:
             return []
-        scores: Callable[[str], list[tuple[str, float, float]]]
-        scores = pkgutil.resolve_name(self.references)
+        scores = cast(
+            "Callable[[str], list[tuple[str, float, float]]]",
+            pkgutil.resolve_name(self.references),
+        )
         return scores(env_id)
 
     def comparison(self) -> ThesisComparison | None:

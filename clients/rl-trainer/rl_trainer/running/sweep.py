@@ -82,7 +82,8 @@ def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
     _check(set(shared), str(path))
     shared = _with_paths(shared)
     # A half-finished run goes on from its last checkpoint (it starts afresh without one).
-    base = replace(TrainArgs(), **({"resume": True} | shared), progress=False)
+    resumed: dict[str, Any] = {"resume": True} | shared
+    base = replace(TrainArgs(), **resumed, progress=False)
     methods = config.get("methods") or [{"name": "baseline", "hints": "none"}]
     envs = config.get("envs") or [base.env]
     # None (no envs named): the domain's default env, resolved by the trainer.

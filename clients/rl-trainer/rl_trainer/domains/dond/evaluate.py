@@ -174,7 +174,7 @@ def evaluate_dond(
     from rl_trainer.domains.base import wire_request
 
     rows = [row for scores in baselines(contexts) for row in summary(scores)]
-    context_rows = []
+    context_rows: list[dict[str, Any]] = []
     for options in variants:
         name = "/".join(str(v) for v in options.values())
         scores = Scores(name)
