@@ -179,3 +179,64 @@ async def test_max_in_flight_holds_a_batch_to_the_servers_slots() -> None:
     answers = await one_slot.propose(batch)
     assert [a.text for a in answers] == [" left"] * 4
     assert most == 1
+
+
+async def test_a_slot_is_left_to_the_others_during_a_retrys_backoff() -> None:
+    calls: list[str] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        prompt = json.loads(request.content)["prompt"]
+        name = "a" if "purple key" in prompt else "b"
+        calls.append(name)
+        if calls == ["a"]:
+            return httpx.Response(503)
+        return completion(" left")
+
+    one_slot = backend(handler, retries=1, max_in_flight=1)
+    batch = [
+        backend_request(goal="go to the purple key"),
+        backend_request(goal="go to the grey box"),
+    ]
+    answers = await one_slot.propose(batch)
+    assert [a.text for a in answers] == [" left", " left"]
+    # b is served while a sleeps before its retry, not after it.
+    assert calls == ["a", "b", "a"]
+
+
+async def test_prompts_waiting_for_a_slot_fail_at_once_when_the_breaker_opens() -> None:
+    import asyncio
+
+    calls = 0
+
+    async def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        await asyncio.sleep(0)  # the batch's other prompts pass the breaker and queue
+        return httpx.Response(503)
+
+    one_slot = OpenAIBackend(
+        base_url="http://peer/v1",
+        model="gemma",
+        retries=0,
+        max_in_flight=1,
+        breaker_failures=2,
+        transport=httpx.MockTransport(handler),
+    )
+    with pytest.raises(UpstreamError):
+        await one_slot.propose([backend_request() for _ in range(6)])
+    # Two failures open it; the four already queued for the slot never reach the server.
+    assert calls == 2
+    assert one_slot.breaker.current_state == pybreaker.STATE_OPEN
+
+
+def test_from_settings_passes_the_cap_and_the_connections_bound_it() -> None:
+    from hint_server.settings import Settings
+
+    capped = OpenAIBackend.from_settings(Settings(backend="openai", openai_max_in_flight=2))
+    assert capped._in_flight._value == 2
+    bounded = OpenAIBackend.from_settings(
+        Settings(backend="openai", openai_max_in_flight=64, openai_max_connections=8)
+    )
+    assert bounded._in_flight._value == 8
+    with pytest.raises(ValueError, match="greater than or equal to 1"):
+        Settings(backend="openai", openai_max_in_flight=0)

@@ -119,6 +119,7 @@ class Settings(BaseSettings):
         ge=1,
         description="openai: most completions in flight at once (the server's slots: 1 for "
         "llama.cpp's default); the others wait their turn, their timeout not yet running. "
+        "Per worker process: with --workers N, N times this reach the server. "
         "Default: openai_max_connections.",
     )
     openai_breaker_failures: int = Field(

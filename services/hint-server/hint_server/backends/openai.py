@@ -189,6 +189,10 @@ class OpenAIBackend:
                 # The slot is held per attempt: a backoff's sleep leaves it to the others.
                 with attempt:
                     async with self._in_flight:
+                        if self.breaker.current_state == pybreaker.STATE_OPEN:
+                            # It opened while this prompt waited for a slot: fail now, as a
+                            # prompt arriving now would, not after the server's timeouts.
+                            raise pybreaker.CircuitBreakerError("opened while waiting for a slot")
                         response = await self._client.post(path, json=body)
                     response.raise_for_status()
         return BackendAnswer(self._text(response.json()))
