@@ -18,13 +18,16 @@ Nothing else should run on the machine meanwhile: every figure is a wall time on
 is due, no batching, no cache; ``benchmarks/trainer.py``'s) against hintrl with its student
 in front of the same model server, a mock OpenAI-compatible server with a set latency
 (``--pipeline-latency-ms``) per completion and no cost of its own: frames/s and the model
-server's completions, over the same run.
+server's completions, over the same run. ``--pipeline-server URL``: the same against a real
+server (llama.cpp's, one slot), the thesis's side over ``--pipeline-thesis-frames`` (every
+due env blocks on its call, so its frames/s holds over a short run), and unhinted training
+beside; its own section of BENCHMARKS.md.
 
     python benchmarks/student.py [--frames 50000] [--histories 0 4] [--aligned]
         [--teacher-rate 1] [--without --without-frames 4096]
         [--pipeline-frames 16384 --pipeline-latency-ms 50]
-    python benchmarks/student.py --pipeline-frames 4096 --pipeline-server URL [--pipeline-slots 1]
-        [--pipeline-grammar]
+    python benchmarks/student.py --pipeline-frames 50000 --pipeline-thesis-frames 2048 \
+        --pipeline-server URL [--pipeline-slots 1] [--pipeline-grammar]
 """
 
 from __future__ import annotations
@@ -135,6 +138,8 @@ def main() -> None:
     )
     parser.add_argument("--no-write", action="store_true", help="print only")
     cli = parser.parse_args()
+    if cli.pipeline_server and cli.pipeline_frames <= 0:
+        parser.error("--pipeline-server needs --pipeline-frames N (N > 0)")
     base = TrainArgs(
         env="BabyAI-GoToObj-v0",
         frames=cli.frames,
@@ -202,14 +207,8 @@ def main() -> None:
 def real_server(base: TrainArgs, cli: argparse.Namespace) -> None:
     """The pipeline comparison alone, on a real model server the user started."""
     loads = [load()]
-    unhinted_s, _ = timed(replace(base, name="no hints", frames=cli.pipeline_frames), None)
     lines = against_pipeline(base, cli)
     loads.append(load())
-    lines.append(
-        f"Unhinted, the same PPO on this machine: {cli.pipeline_frames / unhinted_s:,.0f} "
-        "frames/s over "
-        f"{cli.pipeline_frames:,} frames."
-    )
     body = "\n\n".join(
         [
             machine(),
@@ -228,8 +227,9 @@ def real_server(base: TrainArgs, cli: argparse.Namespace) -> None:
 
 
 def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
-    """The thesis's pipeline and hintrl with its student on one mock model server: the
-    section's second table and its sentence."""
+    """The thesis's pipeline and hintrl with its student on one model server (the mock, or
+    ``--pipeline-server``'s): the table and its sentence; on a real server, unhinted
+    training at the same settings beside."""
     import multiprocessing
 
     from benchmarks.trainer import PRIMITIVE, _openai_mock, thesis_pipeline_run
@@ -259,6 +259,12 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     try:
         if mock is not None:
             wait_for_port(port)
+        else:
+            # Unhinted at the pipeline's own settings, after a short warm-up run (the
+            # process's first training run pays its imports), as the main rows have.
+            unhinted = replace(args, name="no hints", hints="none")
+            timed(replace(unhinted, frames=2048), None)
+            unhinted_s, _ = timed(unhinted, None)
         grammar = mock is None and cli.pipeline_grammar
         thesis_args = replace(args, name="thesis", frames=cli.pipeline_thesis_frames or args.frames)
         fps, thesis = thesis_pipeline_run(thesis_args, url, grammar)
@@ -305,8 +311,10 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         else f"one model server ({cli.pipeline_server}"
         + (", both sides' answers held to the actions by a grammar)" if grammar else ")")
     )
+    counted = "" if mock is not None else " (hintrl's: as its batches return, a lower bound)"
     table = [
-        "| pipeline | frames | frames/s | model completions | per 1,000 frames | due hints shown |",
+        f"| pipeline | frames | frames/s | model completions{counted} | per 1,000 frames "
+        "| due hints shown |",
         "|---|---:|---:|---:|---:|---:|",
         *(
             f"| {label} | {frames:,} | {fps:,.0f} | {n:,} | {1000 * n / frames:,.1f} "
@@ -322,13 +330,25 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         if thesis_frames == our_frames
         else f"{thesis_frames:,} (the thesis's side) and {our_frames:,} (hintrl's)"
     )
-    return [
+    completions = (
+        f"{rows[1][3]:,} completions against {rows[0][3]:,}"
+        if thesis_frames == our_frames
+        else f"{1000 * rows[1][3] / our_frames:,.1f} completions per 1,000 frames against "
+        f"{1000 * rows[0][3] / thesis_frames:,.1f}"
+    )
+    out = [
         f"Against the thesis's pipeline on {where}, PPO 8 envs, f=5, p=0, "
-        f"{frames} frames: hintrl with its "
-        f"student trains **{speedup:.1f}×** as fast, with {rows[1][3]:,} completions against "
-        f"{rows[0][3]:,}.",
+        f"{frames} frames: hintrl with its student trains **{speedup:.1f}×** as fast, with "
+        f"{completions}, and shows {_pct(rows[1][4])} of its due hints against {_pct(rows[0][4])}.",
         "\n".join(table),
     ]
+    if mock is None:
+        out.append(
+            f"Unhinted, the same PPO on this machine: {args.frames / unhinted_s:,.0f} frames/s "
+            f"over {args.frames:,} frames: hintrl's side ran at "
+            f"{rows[1][2] * unhinted_s / args.frames:.2f} of it."
+        )
+    return out
 
 
 def shown(summary: dict[str, Any]) -> float:

@@ -23,8 +23,9 @@ then once each:
 - what a user would otherwise write, the thesis's pipeline: one blocking OpenAI-compatible
   completion call per env that is due, no batching, no cache, against hintrl on the same
   model server (``hint-server --backend openai`` in front of it): a mock OpenAI-compatible
-  server with a set latency per completion, since llama.cpp's server is not installed here
-  (hintrl with its cache cold, then warm, and cold again with ``--cadence aligned``).
+  server with a set latency per completion (hintrl with its cache cold, then warm, and cold
+  again with ``--cadence aligned``); ``benchmarks/student.py --pipeline-server`` runs the
+  comparison against a real one, llama.cpp's.
 
 ``--embedded``: instead, the embedded model (the server's default backend, on the CPU) at f=5
 for history p = 0 and p = 4, each against a fresh server (both caches cold at the start, as
@@ -719,9 +720,10 @@ def main() -> None:
         f"{hintrl_aligned.model_calls:,} model calls: every env asks at the same steps, one "
         "batch each). These are an upper bound: the model server is a mock "
         f"OpenAI-compatible server that answers every request at once, {latency} after it "
-        "came, on unlimited threads (llama.cpp's server is not installed here); a real "
-        "single-slot server answers one completion at a time, and hintrl's batch of due "
-        "envs would then wait in line as the thesis's calls do. PPO, 8 envs, GoToObj; "
+        "came, on unlimited threads; a real single-slot server answers one completion at "
+        "a time, and hintrl's batch of due envs then waits in line as the thesis's calls "
+        "do (measured on llama.cpp's server, with the student in front: \"Trainer, student "
+        "against the thesis's pipeline on a real model server\"). PPO, 8 envs, GoToObj; "
         "details in the Trainer section."
     )
     print(headline)
