@@ -13,7 +13,8 @@
 # PickupLoc (stop 34): the same command with --env BabyAI-PickupLoc-v0 --prior-decay 0.1 (the
 # mode issue 26's grid ran), its 3 seeds side by side; its baseline and oracle are issue 26's
 # (results/hint_use_grid: the baseline, and the oracle at f=5 with the same prior), the same
-# PPO settings at 100,000 frames.
+# PPO settings at 100,000 frames. Then the issue's 500,000 frames, 3 seeds side by side:
+# --frames 500000 --withheld-eval-every 100000 --name "llm f=5 prior d=0.1 student 500K".
 out: results/student_llm
 # The prior as these runs were made, its head start kept (--prior-decay 0; docs/hint-use.md)
 prior_decay: 0
