@@ -39,7 +39,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -226,6 +226,14 @@ def real_server(base: TrainArgs, cli: argparse.Namespace) -> None:
         update_section(ROOT / "BENCHMARKS.md", "trainer-student-real", title, body)
 
 
+class PipelineRow(NamedTuple):
+    label: str
+    frames: int
+    frames_per_s: float
+    completions: int
+    shown: float
+
+
 def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
     """The thesis's pipeline and hintrl with its student on one model server (the mock, or
     ``--pipeline-server``'s): the table and its sentence; on a real server, unhinted
@@ -255,7 +263,7 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         abstraction=PRIMITIVE["abstraction"],
         hint_quality=False,
     )
-    rows = []
+    rows: list[PipelineRow] = []
     try:
         if mock is not None:
             wait_for_port(port)
@@ -270,7 +278,11 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         fps, thesis = thesis_pipeline_run(thesis_args, url, grammar)
         # One blocking completion per hint asked; the mock counts its own.
         thesis_calls = calls.value if mock is not None else thesis["ledger"]["hints"]
-        rows.append(("the thesis's pipeline", thesis_args.frames, fps, thesis_calls, shown(thesis)))
+        rows.append(
+            PipelineRow(
+                "the thesis's pipeline", thesis_args.frames, fps, thesis_calls, shown(thesis)
+            )
+        )
         flags = ["--backend", "openai", "--openai-base-url", url, "--model", "m", "--student"]
         if mock is None:
             flags += ["--openai-max-in-flight", str(cli.pipeline_slots)]
@@ -282,7 +294,7 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
             calls.value - thesis_calls if mock is not None else ours["student"]["model_prompts"]
         )
         rows.append(
-            (
+            PipelineRow(
                 "hintrl, its student in front",
                 args.frames,
                 args.frames / wall_s,
@@ -317,36 +329,35 @@ def against_pipeline(base: TrainArgs, cli: argparse.Namespace) -> list[str]:
         "| due hints shown |",
         "|---|---:|---:|---:|---:|---:|",
         *(
-            f"| {label} | {frames:,} | {fps:,.0f} | {n:,} | {1000 * n / frames:,.1f} "
-            f"| {_pct(share)} |"
-            for label, frames, fps, n, share in rows
+            f"| {r.label} | {r.frames:,} | {r.frames_per_s:,.0f} | {r.completions:,} "
+            f"| {1000 * r.completions / r.frames:,.1f} | {_pct(r.shown)} |"
+            for r in rows
         ),
     ]
-    speedup = rows[1][2] / rows[0][2]
+    thesis_row, our_row = rows
+    speedup = our_row.frames_per_s / thesis_row.frames_per_s
     print("\n".join(table), flush=True)
-    thesis_frames, our_frames = rows[0][1], rows[1][1]
-    frames = (
-        f"{our_frames:,}"
-        if thesis_frames == our_frames
-        else f"{thesis_frames:,} (the thesis's side) and {our_frames:,} (hintrl's)"
-    )
-    completions = (
-        f"{rows[1][3]:,} completions against {rows[0][3]:,}"
-        if thesis_frames == our_frames
-        else f"{1000 * rows[1][3] / our_frames:,.1f} completions per 1,000 frames against "
-        f"{1000 * rows[0][3] / thesis_frames:,.1f}"
-    )
+    if thesis_row.frames == our_row.frames:
+        frames = f"{our_row.frames:,}"
+        completions = f"{our_row.completions:,} completions against {thesis_row.completions:,}"
+    else:
+        frames = f"{thesis_row.frames:,} (the thesis's side) and {our_row.frames:,} (hintrl's)"
+        completions = (
+            f"{1000 * our_row.completions / our_row.frames:,.1f} completions per 1,000 frames "
+            f"against {1000 * thesis_row.completions / thesis_row.frames:,.1f}"
+        )
     out = [
-        f"Against the thesis's pipeline on {where}, PPO 8 envs, f=5, p=0, "
-        f"{frames} frames: hintrl with its student trains **{speedup:.1f}×** as fast, with "
-        f"{completions}, and shows {_pct(rows[1][4])} of its due hints against {_pct(rows[0][4])}.",
+        f"Against the thesis's pipeline on {where}, PPO 8 envs, f=5, p=0, {frames} frames: "
+        f"hintrl with its student trains **{speedup:.1f}×** as fast, with {completions}, "
+        f"and shows {_pct(our_row.shown)} of its due hints against "
+        f"{_pct(thesis_row.shown)}.",
         "\n".join(table),
     ]
     if mock is None:
         out.append(
             f"Unhinted, the same PPO on this machine: {args.frames / unhinted_s:,.0f} frames/s "
             f"over {args.frames:,} frames: hintrl's side ran at "
-            f"{rows[1][2] * unhinted_s / args.frames:.2f} of it."
+            f"{our_row.frames_per_s * unhinted_s / args.frames:.2f} of it."
         )
     return out
 
