@@ -57,7 +57,7 @@ def one_run(frames: int, every: int, out: Path, seed: int) -> float:
         frames=frames,
         n_envs=8,
         checkpoint_every=every,
-        withheld_episodes=0,
+        eval_episodes=0,
         torch_threads=1,
         out=out,
         progress=False,

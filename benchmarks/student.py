@@ -147,7 +147,7 @@ def main() -> None:
         progress=False,
         plot=False,
         n_envs=8,
-        withheld_episodes=0,
+        eval_episodes=0,
         torch_threads=1,  # the hint server takes the other core
     )
     if cli.pipeline_server:

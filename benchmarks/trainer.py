@@ -560,7 +560,7 @@ def main() -> None:
         plot=False,
         n_envs=8,
         hint_quality=False,
-        withheld_episodes=0,  # frames/s of training alone, as the committed figures are
+        eval_episodes=0,  # frames/s of training alone, as the committed figures are
         torch_threads=1,  # the hint server takes the other core
     )
     if cli.near_warm:

@@ -16,8 +16,8 @@ plot: false
 hint_quality: false
 hint_use: prior
 envs:
-  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 0}
-  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 0}
+  BabyAI-GoToObj-v0: {frames: 50_000, eval_every: 0}
+  BabyAI-PickupLoc-v0: {frames: 100_000, eval_every: 0}
 methods:
   - {name: noisy q=1.0 prior d=0.1, hints: noisy, noise: 1.0, hint_every: 1, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}
   - {name: random prior d=0.1, hints: random, hint_every: 1, prior_decay: 0.1, envs: [BabyAI-GoToObj-v0]}

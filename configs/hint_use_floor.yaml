@@ -16,7 +16,7 @@ hint_use: prior
 prior_decay: 0.1
 prior_floor: 0
 envs:
-  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 0}
+  BabyAI-GoToObj-v0: {frames: 50_000, eval_every: 0}
 methods:
   - {name: random prior d=0.1 floor=0, hints: random, hint_every: 1}
   - {name: noisy q=1.0 prior d=0.1 floor=0, hints: noisy, noise: 1.0, hint_every: 1}

@@ -19,8 +19,8 @@ hint_quality: false
 hint_use: prior
 prior_decay: 0.1
 envs:
-  BabyAI-OpenDoor-v0: {frames: 100_000, withheld_eval_every: 0}
-  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 0}
+  BabyAI-OpenDoor-v0: {frames: 100_000, eval_every: 0}
+  BabyAI-PickupLoc-v0: {frames: 100_000, eval_every: 0}
 methods:
   - {name: baseline, hints: none, hint_use: observation}
   - {name: oracle f=1 prior d=0.1, hints: oracle, hint_every: 1}

@@ -15,8 +15,8 @@ history: 4
 plot: false
 hint_quality: false
 envs:
-  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 20_000}
-  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 10_000}
+  BabyAI-PickupLoc-v0: {frames: 100_000, eval_every: 20_000}
+  BabyAI-GoToObj-v0: {frames: 50_000, eval_every: 10_000}
 methods:
   - {name: baseline, hints: none}
   - {name: oracle f=1 observation, hints: oracle, hint_every: 1, envs: [BabyAI-PickupLoc-v0]}

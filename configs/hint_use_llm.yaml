@@ -15,7 +15,7 @@ n_envs: 8
 processes: 1
 seeds: [0, 1]
 envs:
-  BabyAI-GoToObj-v0: {frames: 8_192, withheld_eval_every: 1_638}
+  BabyAI-GoToObj-v0: {frames: 8_192, eval_every: 1_638}
 history: 0
 deadline_ms: 10000
 plot: false

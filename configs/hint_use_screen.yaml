@@ -19,8 +19,8 @@ history: 4
 plot: false
 hint_quality: false
 envs:
-  BabyAI-PickupLoc-v0: {frames: 100_000, withheld_eval_every: 20_000}
-  BabyAI-GoToObj-v0: {frames: 50_000, withheld_eval_every: 10_000}
+  BabyAI-PickupLoc-v0: {frames: 100_000, eval_every: 20_000}
+  BabyAI-GoToObj-v0: {frames: 50_000, eval_every: 10_000}
 methods:
   # the baseline again, for its greedy evaluation (the figure a withheld success compares with)
   - {name: baseline, hints: none}

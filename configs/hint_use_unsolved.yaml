@@ -19,7 +19,7 @@ history: 4
 plot: false
 hint_quality: false
 envs:
-  BabyAI-UnlockPickup-v0: {frames: 100_000, withheld_eval_every: 20_000}
+  BabyAI-UnlockPickup-v0: {frames: 100_000, eval_every: 20_000}
 methods:
   - {name: baseline, hints: none}
   - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior}

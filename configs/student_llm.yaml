@@ -25,7 +25,7 @@ seeds: [0, 1, 2]
 history: 0
 plot: false
 envs:
-  BabyAI-GoToObj-v0: {frames: 100_000, withheld_eval_every: 20_000}
+  BabyAI-GoToObj-v0: {frames: 100_000, eval_every: 20_000}
 methods:
   - {name: baseline, hints: none}
   - {name: oracle f=5 prior, hints: oracle, hint_every: 5, hint_use: prior}

@@ -13,7 +13,7 @@ plot: false
 hint_use: prior
 prior_decay: 0.1
 envs:
-  BabyAI-PickupLoc-v0: {frames: 500_000, withheld_eval_every: 100_000}
+  BabyAI-PickupLoc-v0: {frames: 500_000, eval_every: 100_000}
 methods:
   - {name: baseline 500K, hints: none, hint_use: observation}
   - {name: oracle f=5 prior d=0.1 500K, hints: oracle, hint_every: 5}

@@ -53,7 +53,7 @@ def command(out: Path, case: Case, *extra: str) -> list[str]:
     return [
         *(sys.executable, "-m", "rl_trainer.cli", "train", *case.settings),
         *("--frames", str(FRAMES), "--n-envs", str(N_ENVS), "--checkpoint-every", str(EVERY)),
-        *("--withheld-episodes", "8", "--out", str(out), "--no-progress", "--no-plot", "--json"),
+        *("--eval-episodes", "8", "--out", str(out), "--no-progress", "--no-plot", "--json"),
         *extra,
     ]
 
@@ -127,8 +127,8 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path: Path, name: str
         assert asked > checkpoint.parts["hints"]["schedule"]["asked"]
         assert summary["ledger"]["hints"] == asked
         assert summary["hint_available"] is not None
-    if "withheld" in summary:
-        assert summary["withheld"]["curve"][-1][0] == total
+    if "evaluation" in summary:
+        assert summary["evaluation"]["frames"][-1] == total
     tb_runs = list((run / "tb").iterdir())
     assert len(tb_runs) == 1  # TensorBoard went on in the killed run's folder
     assert len(checkpoints.all_checkpoints(run / checkpoints.FOLDER)) <= checkpoints.KEEP

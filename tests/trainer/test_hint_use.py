@@ -1,5 +1,5 @@
 """--hint-use prior and kickstart (rl_trainer.algos.hint_use) over toy envs whose observations
-already carry a hint, and the withheld-hint evaluation (rl_trainer.algos.withheld_eval)."""
+already carry a hint, and the evaluation at matched frames (rl_trainer.algos.evaluation)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from stable_baselines3.common.torch_layers import CombinedExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import rl_trainer.algos.hint_use
+from rl_trainer.algos.evaluation import WithheldHints, greedy_success
 from rl_trainer.algos.hint_use import (
     KickstartSchedule,
     check_hint_use,
@@ -28,7 +29,6 @@ from rl_trainer.algos.hint_use import (
     prior_policy_class,
     withheld,
 )
-from rl_trainer.algos.withheld_eval import WithheldHints, greedy_success
 from rl_trainer.domains.base import OneHotHints
 
 K = 5
@@ -341,8 +341,8 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
         frames=512,
         n_envs=2,
         ppo_steps=128,
-        withheld_eval_every=256,
-        withheld_episodes=4,
+        eval_every=256,
+        eval_episodes=4,
         out=tmp_path,
         progress=False,
         plot=False,
@@ -352,8 +352,12 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     assert summary["hint_use"] == hint_use
     # The prior's default keeps its head start: no decay in the label.
     assert summary["method"] == f"oracle f=1 {hint_use}"
-    assert [frames for frames, _ in summary["withheld"]["curve"]] == [256, 512]
-    assert 0.0 <= summary["withheld"]["final_success"] <= 1.0
+    evaluation = summary["evaluation"]
+    assert evaluation["frames"] == [256, 512]
+    for view in ("withheld", "hinted"):  # the oracle is cheap: shown as well as withheld
+        assert all(0.0 <= s <= 1.0 for s in evaluation[view]["sampling"])
+        assert evaluation[view]["greedy"][0] is None  # greedy at the last point only
+        assert 0.0 <= evaluation[view]["greedy"][-1] <= 1.0
     assert ("hint_prior" in summary) == hint_use.startswith("prior")
     # the run's settings travel in its summary (results/ keeps summaries and episodes only)
     assert summary["config"]["hint_use"] == hint_use
@@ -371,7 +375,7 @@ def test_a_run_lets_the_head_start_fall_with_prior_decay(tmp_path: Any) -> None:
             frames=512,
             n_envs=2,
             ppo_steps=128,  # rollouts start at 0 and 256 frames
-            withheld_episodes=0,
+            eval_episodes=0,
             out=tmp_path / str(decay),
             progress=False,
             plot=False,
@@ -389,18 +393,20 @@ def test_a_run_lets_the_head_start_fall_with_prior_decay(tmp_path: Any) -> None:
 
 
 @pytest.mark.slow
-def test_a_baseline_gets_the_same_greedy_evaluation_without_hints(tmp_path: Any) -> None:
+def test_a_baseline_gets_the_same_evaluation_without_hints(tmp_path: Any) -> None:
     """The figure a hinted agent's withheld success compares with: a greedy policy can loop
     where the sampled one escapes, so the baseline's training success is not it."""
     from rl_trainer.train import TrainArgs, run_one
 
     args = TrainArgs(
-        frames=256, n_envs=2, withheld_episodes=4, out=tmp_path, progress=False, plot=False
+        frames=256, n_envs=2, eval_episodes=4, out=tmp_path, progress=False, plot=False
     )
     summary = run_one(args, 0, None).summary
     assert "hint_use" not in summary
-    assert summary["withheld"]["episodes"] == 4
-    assert [frames for frames, _ in summary["withheld"]["curve"]][-1] == 256
+    evaluation = summary["evaluation"]
+    assert evaluation["episodes"] == 4
+    assert evaluation["frames"][-1] == 256
+    assert "hinted" not in evaluation  # nothing to show
 
 
 def test_the_results_page_reads_a_runs_noise_from_its_settings_not_its_label() -> None:

@@ -177,7 +177,7 @@ def run_against(
         progress=False,
         plot=False,
         hint_quality=False,
-        withheld_episodes=0,
+        eval_episodes=0,
     )
     summary = run_one(args, 0, "http://fake").summary
     assert summary == json.loads((run_dir_for(args, 0) / "summary.json").read_text())

@@ -20,6 +20,7 @@ import tyro
 from hintrl_schemas import DOMAINS, Prompting
 from hintrl_schemas.base import MAX_DEADLINE_MS
 from rl_trainer.algos.hint_use import (
+    LLM4TEACH,
     Gate,
     HintUse,
     KickstartSchedule,
@@ -43,6 +44,7 @@ from rl_trainer.core.schedule import (
     HintSchedule,
     ScheduleConfig,
     ScheduleKind,
+    parse_withdraw,
     sb3_policy_entropy,
 )
 from rl_trainer.core.warm_up import (
@@ -57,7 +59,7 @@ from rl_trainer.running import checkpoints, threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
 
 if TYPE_CHECKING:
-    from rl_trainer.algos.withheld_eval import WithheldHintEval
+    from rl_trainer.algos.evaluation import PolicyEvaluation
 
 log = logging.getLogger(__name__)
 
@@ -67,8 +69,8 @@ ServerURLs = str | tuple[str, ...] | None
 POLICY_FILE = "policy.pt"
 """The masked DQN's greedy policy, in its run's folder (``GreedyPolicy.load``)."""
 Hints = Literal["none", "oracle", "random", "noisy", "llm"]
-WITHHELD_SEED_OFFSET = 100_000
-"""The withheld-hint evaluation's envs are seeded at the run's seed plus this."""
+CHEAP_SOURCES = ("oracle", "noisy", "random")
+"""Hint sources cheap enough to evaluate with the hints shown as well as withheld."""
 
 
 @dataclass
@@ -111,7 +113,12 @@ class TrainArgs:
     ones (the threshold becomes the running quantile of recent entropies that asks that
     share); --uncertainty-threshold is then unused."""
     hint_probability: float = 1.0
-    """A due hint is given only with this probability (the thesis: 0.5 for LLM runs)."""
+    """A due hint is given only with this probability (the thesis: 0.5 for LLM runs). Below 1
+    it is hint dropout: the policy meets the hint-free view all along, with every hint-use."""
+    hint_withdraw: str | None = None
+    """Withdrawal, A:B (shares of --frames, e.g. 0.25:0.75): the chance that a due hint is
+    given falls linearly from 1 at A to 0 at B, and after B the agent trains without hints;
+    with every hint-use. Unset: hints to the end."""
     history: int = 4
     """p: the last p actions go into each hint request."""
     hint_encoding: str = "onehot"
@@ -146,13 +153,28 @@ class TrainArgs:
     kickstart_weight: float = 1.0
     """kickstart: the cross-entropy's weight λ0 at the first update."""
     kickstart_decay: float = 0.5
-    """kickstart: the share of --frames over which the weight decays linearly to 0."""
-    withheld_eval_every: int = 0
-    """At the end of training, and every this many frames if above 0, the greedy policy
-    plays --withheld-episodes with the hints withheld (summary.json's withheld; a baseline's
-    plays without hints, for comparison). ppo, a2c and dqn (MaskablePPO too)."""
-    withheld_episodes: int = 100
-    """Episodes per withheld-hint evaluation (0: none)."""
+    """kickstart: the share of --frames over which the weight falls linearly to its floor."""
+    kickstart_floor: float = 0.0
+    """kickstart: the least weight, kept after the fall."""
+    kickstart_teacher: Literal["hint", "self"] = "hint"
+    """kickstart: what the hint-free policy learns from: hint (a cross-entropy towards the
+    hinted action) or self (towards the agent's own hinted policy, held fixed:
+    self-distillation, which weighs the hint by what following it returned)."""
+    kickstart_preset: Literal["llm4teach"] | None = None
+    """kickstart: a named schedule instead of --kickstart-weight/-decay/-floor; llm4teach:
+    weight 10 falling to a floor of 0.1 over the budget (LLM4Teach's start and floor)."""
+    eval_every: int | None = None
+    """Frames between two evaluations of the policy on held-out levels (the same for every
+    run): hints withheld, sampling (the headline) and greedy, and hints shown for oracle,
+    noisy and random sources (summary.json's evaluation; rl_trainer.algos.evaluation). Unset: a
+    tenth of --frames; 0: none. ppo, a2c and dqn (MaskablePPO too). At the defaults it cost
+    about 10% of a 100,000-frame PickupLoc run's wall time on a 2-core machine, less for
+    longer runs (its cost is per point)."""
+    eval_episodes: int = 32
+    """Episodes per evaluation and view (0: no evaluation)."""
+    eval_greedy: Literal["final", "every", "never"] = "final"
+    """When the greedy figure is also taken: at the last point (a looping greedy policy
+    plays each episode to its step limit: the costliest figure), at every point, or never."""
     noise: float = 0.2
     """q for --hints noisy."""
     hint_quality: bool = True
@@ -212,7 +234,7 @@ class TrainArgs:
     """The local server's LoRA adapter (``hint-tune train``'s folder, served merged); ask
     with the options it was trained for (--encoding, --prompting, --abstraction)."""
     student: bool = False
-    """Serve LLM hints through the local server's student (issue 28): a small network the
+    """Serve LLM hints through the local server's student: a small network the
     server trains online on the model's answers answers its cache misses at once, while the
     model labels states in the background; a miss the student is unsure of is neutral
     (reason unsure). The ledger counts its hints as student, and summary.json's student has
@@ -446,6 +468,7 @@ def schedule_for(args: TrainArgs, seed: int) -> HintSchedule:
         threshold=args.uncertainty_threshold,
         budget=args.uncertainty_budget,
         probability=args.hint_probability,
+        withdraw=parse_withdraw(args.hint_withdraw),
     )
     return HintSchedule(config, len(domain_of(args).actions), seed)
 
@@ -541,8 +564,11 @@ def with_hint_use(
     extra: dict[str, Any] = {}
     if args.hint_use in ("kickstart", "prior+kickstart"):
         algo = kickstart_class(algo)
-        schedule = KickstartSchedule(weight=args.kickstart_weight, decay=args.kickstart_decay)
-        extra = {"kickstart": schedule, "n_hint_actions": n_actions}
+        extra = {
+            "kickstart": kickstart_schedule(args),
+            "n_hint_actions": n_actions,
+            "teacher": args.kickstart_teacher,
+        }
     if args.hint_use in ("prior", "prior+kickstart"):
         policy_kwargs |= {
             "n_actions": n_actions,
@@ -553,6 +579,14 @@ def with_hint_use(
         }
         return algo, prior_policy_class(policy), extra
     return algo, "MultiInputPolicy", extra
+
+
+def kickstart_schedule(args: TrainArgs) -> KickstartSchedule:
+    if args.kickstart_preset == "llm4teach":
+        return LLM4TEACH
+    return KickstartSchedule(
+        weight=args.kickstart_weight, decay=args.kickstart_decay, floor=args.kickstart_floor
+    )
 
 
 def build_masked_model(
@@ -704,14 +738,19 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
             model = checkpoints.restored_model(model, resume_from, venv)
         if hinted is not None and schedule.needs_policy:
             schedule.set_policy(sb3_policy_entropy(model))
-        withheld = withheld_eval_for(args, seed, model)
-        parts = {"hints": hinted, "provider": provider, "withheld": withheld}
+        evaluation = evaluation_for(args, model)
+        parts = {"hints": hinted, "provider": provider, "evaluation": evaluation}
         stateful = {k: v for k, v in parts.items() if isinstance(v, checkpoints.Stateful)}
         every = checkpoints.every_for(args.checkpoint_every, args.frames)
         run = checkpoints.RunCheckpoints(run_dir, every, episodes, stateful, config, resumed)
         if resume_from is not None:
             run.restore(resume_from, venv, seed)
-        _learn(model, args, episodes, run_dir, [] if withheld is None else [withheld], run)
+        extra: list[Any] = [] if evaluation is None else [evaluation]
+        if hinted is not None and schedule.config.withdraw is not None:
+            from rl_trainer.algos.callbacks import HintProgress
+
+            extra.append(HintProgress(schedule, args.frames))
+        _learn(model, args, episodes, run_dir, extra, run, None if hinted is None else schedule)
         from rl_trainer.algos.masked_dqn import MaskedDQN
 
         if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
@@ -735,8 +774,8 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
         summary["hint_use"] = args.hint_use
         policy = getattr(model, "policy", None)  # our REINFORCE and masked DQN have none
         summary |= {"hint_prior": trust} if (trust := hint_modules(policy)) else {}
-    if withheld is not None:
-        summary["withheld"] = withheld.summary()
+    if evaluation is not None:
+        summary["evaluation"] = evaluation.summary()
     if hinted is not None:
         summary["hint_unavailable"] = dict(sorted(hinted.unavailable.items()))
         summary["schedule"] = schedule.summary()
@@ -779,29 +818,68 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     return RunResult(run_dir, summary, time.perf_counter() - started, client_stats)
 
 
-def withheld_eval_for(args: TrainArgs, seed: int, model: Any) -> WithheldHintEval | None:
-    """The greedy evaluation with the hints withheld of an SB3 model (None for our REINFORCE
-    and masked DQN, or with --withheld-episodes 0), on envs seeded apart from the training
-    envs'. A baseline gets it too, without hints: its greedy success is the figure a hinted
-    agent's is compared with (a greedy policy can loop where the sampled one escapes, so the
-    baseline's training success is not that figure)."""
+def evaluation_for(args: TrainArgs, model: Any) -> PolicyEvaluation | None:
+    """The evaluation at matched frames of an SB3 model (None for our REINFORCE and masked
+    DQN, or with --eval-episodes 0 or --eval-every 0) on the held-out levels: with the
+    hints withheld, and shown too for a cheap source. A baseline gets it too, without hints:
+    its figures are the ones a hinted agent's are compared with."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from rl_trainer.algos.evaluation import (
+        EVAL_TORCH_SEED,
+        POINTS,
+        PolicyEvaluation,
+        View,
+        WithheldHints,
+        seeded_factories,
+    )
     from rl_trainer.algos.masked_dqn import MaskedDQN
     from rl_trainer.algos.reinforce import Reinforce
-    from rl_trainer.algos.withheld_eval import WithheldHintEval, WithheldHints
+    from rl_trainer.core.wrappers import HintObservation
 
-    if isinstance(model, Reinforce | MaskedDQN) or args.withheld_episodes <= 0:
+    every = args.frames // POINTS if args.eval_every is None else args.eval_every
+    if isinstance(model, Reinforce | MaskedDQN) or args.eval_episodes <= 0 or every <= 0:
         return None
     domain = domain_of(args)
-    every = args.withheld_eval_every
+    options = domain.options_from(args)
 
-    def make_venv() -> Any:
-        venv = make_vec_env(args, seed + WITHHELD_SEED_OFFSET, oracle=False)
+    def levels(oracle: bool) -> Any:
+        make = functools.partial(_make_env, domain.name, args.env, oracle, options)
+        return DummyVecEnv(seeded_factories(make, args.eval_episodes))
+
+    def withheld() -> Any:
+        venv = levels(oracle=False)
         if args.hints == "none":
             return venv
         return WithheldHints(venv, domain.hint_encoder(args.hint_encoding))
 
-    return WithheldHintEval(
-        make_venv, every, args.withheld_episodes, masked=domain.has_action_masks
+    def hinted() -> Any:
+        provider = provider_for(args, EVAL_TORCH_SEED, None)
+        assert provider is not None
+        # The hints as training gave them at its start: no withdrawal.
+        schedule = schedule_for(replace(args, hint_withdraw=None), EVAL_TORCH_SEED)
+        if schedule.needs_policy:
+            schedule.set_policy(sb3_policy_entropy(model))
+        return HintObservation(
+            levels(oracle=provider.needs_oracle),
+            provider,
+            hint_every=args.hint_every,
+            history=args.history,
+            encoding=args.hint_encoding,
+            mode=args.hint_mode,
+            domain=domain,
+            schedule=schedule,
+        )
+
+    views: dict[View, Any] = {"withheld": withheld}
+    if args.hints in CHEAP_SOURCES:
+        views["hinted"] = hinted
+    return PolicyEvaluation(
+        views,
+        every,
+        args.eval_episodes,
+        masked=domain.has_action_masks,
+        greedy=args.eval_greedy,
     )
 
 
@@ -812,9 +890,12 @@ def _learn(
     run_dir: Path,
     extra_callbacks: list[Any] | None = None,
     run: checkpoints.RunCheckpoints | None = None,
+    schedule: HintSchedule | None = None,
 ) -> None:
     """Trains ``model`` up to ``args.frames`` frames, from its own count (a resumed model's
-    goes on), taking ``run``'s checkpoints at the algorithm's boundaries."""
+    goes on), taking ``run``'s checkpoints at the algorithm's boundaries; ``schedule`` is
+    told the share of the budget done (SB3's algorithms: by ``HintProgress``, in
+    ``extra_callbacks``)."""
     from rl_trainer.algos.masked_dqn import MaskedDQN
     from rl_trainer.algos.reinforce import Reinforce
     from rl_trainer.algos.self_play import SelfPlayCallback, SelfPlayRefresh
@@ -835,6 +916,8 @@ def _learn(
 
             def on_step(frames: int, infos: list[dict[str, Any]]) -> None:
                 episodes.on_step(frames, infos)
+                if schedule is not None:
+                    schedule.progress = frames / max(args.frames, 1)
                 if refresh is not None:
                     refresh.on_step(infos)
                 bar.update(frames - bar.n)

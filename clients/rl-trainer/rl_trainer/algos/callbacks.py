@@ -1,5 +1,5 @@
 """The SB3 callbacks of a run: the episode log with TensorBoard's hint figures, the run's
-checkpoints, and the prior's head start."""
+checkpoints, the hint schedule's progress and the prior's head start."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from rl_trainer.core.schedule import HintSchedule
 from rl_trainer.running.checkpoints import RunCheckpoints
 from rl_trainer.running.runlog import EpisodeLog
 
@@ -44,6 +45,21 @@ class CheckpointRunCallback(BaseCallback):
         self.checkpoints.at_boundary(self.model)
 
     def _on_step(self) -> bool:
+        return True
+
+
+class HintProgress(BaseCallback):
+    """Tells the hint schedule the share of the budget done, at every step, so that a
+    withdrawal (``--hint-withdraw``) follows the frames: counted from the model's own
+    frames, a resumed run goes on where it was."""
+
+    def __init__(self, schedule: HintSchedule, frames: int) -> None:
+        super().__init__()
+        self.schedule = schedule
+        self.frames = max(frames, 1)
+
+    def _on_step(self) -> bool:
+        self.schedule.progress = self.num_timesteps / self.frames
         return True
 
 

@@ -261,31 +261,50 @@ def prior_policy_class(base: type[Any]) -> type[Any]:
     return HintPriorPolicy
 
 
+Teacher = Literal["hint", "self"]
+"""Whom the kickstart's student (the policy on the hint-free view) learns from: ``hint``, the
+hinted action itself (a cross-entropy towards it), or ``self``, the agent's own policy with
+the hint in view (a cross-entropy towards its distribution, held fixed): self-distillation,
+which already weighs the hint by what following it returned, so a sometimes-wrong source
+teaches less of its errors."""
+
+
 @dataclass(frozen=True)
 class KickstartSchedule:
-    """``λ_t``: from ``weight`` at the first frame to 0 at ``decay`` of the budget, linearly.
+    """``λ_t``: from ``weight`` at the first frame down to ``floor`` at ``decay`` of the
+    budget, linearly, then ``floor``.
 
     >>> s = KickstartSchedule(weight=2.0, decay=0.5)
     >>> [s.at(p) for p in (0.0, 0.25, 0.5, 0.9)]
     [2.0, 1.0, 0.0, 0.0]
+    >>> [round(LLM4TEACH.at(p), 3) for p in (0.0, 0.5, 1.0)]
+    [10.0, 5.05, 0.1]
     """
 
     weight: float = 1.0
     """λ0, the weight at the first update."""
     decay: float = 0.5
-    """The share of the budget over which it decays to 0 (0: no kickstart at all)."""
+    """The share of the budget over which it falls to ``floor`` (0: no kickstart at all)."""
+    floor: float = 0.0
+    """The least weight, kept once the fall is done."""
 
     def at(self, progress: float) -> float:
         """The weight at ``progress``, the share of the budget done (0 to 1)."""
         if self.decay <= 0:
             return 0.0
-        return self.weight * max(0.0, 1.0 - progress / self.decay)
+        return max(self.floor, self.weight - (self.weight - self.floor) * progress / self.decay)
+
+
+LLM4TEACH = KickstartSchedule(weight=10.0, decay=1.0, floor=0.1)
+"""LLM4Teach's teacher weight (arXiv 2311.13373): 10, falling to a floor of 0.1. It falls by
+0.005 an iteration there, a rate tied to its iteration count; here the fall spans the
+budget, so that the floor is reached at the last frame whatever the budget."""
 
 
 def kickstart_class(base: type[Any]) -> type[Any]:
     """``base`` (SB3's PPO or A2C, or sb3-contrib's MaskablePPO) with the kickstart pass
-    after each update. Keyword arguments ``kickstart`` (a ``KickstartSchedule``) and
-    ``n_hint_actions`` configure it."""
+    after each update. Keyword arguments ``kickstart`` (a ``KickstartSchedule``),
+    ``n_hint_actions`` and ``teacher`` configure it."""
 
     class Kickstarted(base):  # type: ignore[misc]
         def __init__(
@@ -295,11 +314,13 @@ def kickstart_class(base: type[Any]) -> type[Any]:
             # restores the saved values
             kickstart: KickstartSchedule | None = None,
             n_hint_actions: int = 0,
+            teacher: Teacher = "hint",
             **kwargs: Any,
         ) -> None:
             kickstart = kickstart or KickstartSchedule(decay=0.0)
             self.kickstart = kickstart
             self.n_hint_actions = n_hint_actions
+            self.kickstart_teacher = teacher
             self.kickstart_weight = kickstart.at(0.0)
             super().__init__(*args, **kwargs)
 
@@ -309,7 +330,9 @@ def kickstart_class(base: type[Any]) -> type[Any]:
             self.kickstart_weight = self.kickstart.at(progress)
             self.logger.record("kickstart/weight", self.kickstart_weight)
             if self.kickstart_weight > 0:
-                loss = kickstart_pass(self, self.kickstart_weight, self.n_hint_actions)
+                loss = kickstart_pass(
+                    self, self.kickstart_weight, self.n_hint_actions, self.kickstart_teacher
+                )
                 if loss is not None:
                     self.logger.record("kickstart/cross_entropy", loss)
 
@@ -339,10 +362,13 @@ def trust_parameters(policy: nn.Module) -> list[th.Tensor]:
     return [head.w, *gate]
 
 
-def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
-    """``weight · −log π(hint | s without the hint)`` over the rollout buffer's hinted steps,
-    in the model's minibatches and epochs (PPO's; A2C's one batch); the mean cross-entropy,
-    or None when no step was hinted."""
+def kickstart_pass(
+    model: Any, weight: float, n_actions: int, teacher: Teacher = "hint"
+) -> float | None:
+    """``weight · −log π(hint | s without the hint)`` over the rollout buffer's hinted steps
+    (with ``teacher="self"``, ``weight · −Σ_a π(a | s, hint) log π(a | s without the
+    hint)``, the hinted policy held fixed), in the model's minibatches and epochs (PPO's;
+    A2C's one batch); the mean cross-entropy, or None when no step was hinted."""
     import torch as th
 
     policy = model.policy
@@ -358,11 +384,19 @@ def kickstart_pass(model: Any, weight: float, n_actions: int) -> float | None:
             hinted &= (hint * batch.action_masks).sum(dim=1) > 0
         if not bool(hinted.any()):
             continue
-        observations = withheld({k: v[hinted] for k, v in batch.observations.items()}, n_actions)
-        actions = hint[hinted].argmax(dim=1)
+        shown = {k: v[hinted] for k, v in batch.observations.items()}
+        observations = withheld(shown, n_actions)
         extra = {"action_masks": batch.action_masks[hinted]} if masked else {}
-        _, log_prob, _ = policy.evaluate_actions(observations, actions, **extra)
-        cross_entropy = -log_prob.mean()
+        if teacher == "self":
+            with th.no_grad():
+                target = policy.get_distribution(shown, **extra).distribution.probs
+            student = policy.get_distribution(observations, **extra).distribution.logits
+            log_probs = th.log_softmax(student, dim=-1)
+            cross_entropy = -(target * log_probs).sum(dim=-1).mean()
+        else:
+            actions = hint[hinted].argmax(dim=1)
+            _, log_prob, _ = policy.evaluate_actions(observations, actions, **extra)
+            cross_entropy = -log_prob.mean()
         policy.optimizer.zero_grad()
         (weight * cross_entropy).backward()
         for parameter in trust_parameters(policy):

@@ -65,7 +65,11 @@ class ScheduleConfig:
     budget_window: int = 2048
     """uncertainty with a budget: how many recent entropies of due envs set the quantile."""
     probability: float = 1.0
-    """A due hint is given with this probability."""
+    """A due hint is given with this probability (below 1: hint dropout, so that the policy
+    meets both the hinted and the hint-free view all along)."""
+    withdraw: tuple[float, float] | None = None
+    """Withdrawal: the chance that a due hint is given (times ``probability``) falls
+    linearly from 1 at this share A of the budget to 0 at share B; after B none is."""
 
     def __post_init__(self) -> None:
         if self.every < 1 or self.every_max < self.every:
@@ -82,6 +86,46 @@ class ScheduleConfig:
             raise ValueError(f"the uncertainty budget must be in (0, 1], got {self.budget}")
         if self.budget_window < 1:
             raise ValueError(f"the budget window must be at least 1, got {self.budget_window}")
+        if self.withdraw is not None:
+            start, end = self.withdraw
+            if not 0 <= start <= end <= 1:
+                raise ValueError(f"need 0 <= A <= B <= 1 for the withdrawal A:B, got {start}:{end}")
+
+    def given(self, progress: float) -> float:
+        """The chance that a due hint is given at ``progress`` (the share of the budget done).
+
+        >>> c = ScheduleConfig(probability=0.8, withdraw=(0.25, 0.75))
+        >>> [round(c.given(p), 2) for p in (0.0, 0.25, 0.5, 0.75, 1.0)]
+        [0.8, 0.8, 0.4, 0.0, 0.0]
+        """
+        if self.withdraw is None:
+            return self.probability
+        start, end = self.withdraw
+        if progress <= start:
+            share = 1.0
+        elif progress >= end:
+            share = 0.0
+        else:
+            share = 1.0 - (progress - start) / (end - start)
+        return self.probability * share
+
+
+def parse_withdraw(text: str | None) -> tuple[float, float] | None:
+    """``--hint-withdraw A:B`` as a pair.
+
+    >>> parse_withdraw("0.25:0.75")
+    (0.25, 0.75)
+    """
+    if text is None:
+        return None
+    parts = str(text).split(":")
+    try:
+        start, end = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(
+            f"--hint-withdraw takes A:B, two shares of the budget, not {text!r}"
+        ) from None
+    return start, end
 
 
 class HintSchedule:
@@ -103,8 +147,11 @@ class HintSchedule:
         self.calls = 0
         """Vector steps with at least one hint asked for (one batched call each)."""
         self.skipped: Counter[str] = Counter()
-        """Due hints not asked for, by why: ``certain`` (the policy was sure) or
-        ``probability``."""
+        """Due hints not asked for, by why: ``certain`` (the policy was sure),
+        ``probability`` or ``withdrawn`` (the withdrawal's share of them)."""
+        self.progress = 0.0
+        """The share of the run's budget done, set by the trainer (``HintProgress``): the
+        withdrawal reads it."""
 
     @property
     def needs_policy(self) -> bool:
@@ -161,9 +208,11 @@ class HintSchedule:
             uncertain = entropy > self._record_and_threshold(entropy[mask])
             self.skipped["certain"] += int((mask & ~uncertain).sum())
             mask &= uncertain
-        if mask.any() and self.config.probability < 1:
-            given = self._rng.random(len(mask)) < self.config.probability
-            self.skipped["probability"] += int((mask & ~given).sum())
+        chance = self.config.given(self.progress)
+        if mask.any() and chance < 1:
+            given = self._rng.random(len(mask)) < chance
+            reason = "probability" if chance == self.config.probability else "withdrawn"
+            self.skipped[reason] += int((mask & ~given).sum())
             mask &= given
         due = [int(i) for i in np.flatnonzero(mask)]
         self.asked += len(due)
@@ -228,6 +277,7 @@ class HintSchedule:
             "budget_window": c.budget_window if c.budget is not None else None,
             "threshold_at_end": self.threshold_now if c.kind == "uncertainty" else None,
             "probability": c.probability,
+            "withdraw": list(c.withdraw) if c.withdraw is not None else None,
             "asked": self.asked,
             "calls": self.calls,
             "skipped": dict(sorted(self.skipped.items())),

@@ -14,7 +14,7 @@ before it does. It holds
   on resume: the episodes played after the checkpoint are played again, never twice);
 - the run's other counted state, each part's ``state_dict`` (``Stateful``): the hint
   wrapper's counters and its schedule, the hint source's RNG, the hint client's counts (the
-  ledger's inputs), the withheld-hint evaluation's curve;
+  ledger's inputs), the evaluation's curves;
 - the RNG states of Python's ``random``, NumPy's global generator and torch;
 - the run's settings (``config``), so that a checkpoint of other settings (another budget,
   say) is never resumed, and the frames of the earlier resumptions.
@@ -60,7 +60,8 @@ DEFAULT_MAX_EVERY = 50_000
 """... or every 50,000 frames when that is sooner (about a minute of a CPU run)."""
 RESUME_SEED_OFFSET = 1_000_000
 """A resumed run's envs are seeded at seed + this + the checkpoint's frames: apart from the
-training envs' first seeds and the withheld-hint evaluation's (seed + 100,000)."""
+training envs' first seeds and the evaluation's (rl_trainer.algos.evaluation.EVAL_SEED_BASE
+and up, for any budget below a billion frames)."""
 RESUME_NEUTRAL = frozenset(
     {
         "progress",
