@@ -155,3 +155,42 @@ def test_distillation_leaves_the_policy_as_it_was_where_its_weight_is_zero(teach
     # and the test can fail: with a weight, the same run moves the policy elsewhere
     weighted = trained_parameters(teacher, 1.0)
     assert not all(torch.equal(a, b) for a, b in zip(plain, weighted, strict=True))
+
+
+def evaluated_summary(source: str, withheld: float, hinted: float | None = None) -> dict[str, Any]:
+    evaluation: dict[str, Any] = {
+        "frames": [500, 1000],
+        "withheld": {
+            "sampling": [withheld / 2, withheld],
+            "greedy": [None, withheld / 2],
+            "frames_to": {"50": 750.0 if withheld >= 0.5 else None},
+        },
+    }
+    if hinted is not None:
+        evaluation["hinted"] = {"sampling": [hinted, hinted], "greedy": [None, hinted]}
+    return {"config": {"hints": source}, "evaluation": evaluation}
+
+
+def test_the_matched_frames_table_sets_each_method_beside_its_baseline() -> None:
+    from pathlib import Path
+
+    from rl_trainer.reporting.evaluation_report import evaluation_table
+    from rl_trainer.reporting.report import Group
+
+    def group(method: str, summaries: list[dict[str, Any]]) -> Group:
+        return Group("Env", "ppo", method, (Path("x"),) * len(summaries), tuple(summaries))
+
+    table = evaluation_table(
+        [
+            group("random", [evaluated_summary("random", 0.2, 0.3)] * 2),
+            group("baseline", [evaluated_summary("none", 0.2), evaluated_summary("none", 0.3)]),
+            group("oracle", [evaluated_summary("oracle", 0.9, 1.0)] * 2),
+        ]
+    )
+    rows = table.splitlines()[2:]
+    assert rows[0].startswith("| Env | baseline |")  # the baseline first, then the methods
+    assert "| oracle |" in rows[1]
+    assert "+65.0 *" in rows[1]  # 90 against 25: beyond both spreads
+    assert "90.0 ± 0.0 | 45.0 ± 0.0 | 100.0 ± 0.0 | 750 ± 0" in rows[1]
+    assert "random (control)" in rows[2]
+    assert "| -5.0 |" in rows[2]  # within the spread: no star

@@ -396,7 +396,14 @@ def report(runs_dir: Path) -> str:
     groups = load_groups(runs_dir)
     if not groups:
         raise FileNotFoundError(f"no summary.json under {runs_dir}")
-    parts = [f"# Report: {runs_dir}", "", "## Final success (rolling, last 100 episodes)", ""]
+    from rl_trainer.reporting.evaluation_report import EVALUATION_NOTE, evaluation_table
+
+    parts = [f"# Report: {runs_dir}", ""]
+    matched = evaluation_table(groups)
+    if matched:  # what each agent learnt of the task itself, at the same frames
+        parts += ["## At matched frames: hinted, hints withheld, baseline", "", matched, ""]
+        parts += [EVALUATION_NOTE, ""]
+    parts += ["## Final success in training (rolling, last 100 episodes)", ""]
     parts += [
         success_table(groups),
         "",

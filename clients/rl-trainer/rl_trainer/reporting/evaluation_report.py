@@ -1,0 +1,106 @@
+"""The evaluation at matched frames as a table: hinted, hints withheld and the baseline side
+by side, from each run's ``summary.json`` ``evaluation`` (``rl_trainer.algos.evaluation``).
+
+Every figure is the policy's on the same held-out levels at the same frames, so rows compare
+as they stand: a hinted agent's withheld success against the baseline's is what it learnt of
+the task itself, and its hinted success what it does with its teacher beside it. Random
+hints, given the same way, are the control for the hint's mere presence in the observation:
+each env's random rows are marked so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from rl_trainer.reporting.report import Group, _mean_std, seed_sd
+
+HEADLINE = ("withheld", "sampling")
+
+
+def evaluated(groups: Sequence[Group]) -> list[Group]:
+    """The groups whose every run has an evaluation."""
+    return [g for g in groups if all("evaluation" in s for s in g.summaries)]
+
+
+def final(summary: dict[str, Any], view: str, mode: str) -> float | None:
+    """The figure at the run's last evaluation point, where taken."""
+    curve = (summary["evaluation"].get(view) or {}).get(mode) or []
+    value = curve[-1] if curve else None
+    return None if value is None else float(value)
+
+
+def frames_to(summary: dict[str, Any], view: str, threshold: str) -> float | None:
+    value = ((summary["evaluation"].get(view) or {}).get("frames_to") or {}).get(threshold)
+    return None if value is None else float(value)
+
+
+def _source(summary: dict[str, Any]) -> str:
+    return str((summary.get("config") or {}).get("hints", "none"))
+
+
+def _is_baseline(group: Group) -> bool:
+    return _source(group.summaries[0]) == "none"
+
+
+def gap_to_baseline(group: Group, baseline: Group | None) -> str:
+    """The headline's mean difference to the baseline's, in points, and whether it is more
+    than the two spreads together (a rough test for three seeds, said as such)."""
+    if baseline is None or group is baseline:
+        return "–"
+    mine = [final(s, *HEADLINE) for s in group.summaries]
+    base = [final(s, *HEADLINE) for s in baseline.summaries]
+    a = [v for v in mine if v is not None]
+    b = [v for v in base if v is not None]
+    if not a or not b:
+        return "–"
+    frames_a = {tuple(s["evaluation"]["frames"])[-1:] for s in group.summaries}
+    frames_b = {tuple(s["evaluation"]["frames"])[-1:] for s in baseline.summaries}
+    if frames_a != frames_b:
+        return "frames differ"
+    gap = 100 * (np.mean(a) - np.mean(b))
+    spread = 100 * (float(seed_sd(a)) + float(seed_sd(b)))
+    beyond = "" if len(a) < 2 or len(b) < 2 else (" *" if abs(gap) > spread else "")
+    return f"{gap:+.1f}{beyond}"
+
+
+def evaluation_table(groups: Sequence[Group]) -> str:
+    """One row per env and method: at the last evaluation point, the success with the
+    hints withheld (sampling, the headline; greedy), with them shown, the frames to 50%
+    withheld, and the headline's gap to the env's baseline; "" when no run was evaluated."""
+    rows = evaluated(groups)
+    if not rows:
+        return ""
+    baselines = {g.env: g for g in rows if _is_baseline(g)}
+    lines = [
+        "| env | method | seeds | frames | withheld, sampling % | withheld, greedy % "
+        "| hinted, sampling % | frames to 50% withheld | vs baseline, points |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for g in sorted(rows, key=lambda g: (g.env, not _is_baseline(g), g.method)):
+        s = g.summaries
+        frames = int(s[0]["evaluation"]["frames"][-1])
+        control = " (control)" if _source(s[0]) == "random" else ""
+        hinted = [final(x, "hinted", "sampling") for x in s]
+        lines.append(
+            f"| {g.env} | {g.method}{control} | {len(s)} | {frames:,} "
+            f"| {_mean_std([final(x, *HEADLINE) for x in s], 100)} "
+            f"| {_mean_std([final(x, 'withheld', 'greedy') for x in s], 100)} "
+            f"| {_mean_std(hinted, 100) if any(v is not None for v in hinted) else '–'} "
+            f"| {_mean_std([frames_to(x, 'withheld', '50') for x in s], 1, 0)} "
+            f"| {gap_to_baseline(g, baselines.get(g.env))} |"
+        )
+    return "\n".join(lines)
+
+
+EVALUATION_NOTE = (
+    "Each run's policy at its last evaluation point, on the same held-out levels for every "
+    "run (rl_trainer.algos.evaluation): with the hints withheld (the neutral hint and "
+    "`hint_available = 0` at every step), sampling its actions as in training (the "
+    "headline) and greedily; and with the hints shown, for the cheap sources. Mean ± the "
+    "seeds' sample sd. Frames to 50% are interpolated between evaluation points ('never' "
+    "counts seeds that did not get there). \\* marks a gap to the baseline larger than the "
+    "two spreads together. Random hints are the control for a hint's mere presence."
+)
