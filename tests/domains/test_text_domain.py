@@ -181,7 +181,7 @@ def test_the_history_sent_is_the_commands_typed() -> None:
     assert isinstance(obs, dict)
     command = state_of(obs, 0)["admissible"][int(np.argmax(obs["hint"][0]))]
     wrapped.step(np.argmax(obs["hint"], axis=1))
-    assert list(wrapped._history[0]) == [command]
+    assert wrapped.core.history(0) == (command,)
     venv.close()
 
 

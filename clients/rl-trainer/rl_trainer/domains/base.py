@@ -217,6 +217,11 @@ class TrainerDomain:
     the command line or in a sweep's YAML. An option named ``opponent`` makes the domain a
     two-player game: runs group by their opponent, and ``self`` means self-play."""
     has_action_masks: bool = False
+    action_names_of: Callable[[Mapping[str, np.ndarray], int], Sequence[str]] | None = None
+    """(a batched observation, env index) → what that env's actions name in its state now,
+    for a domain whose action indices name other things in other states (the text domain's
+    command slots); None where ``actions`` name the same in every state. A held hint
+    (``--hint-mode hold``) follows its action by this name."""
     wire_only_keys: tuple[str, ...] = ()
     """Observation keys that carry the state for the hint request only (exact integers, not
     scaled for a network): no policy reads them, whatever the algorithm."""

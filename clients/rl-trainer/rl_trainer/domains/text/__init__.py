@@ -36,7 +36,7 @@ from rl_trainer.domains.text import demo
 from rl_trainer.domains.text.described import DescribedEnv
 from rl_trainer.domains.text.hooks import imported, named_callable
 from rl_trainer.domains.text.textworld import PREFIX, TextWorldEnv, game_files
-from rl_trainer.domains.text.wrapper import TextCommands, goal_of, state_of
+from rl_trainer.domains.text.wrapper import TextCommands, admissible_of, goal_of, state_of
 
 if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -150,6 +150,7 @@ DOMAIN = TrainerDomain(
     features_extractor=features_extractor,
     env_options=TextEnvOptions,
     has_action_masks=True,
+    action_names_of=admissible_of,
     wire_only_keys=("wire",),
     evaluator="rl_trainer.domains.text.evaluate:run_text",
     # hint-eval makes its envs with the options that train on them: the same flags.
