@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from collections.abc import AsyncIterator, Iterator
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -13,6 +14,21 @@ from hint_server.settings import Settings
 from tests.processes import IN_CI, RedisProcess, redis_answers
 
 SHARED_REDIS = "redis://127.0.0.1:6379/0"
+
+SLOW_SUITES = ("e2e", "fuzz")
+"""Folders under tests/ whose every test is slow: each starts real processes (servers,
+trainers, Redis) or drives the running server for many examples."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Marks the slow suites' tests and the browser's as ``slow``, so that the default run
+    (``pytest``: ``-m "not slow"`` in pyproject.toml) leaves them to ``pytest -m slow``."""
+    tests = Path(__file__).resolve().parent
+    for item in items:
+        path = Path(str(item.path))
+        suite = path.relative_to(tests).parts[0] if path.is_relative_to(tests) else ""
+        if suite in SLOW_SUITES or item.get_closest_marker("browser") is not None:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(autouse=True)

@@ -69,7 +69,7 @@ class EvalArgs:
     trained DQN, in games against --opponents), dond (against the expert on the dataset) or
     text (against the oracle's next command on --envs, e.g. textworld:DIR)."""
     student_labels: int = 0
-    """Minigrid: evaluate the student hinter alone (issue 28) instead of the variants: a
+    """Minigrid: evaluate the student hinter alone instead of the variants: a
     fresh student learns the model's hints on this many bot states of seeds 0, 1, ... (a
     neutral hint teaches nothing), in one prompt variant (each of --encodings, --promptings
     and --abstractions given once, or the shipped default); 0: off. Needs torch."""
