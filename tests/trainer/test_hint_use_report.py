@@ -320,7 +320,8 @@ def test_the_grid_has_a_table_curves_and_targets_per_env(tmp_path: Path) -> None
     ratio = next(
         line for line in targets.splitlines() if "Oracle f=5 on PickupLoc, prior: 50%" in line
     )
-    assert "50% at 10,000 frames (met: 0.10 of the baseline's" in ratio
+    # Every seed had it by its first 100-episode window: a floor, not a figure.
+    assert "50% by the first 100-episode window on 3 of 3 seeds, a floor" in ratio
     assert "3 seeds, the baseline's 3" in ratio
     assert (
         "- Always-wrong hints (noisy q=1.0) on PickupLoc, prior: it costs 20.0 points "

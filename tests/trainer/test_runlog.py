@@ -4,7 +4,13 @@ from pathlib import Path
 
 import pytest
 
-from rl_trainer.running.runlog import Episode, EpisodeLog, read_episodes, summarize
+from rl_trainer.running.runlog import (
+    Episode,
+    EpisodeLog,
+    frames_to_success,
+    read_episodes,
+    summarize,
+)
 
 
 def episodes(successes: list[bool]) -> list[Episode]:
@@ -27,10 +33,20 @@ def test_thresholds_wait_for_a_full_window() -> None:
 
 
 def test_thresholds_never_reached_are_null() -> None:
-    summary = summarize(episodes([True, False, False, False] * 30))
+    summary = summarize(episodes([False] * 100 + [True, False, False, False] * 30))
     assert summary["frames_to_success"]["25"] is not None
     assert summary["frames_to_success"]["50"] is None
     assert summary["final_success"] == pytest.approx(0.25)
+    assert summary["reached_by_first_window"] == []
+
+
+def test_a_threshold_reached_by_the_first_window_is_a_floor_not_a_figure() -> None:
+    """Its frame would be when the run finished 100 episodes, whatever it learnt."""
+    summary = summarize(episodes([True, False, False, False] * 30))
+    assert summary["frames_to_success"]["25"] is None
+    assert summary["reached_by_first_window"] == ["25"]
+    values, floors = frames_to_success([summary, summary], "25")
+    assert (values, floors) == ([], 2)
 
 
 def test_too_few_episodes_give_no_success_figures() -> None:

@@ -39,7 +39,7 @@ from rl_trainer.reporting.report import (
     seed_sd,
     withheld_success,
 )
-from rl_trainer.running.runlog import read_episodes
+from rl_trainer.running.runlog import frames_to_success, read_episodes
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 SOURCES = ("baseline", "oracle f=1", "oracle f=5", "noisy q=1.0", "random")
@@ -91,7 +91,13 @@ class Row:
 
     @property
     def frames_to_50(self) -> list[int | None]:
-        return [s["frames_to_success"]["50"] for s in self.group.summaries]
+        """The seeds' frames to 50% in training, but those that had it by their first
+        window (a floor set by the window, not a figure: ``early_50``)."""
+        return frames_to_success(self.group.summaries, "50")[0]
+
+    @property
+    def early_50(self) -> int:
+        return frames_to_success(self.group.summaries, "50")[1]
 
     @property
     def withheld(self) -> list[float | None]:
@@ -186,7 +192,8 @@ def table(rows: list[Row], env: str) -> str:
     for r in (r for r in rows if r.env == env):
         lines.append(
             f"| {r.source} | {r.mode} | {len(r.group.runs)} | {_cell(r.success, 100)} "
-            f"| {_cell(r.frames_to_50, 1, 0, frames=True)} "
+            f"| {_cell(r.frames_to_50, 1, 0, frames=True)}"
+            f"{f' ({r.early_50} by the first window)' if r.early_50 else ''} "
             f"| {_cell(r.values('hint_followed'), 100)} "
             f"| {_cell(r.withheld, 100)} |"
         )
@@ -227,6 +234,13 @@ def oracle_f5_target(r: Row, base: Row | None) -> str:
     budget = int(r.group.summaries[0]["frames"])
     reached: list[float] = [f for f in r.frames_to_50 if f is not None]
     base_reached = [] if base is None else [f for f in base.frames_to_50 if f is not None]
+    if r.early_50:
+        return (
+            f"- Oracle f=5 on {short(r.env)}, {r.mode}: 50% by the first 100-episode window "
+            f"on {r.early_50} of {len(r.group.summaries)} seeds, a floor set by the window "
+            f"and not a figure to compare (training episodes; the evaluation at matched "
+            f"frames is the measure; {_seeds(r, base)})."
+        )
     if len(reached) < len(r.frames_to_50):
         return (
             f"- Oracle f=5 on {short(r.env)}, {r.mode}: 50% not reached by every seed in "

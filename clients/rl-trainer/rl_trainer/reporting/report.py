@@ -34,6 +34,7 @@ from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
     Episode,
+    frames_to_success,
     read_episodes,
     rolling_return,
     rolling_success,
@@ -162,7 +163,10 @@ def frames_table(groups: Sequence[Group]) -> str:
         cells = []
         for t in THRESHOLDS:
             key = f"{round(t * 100)}"
-            cells.append(_mean_std([x["frames_to_success"][key] for x in g.summaries], 1, 0))
+            values, early = frames_to_success(g.summaries, key)
+            cell = _mean_std(values, 1, 0) if values else ""
+            # A floor set by the window is no figure: those seeds are counted apart.
+            cells.append(f"{cell} ({early} by the first window)".strip() if early else cell)
         lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -368,11 +372,14 @@ def plot_frames_to_threshold(groups: Sequence[Group], path: Path, title: str) ->
     width = 0.8 / max(len(groups), 1)
     x = np.arange(len(THRESHOLDS))
     for i, g in enumerate(groups):
-        means = []
+        means: list[float] = []
         for t in THRESHOLDS:
-            values = [s["frames_to_success"][f"{round(t * 100)}"] for s in g.summaries]
+            values, early = frames_to_success(g.summaries, f"{round(t * 100)}")
             known = [v for v in values if v is not None]
-            means.append(np.mean(known) if len(known) == len(values) else np.nan)
+            # a bar only where every seed has a figure: none reached by its first window
+            means.append(
+                float(np.mean(known)) if len(known) == len(values) and not early else np.nan
+            )
         ax.bar(x + i * width, means, width, label=f"{g.method} ({g.algo})")
     ax.set_xticks(x + width * (len(groups) - 1) / 2, [f"{round(t * 100)}%" for t in THRESHOLDS])
     ax.set_ylabel("frames to reach (all seeds; missing: not reached)")

@@ -41,6 +41,7 @@ from rl_trainer.reporting.thesis import ThesisComparison, ThesisEnv
 from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
+    frames_to_success,
     read_episodes,
     rolling_success,
     summarize,
@@ -95,8 +96,17 @@ def _frames(value: float) -> str:
     return f"{value / 1e6:.2f}M" if value >= 1e6 else f"{value / 1e3:.0f}K"
 
 
-def _to_threshold(values: Sequence[int | None]) -> str:
+def _to_threshold(runs: Sequence[dict[str, Any]], key: str) -> str:
+    values, early = frames_to_success(runs, key)
+    text = _reached(values)
+    # A floor set by the 100-episode window is no figure: those seeds are counted apart.
+    return f"{text} ({early} by the first window)" if early else text
+
+
+def _reached(values: Sequence[int | None]) -> str:
     known = [v for v in values if v is not None]
+    if not values:
+        return ""
     if not known:
         return "never"
     never = len(values) - len(known)
@@ -151,13 +161,8 @@ def env_table(env: str, groups: Sequence[Group]) -> str:
         finals = [float(s["final_success"]) for s in g.summaries if s["final_success"] is not None]
         wide_runs = _thesis_window(g)
         wide = [float(w["final_success"]) for w in wide_runs if w["final_success"] is not None]
-        wide_frames = " / ".join(
-            _to_threshold([w["frames_to_success"][k] for w in wide_runs]) for k in ("50", "75")
-        )
-        cells = [
-            _to_threshold([s["frames_to_success"][f"{round(t * 100)}"] for s in g.summaries])
-            for t in THRESHOLDS
-        ]
+        wide_frames = " / ".join(_to_threshold(wide_runs, k) for k in ("50", "75"))
+        cells = [_to_threshold(g.summaries, f"{round(t * 100)}") for t in THRESHOLDS]
         theirs = thesis.final.get(g.method) if thesis else None
         their_frames = thesis.frames.get(g.method, {}) if thesis else {}
         frames_text = " / ".join(their_frames.get(k, "–") for k in ("50", "75"))

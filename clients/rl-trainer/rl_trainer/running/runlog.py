@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import csv
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TextIO
@@ -148,13 +148,32 @@ def _rolling(
     return frames[MIN_EPISODES - 1 :], rolling[MIN_EPISODES - 1 :]
 
 
+def frames_to_success(
+    summaries: Sequence[Mapping[str, Any]], key: str
+) -> tuple[list[int | None], int]:
+    """The seeds' frames to ``key``% success in training (None: never), leaving out the
+    seeds that reached it by their first full window (a floor, not a figure), and how many
+    those were."""
+    floors = [key in s.get("reached_by_first_window", ()) for s in summaries]
+    values = [s["frames_to_success"][key] for s, floor in zip(summaries, floors, strict=True)]
+    return [v for v, floor in zip(values, floors, strict=True) if not floor], sum(floors)
+
+
 def summarize(episodes: Sequence[Episode], window: int = WINDOW) -> dict[str, Any]:
     frames, rolling = rolling_success(episodes, window)
     full = slice(window - MIN_EPISODES, None)  # from the window-th episode on
     to_threshold: dict[str, int | None] = {}
+    first_window: list[str] = []
     for t in THRESHOLDS:
+        key = f"{round(t * 100)}"
         reached = np.nonzero(rolling[full] >= t)[0]
-        to_threshold[f"{round(t * 100)}"] = int(frames[full][reached[0]]) if len(reached) else None
+        if len(reached) and reached[0] == 0:
+            # Reached by the first full window: its frame is when the run finished that
+            # many episodes, a floor set by the window, not a figure to compare.
+            first_window.append(key)
+            to_threshold[key] = None
+        else:
+            to_threshold[key] = int(frames[full][reached[0]]) if len(reached) else None
     available = [e.hint_available for e in episodes if e.hint_available is not None]
     followed = [e.hint_followed for e in episodes if e.hint_followed is not None]
     return {
@@ -162,6 +181,7 @@ def summarize(episodes: Sequence[Episode], window: int = WINDOW) -> dict[str, An
         "window": window,
         "final_success": round(float(rolling[-1]), 4) if len(rolling) else None,
         "frames_to_success": to_threshold,
+        "reached_by_first_window": first_window,
         "mean_return": round(float(np.mean([e.episode_return for e in episodes])), 4)
         if episodes
         else None,
