@@ -66,6 +66,7 @@ nav:
       - The text domain on TextWorld: text-domain.md
   - The trainer:
       - rl-trainer: trainer.md
+      - Hints in your own training loop: own-training-loop.md
       - Hint quality (hint-eval): hint-eval.md
       - Tuning the hinter (hint-tune): hint-tune.md
   - The server:
