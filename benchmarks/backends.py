@@ -1,28 +1,42 @@
-"""Model backends: hints/s and latency of the embedded model, against llama.cpp's server.
+"""Model backends: the embedded model's roofline, and hints/s against llama.cpp's server.
 
-- transformers (in-process, the embedded Gemma 3 270M, float32 on the CPU) at batches of
-  1, 8 and 32, with the static prompt prefix's KV cache reused and without;
-- llama.cpp's OpenAI-compatible server (``pip install 'hintrl[peer]'``) with the same GGUF
-  and the same prompts, through the openai backend (a GBNF grammar holds the answer to the
-  actions), one request at a time and 8 in flight; skipped when it is not installed;
-- start-up: ``hint-server --backend transformers`` to ``/readyz`` 200 with the converted
-  model already in its cache folder.
+The roofline: the embedded Gemma 3 270M (transformers backend, in-process, with the tuned
+adapter ``models/minigrid-relative`` merged: it costs what the base model does) at batch 8,
 
-Prompts are distinct BabyAI-GoToObj states visited by the BabyAI bot, ascii encoding,
-zero-shot, primitive actions. Prints a table and writes it into BENCHMARKS.md.
+- on distinct BabyAI-GoToObj bot states at the server's default Minigrid options (relative,
+  zero-shot, instruction: answers of several tokens), at relative/zero-shot/primitive (the
+  adapter's own options: one-token answers), and on the text domain (the BabyAI states told
+  as text, the game's commands as answers);
+- by the exact path (float32; answers of several tokens in a second pass on a copy of the
+  prompt's KV cache) and the fast path (every answer in the prompt's own pass; bfloat16
+  products where the CPU has them), at 1 and 2 torch threads;
+- in interleaved rounds: every case runs once a round on the same states, so a load that
+  comes and goes on this shared machine falls on all of them alike.
 
-    python benchmarks/backends.py [--seconds 8]
+Each case reports hints/s, the tokens its passes computed per hint (padding included, the
+reused static prefix not), the positions scored through the output layer, GFLOP per hint
+(2 x decoder parameters x tokens + 2 x vocabulary x width x scored positions; attention's
+own products left out), the GFLOP/s achieved, against the cores' own matrix-product peak
+(torch, 1024 x 1024 products at the same threads and type, measured each round), and where
+the time went: the prefix's KV copy, the decoder's forward, the answers' scoring, the rest.
+
+Then llama.cpp's OpenAI-compatible server (``pip install 'hintrl[peer]'``) on the same GGUF
+through the openai backend, when installed, and the server's start-up time.
+
+    python benchmarks/backends.py [--rounds 3] [--threads 1 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import os
+import statistics
 import subprocess
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import httpx
@@ -39,13 +53,203 @@ from hint_server.prompts import render  # noqa: E402
 from hint_server.settings import AnswerConstraint, Settings  # noqa: E402
 from hintrl_schemas import DOMAINS, HintRequest  # noqa: E402
 from rl_trainer.core.local_server import free_port  # noqa: E402
+from rl_trainer.domains.base import wire_request  # noqa: E402
 from rl_trainer.domains.minigrid.evaluate import bot_visits  # noqa: E402
+from rl_trainer.domains.text import TextEnvOptions  # noqa: E402
+from rl_trainer.domains.text.evaluate import oracle_states  # noqa: E402
 from tests.peers import llama_cpp_installed, llama_cpp_server  # noqa: E402
 
+ADAPTER = ROOT / "models" / "minigrid-relative"
+BATCH = 8
+TEXT_BABYAI = "rl_trainer.domains.text.babyai"
 TARGET = (
-    "Target: the embedded backend at batch 8 or more answers at least as many hints/s as "
-    "llama.cpp's server does."
+    "Target: at least 10 hints/s at batch 8 at the default Minigrid options with the tuned "
+    "adapter, at 60% or more of the measured matrix-product peak of the kernels used."
 )
+single: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
+
+
+@dataclass(frozen=True)
+class Route:
+    name: str
+    fast: bool
+    precision: str
+
+
+EXACT = Route("exact", fast=False, precision="float32")
+FAST32 = Route("fast, float32", fast=True, precision="float32")
+FAST = Route("fast", fast=True, precision="auto")
+
+
+@dataclass
+class Case:
+    pool: str
+    path: Route
+    threads: int
+    hints: int = 0
+    seconds: float = 0.0
+    tokens: int = 0
+    scored: int = 0
+    prefix_copy_s: float = 0.0
+    forward_s: float = 0.0
+    scoring_s: float = 0.0
+    batch_s: list[float] = field(default_factory=list)
+
+
+def requests_of(domain: str, raw: Sequence[dict[str, object]]) -> list[BackendRequest]:
+    spec = DOMAINS[domain]
+    seen: dict[str, BackendRequest] = {}
+    for item in raw:
+        request = single.validate_python(item)
+        rendered = render(spec, request)
+        seen.setdefault(rendered.suffix, BackendRequest(request, spec, rendered))
+    return list(seen.values())
+
+
+def minigrid_pool(n: int, options: dict[str, str] | None = None) -> list[BackendRequest]:
+    visits = bot_visits("BabyAI-GoToObj-v0", seeds=range(max(1, n // 6)), max_states=8, history=4)
+    raw = []
+    for visit in visits:
+        request = dict(visit.request)
+        if options:
+            request["options"] = options
+        raw.append(request)
+    return requests_of("minigrid", raw)[:n]
+
+
+def text_pool(n: int) -> list[BackendRequest]:
+    options = TextEnvOptions(
+        text_describer=f"{TEXT_BABYAI}:describe", text_actions=f"{TEXT_BABYAI}:COMMANDS"
+    )
+    states = oracle_states(
+        (f"{TEXT_BABYAI}:go_to_obj",), tuple(range(max(1, n // 6))), 8, 4, options
+    )
+    raw = [wire_request("text", v.state, v.goal, history=v.history) for v in states]
+    return requests_of("text", raw)[:n]
+
+
+def peak_gflops(dtype_name: str, threads: int, n: int = 1024, repeats: int = 8) -> float:
+    """The cores' own matrix-product rate: the best of ``repeats`` n x n products."""
+    import torch
+
+    torch.set_num_threads(threads)
+    dtype = getattr(torch, dtype_name)
+    a, b = torch.randn(n, n).to(dtype), torch.randn(n, n).to(dtype)
+    a @ b
+    best = float("inf")
+    for _ in range(repeats):
+        started = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - started)
+    return 2 * n**3 / best / 1e9
+
+
+def run_round(
+    backend: TransformersBackend,
+    cases: Sequence[Case],
+    pools: dict[str, list[BackendRequest]],
+    offset: int,
+    record: bool,
+) -> None:
+    import torch
+
+    for case in cases:
+        pool = pools[case.pool]
+        batch = [pool[(offset + i) % len(pool)] for i in range(BATCH)]
+        torch.set_num_threads(case.threads)
+        backend.fast, backend.precision = case.path.fast, case.path.precision
+        backend.work.reset()
+        started = time.perf_counter()
+        backend.answer(batch)
+        elapsed = time.perf_counter() - started
+        if not record:
+            continue
+        work = backend.work
+        case.hints += work.hints
+        case.seconds += elapsed
+        case.batch_s.append(elapsed)
+        case.tokens += work.tokens
+        case.scored += work.scored
+        case.prefix_copy_s += work.prefix_copy_s
+        case.forward_s += work.forward_s
+        case.scoring_s += work.scoring_s
+
+
+def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
+    import torch
+
+    backend = TransformersBackend(
+        cache_dir=Settings().model_cache_dir, adapter=ADAPTER, threads=max(threads)
+    )
+    asyncio.run(backend.start())
+    pools = {
+        "minigrid, defaults": minigrid_pool(96),
+        "minigrid, primitive": minigrid_pool(96, {"abstraction": "primitive"}),
+        "text": text_pool(96),
+    }
+    paths = [EXACT, FAST32, FAST] if backend._native_bf16 else [EXACT, FAST]
+    cases = [Case("minigrid, defaults", p, t) for t in threads for p in paths]
+    others = [pool for pool in pools if pool != "minigrid, defaults"]
+    cases += [Case(pool, p, min(threads)) for pool in others for p in (EXACT, FAST)]
+    decoder = backend._decoder
+    body = sum(p.numel() for p in decoder.layers.parameters())
+    head = backend._head.weight.numel()
+    peaks: dict[tuple[str, int], list[float]] = {}
+    loads = [os.getloadavg()]
+    run_round(backend, cases, pools, 0, record=False)  # first calls, prefixes' KV
+    for r in range(rounds):
+        for t in threads:
+            for dtype in ("float32", "bfloat16"):
+                peaks.setdefault((dtype, t), []).append(peak_gflops(dtype, t))
+        run_round(backend, cases, pools, BATCH * (r + 1), record=True)
+        loads.append(os.getloadavg())
+        print(f"round {r + 1}/{rounds} done, load average {loads[-1][0]:.1f}", flush=True)
+    torch.set_num_threads(max(threads))
+    peak = {key: statistics.median(v) for key, v in peaks.items()}
+    exact_rate = {(c.pool, c.threads): c.hints / c.seconds for c in cases if c.path is EXACT}
+    lines = [
+        "| states | path | threads | hints/s | × exact | ms per hint | tokens per hint "
+        "| scored per hint | GFLOP per hint | GFLOP/s | peak GFLOP/s | % of peak "
+        "| prefix copy | forward | scoring | rest |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for c in cases:
+        rate = c.hints / c.seconds
+        gflop = (2 * body * c.tokens + 2 * head * c.scored) / 1e9
+        dtype = (
+            "bfloat16"
+            if c.path.fast and c.path.precision != "float32" and backend._native_bf16
+            else "float32"
+        )
+        top = peak[(dtype, c.threads)]
+        achieved = gflop / c.seconds
+        rest = c.seconds - c.prefix_copy_s - c.forward_s - c.scoring_s
+
+        def share(x: float, total: float = c.seconds) -> str:
+            return f"{100 * x / total:.0f}%"
+
+        name = c.path.name + (" (bfloat16)" if dtype == "bfloat16" else "")
+        lines.append(
+            f"| {c.pool} | {name} | {c.threads} | {rate:.2f} "
+            f"| {rate / exact_rate.get((c.pool, c.threads), rate):.2f} | {1000 / rate:.0f} "
+            f"| {c.tokens / c.hints:.0f} | {c.scored / c.hints:.1f} | {gflop / c.hints:.1f} "
+            f"| {achieved:.0f} | {top:.0f} ({dtype}) | {100 * achieved / top:.0f}% "
+            f"| {share(c.prefix_copy_s)} | {share(c.forward_s)} | {share(c.scoring_s)} "
+            f"| {share(rest)} |"
+        )
+    asyncio.run(backend.close())
+    load_text = ", ".join(f"{a:.1f}" for a, _, _ in loads)
+    notes = [
+        f"Decoder parameters (non-embedding): {body / 1e6:.1f}M; output layer: {head / 1e6:.1f}M "
+        f"(the tied embedding, 262,144 × 640). Peaks: "
+        + "; ".join(f"{d} at {t} thread(s) {v:.0f} GFLOP/s" for (d, t), v in sorted(peak.items()))
+        + ".",
+        f"**The machine was shared** (the lead's training runs and other helpers' tests on the "
+        f"same 2 cores): the 1-minute load average was {load_text} at the start and after "
+        "each round. Absolute figures move with that load; the ratios, measured in the same "
+        "rounds on the same states, are the comparison.",
+    ]
+    return "\n".join(lines), notes
 
 
 @dataclass(frozen=True)
@@ -60,18 +264,6 @@ class Result:
     @property
     def hints_per_s(self) -> float:
         return self.hints / self.seconds
-
-
-def prompts(n: int) -> list[BackendRequest]:
-    spec = DOMAINS["minigrid"]
-    single: TypeAdapter[HintRequest] = TypeAdapter(HintRequest)
-    visits = bot_visits("BabyAI-GoToObj-v0", seeds=range(max(1, n // 6)), max_states=8, history=4)
-    seen: dict[str, BackendRequest] = {}
-    for visit in visits:
-        request = single.validate_python(visit.request)
-        rendered = render(spec, request)
-        seen.setdefault(rendered.suffix, BackendRequest(request, spec, rendered))
-    return list(seen.values())[:n]
 
 
 async def measure(
@@ -94,19 +286,6 @@ async def measure(
     result = Result(name, case, batch, done, elapsed, elapsed / batches)
     print(f"{name:12} {case:16} batch {batch:3}: {result.hints_per_s:6.2f} hints/s")
     return result
-
-
-async def transformers_results(pool: Sequence[BackendRequest], seconds: float) -> list[Result]:
-    backend = TransformersBackend(cache_dir=Settings().model_cache_dir)
-    await backend.start()
-    results = []
-    for reuse in (True, False):
-        backend.prefix_reuse = reuse
-        case = "prefix reused" if reuse else "no prefix reuse"
-        for batch in (1, 8, 32):
-            results.append(await measure(backend, "transformers", case, pool, batch, seconds))
-    await backend.close()
-    return results
 
 
 async def llama_cpp_results(
@@ -161,42 +340,48 @@ def table(results: Sequence[Result]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seconds", type=float, default=8.0, help="per case, at least")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of batch 8")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--seconds", type=float, default=8.0, help="llama.cpp: per case")
+    parser.add_argument("--no-startup", action="store_true", help="skip the start-up time")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
-    pool = prompts(96)
-    ready = ready_seconds()
-    print(f"hint-server --backend transformers ready in {ready:.1f} s")
-    results = asyncio.run(transformers_results(pool, args.seconds))
+    threads = sorted(set(args.threads))
+    rows, notes = roofline(args.rounds, threads)
+    print(rows)
+    sections = [
+        machine(),
+        f"Command: `python benchmarks/backends.py --rounds {args.rounds} --threads "
+        f"{' '.join(map(str, threads))}`; batches of {BATCH} distinct states, each case once "
+        f"a round on the same states, {args.rounds} rounds after one unmeasured.",
+        "### Roofline of the embedded model",
+        rows,
+        *notes,
+    ]
     peer = llama_cpp_installed()
     if peer:
+        pool = minigrid_pool(96)
         with llama_cpp_server(resolve(None).path) as url:
-            results += asyncio.run(llama_cpp_results(url, pool, args.seconds))
-    tokens = TransformersBackend(cache_dir=Settings().model_cache_dir)
-    asyncio.run(tokens.start())
-    counts = [tokens.count_tokens(p.prompt.text) or 0 for p in pool if p.prompt]
-    body = "\n\n".join(
-        [
-            machine(),
-            f"Command: `python benchmarks/backends.py --seconds {args.seconds:g}`; "
-            f"{len(pool)} distinct BabyAI-GoToObj bot states, ascii, zero-shot, primitive; "
-            f"prompts of {min(counts)} to {max(counts)} tokens (Gemma's tokenizer), "
-            "torch with 2 threads, float32.",
+            results = asyncio.run(llama_cpp_results(url, pool, args.seconds))
+        sections += [
+            "### llama.cpp's server",
             table(results),
-            (
-                "llama.cpp: `llama-cpp-python[server]` built with "
-                '`CMAKE_ARGS="-DGGML_NATIVE=OFF -DGGML_AVX512=OFF -DGGML_AMX_INT8=OFF '
-                '-DGGML_AMX_TILE=OFF"`, default settings (one slot, so requests in flight '
-                "queue), same GGUF."
-                if peer
-                else "llama.cpp's server is not installed here: no comparison in this run."
-            ),
+            "llama.cpp: `llama-cpp-python[server]` built with "
+            '`CMAKE_ARGS="-DGGML_NATIVE=OFF -DGGML_AVX512=OFF -DGGML_AMX_INT8=OFF '
+            '-DGGML_AMX_TILE=OFF"`, default settings (one slot, so requests in flight '
+            "queue), same GGUF, same default-option prompts.",
+        ]
+    else:
+        sections.append("llama.cpp's server is not installed here: no comparison in this run.")
+    if not args.no_startup:
+        ready = ready_seconds()
+        sections.append(
             f"Start-up: `hint-server --backend transformers` answered `/readyz` 200 after "
             f"{ready:.1f} s, the converted model already in `~/.cache/hintrl/models` (the "
-            "first start converts the GGUF once: about a minute here).",
-            TARGET,
-        ]
-    )
+            "first start converts the GGUF once: about a minute here)."
+        )
+    sections.append(TARGET)
+    body = "\n\n".join(sections)
     print(body)
     if not args.no_write:
         update_section(ROOT / "BENCHMARKS.md", "backends", "Model backends", body)

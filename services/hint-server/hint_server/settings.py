@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -100,6 +101,18 @@ class Settings(BaseSettings):
     )
     cot_max_tokens: int = Field(
         default=64, ge=1, le=1024, description="Chain of thought: reasoning tokens at most."
+    )
+    embedded_fast: bool = Field(
+        default=True,
+        description="transformers: the fast path; every allowed answer scored in the "
+        "prompt's own forward pass, its products in --embedded-precision. Off: the exact "
+        "path (float32, answers of several tokens in a second pass).",
+    )
+    embedded_precision: Literal["auto", "float32", "bfloat16"] = Field(
+        default="auto",
+        description="transformers, fast path: the matrix products' type; auto is bfloat16 "
+        "on a CPU with native bfloat16 (AVX512-BF16, AMX) and a float32 model, float32 "
+        "elsewhere. Norms, softmax and the residual stream stay float32.",
     )
     openai_base_url: str = Field(
         default="http://127.0.0.1:8080/v1", description="openai: the server's /v1 URL."

@@ -11,6 +11,12 @@ The prompt's static prefix (task, legend, worked examples) is run once; its KV c
 kept and copied under every batch that shares it.
 Chain-of-thought prompts first generate a bounded reasoning, then are scored the same way.
 
+The fast path (the default; ``--no-embedded-fast`` keeps the exact one) scores every allowed
+answer in the prompt's own forward pass: each answer's tokens follow the prompt in its row,
+an attention mask keeps them from seeing each other's, and only the positions that score a
+token go through the output layer. On a CPU with native bfloat16 (AVX512-BF16, AMX) its
+matrix products run in bfloat16 while norms, softmax and the residual stream stay float32.
+
 A LoRA adapter (``--adapter``, made by ``hint-tune train``) is merged into the weights at
 load, so the tuned model answers as fast as the base; the adapter's hash joins the model id,
 and so every cache key.
@@ -26,10 +32,12 @@ import copy
 import inspect
 import logging
 import threading
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from cachetools import LRUCache
 
@@ -48,6 +56,65 @@ log = logging.getLogger(__name__)
 
 CONTENT_FREE = "N/A"
 """What stands for the state and the goal in contextual calibration's content-free prompt."""
+
+
+PRECISIONS = ("auto", "float32", "bfloat16")
+"""The fast path's matrix products: auto is bfloat16 on a CPU with native bfloat16 and a
+float32 model, float32 elsewhere."""
+
+SCORE_CHUNK = 256
+"""Positions per output-layer product: bounds the logits' memory (256 x 262,144 floats)."""
+
+
+@dataclass
+class Work:
+    """What the scoring passes computed and where their time went, since the last reset:
+    the figures of the roofline benchmark (``benchmarks/backends.py``)."""
+
+    hints: int = 0
+    tokens: int = 0
+    """Positions run through the decoder, padding included, the reused static prefix not."""
+    scored: int = 0
+    """Positions run through the output layer (each a product with the whole vocabulary)."""
+    prefix_copy_s: float = 0.0
+    forward_s: float = 0.0
+    scoring_s: float = 0.0
+
+    def reset(self) -> None:
+        for field in fields(self):
+            setattr(self, field.name, field.default)
+
+
+def _flat(wanted: list[list[list[tuple[int, int]]]]) -> list[list[tuple[int, int]]]:
+    """Every item's answers, one after another."""
+    return [answer for answers in wanted for answer in answers]
+
+
+class _Rows(NamedTuple):
+    """A group's rows for the fast path: tokens, which answer each belongs to (0: the
+    prompt), their positions, and each prompt's length."""
+
+    prefix: str
+    items: list[_Item]
+    rows: list[list[int]]
+    groups: list[list[int]]
+    positions: list[list[int]]
+    prompt_lens: list[int]
+
+
+def cpu_has_native_bf16() -> bool:
+    """Whether this CPU multiplies bfloat16 in hardware (AVX512-BF16 or AMX), so that the
+    fast path's bfloat16 products are faster than float32's, not emulated."""
+    import torch
+
+    supported = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)
+    if supported is None or not supported():
+        return False
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return any(flag in flags.split() for flag in ("avx512_bf16", "amx_bf16"))
 
 
 @dataclass
@@ -76,7 +143,11 @@ class TransformersBackend:
         max_rows: int = 64,
         adapter: Path | None = None,
         calibrate: bool = False,
+        fast: bool = True,
+        precision: str = "auto",
     ) -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, not {precision!r}")
         self._model_arg = model
         self.adapter = adapter
         self.calibrate = calibrate
@@ -88,13 +159,19 @@ class TransformersBackend:
         self.cot_max_tokens = cot_max_tokens
         self.prefix_reuse = prefix_reuse
         self.max_rows = max_rows
+        self.fast = fast
+        self.precision = precision
+        self.work = Work()
         self.model_id = resolve(model).model_id
         self.adapter_name = adapter_id(adapter) if adapter is not None else None
         if self.adapter_name is not None:
             self.model_id += f"+{self.adapter_name}"
         self._ready = False
         self._lock = threading.Lock()  # one forward pass at a time, whatever the batcher does
-        self._prefixes: LRUCache[str, tuple[int, Any]] = LRUCache(maxsize=32)
+        # Keyed on the precision too: a bfloat16 pass needs its prefix's KV in bfloat16.
+        self._prefixes: LRUCache[tuple[bool, str], tuple[int, Any]] = LRUCache(maxsize=32)
+        self._head_bf16: Any = None  # the output layer's weight in bfloat16, made at first use
+        self._native_bf16 = False
         self._model: Any = None
         self._tokenizer: Any = None
 
@@ -110,6 +187,8 @@ class TransformersBackend:
             prefix_reuse=settings.prefix_reuse,
             adapter=settings.adapter,
             calibrate=settings.calibrate,
+            fast=settings.embedded_fast,
+            precision=settings.embedded_precision,
         )
 
     @classmethod
@@ -117,8 +196,9 @@ class TransformersBackend:
         cls, model: Any, tokenizer: Any, *, model_id: str, cot_max_tokens: int = 64
     ) -> TransformersBackend:
         """A backend over a model already in memory (``hint-tune`` scores its held-out split
-        with the model it is training, exactly as the server would)."""
-        backend = cls(cache_dir=Path(), cot_max_tokens=cot_max_tokens)
+        with the model it is training, as the server would; in float32, its figures as
+        before)."""
+        backend = cls(cache_dir=Path(), cot_max_tokens=cot_max_tokens, precision="float32")
         backend.model_id = model_id
         backend._attach(model, tokenizer)
         backend._ready = True
@@ -128,6 +208,7 @@ class TransformersBackend:
         """Drop the prefixes' KV caches: needed after the weights changed."""
         self._prefixes.clear()
         self._calibration.clear()
+        self._head_bf16 = None
 
     @property
     def decoding(self) -> Mapping[str, Any]:
@@ -135,7 +216,16 @@ class TransformersBackend:
         decoding: dict[str, Any] = {"method": "score", "cot_max_tokens": self.cot_max_tokens}
         if self.calibrate:  # only when on, so that the keys of uncalibrated hints stay
             decoding["calibrate"] = "contextual"
+        if self._bf16:  # bfloat16 may flip a near tie: its answers get keys of their own
+            decoding["precision"] = "bfloat16"
         return decoding
+
+    @property
+    def _bf16(self) -> bool:
+        """Whether the fast path's products run in bfloat16 (resolved once the model is in)."""
+        if not self.fast or self.precision == "float32":
+            return False
+        return self.precision == "bfloat16" or self._native_bf16
 
     @property
     def ready(self) -> bool:
@@ -195,14 +285,26 @@ class TransformersBackend:
         log.info("model loaded", extra={"model_id": self.model_id, "device": device})
 
     def _attach(self, model: Any, tokenizer: Any) -> None:
+        import torch
+
         self._model = model
         self._tokenizer = tokenizer
         self._device = next(model.parameters()).device
+        self._native_bf16 = (
+            self._device.type == "cpu"
+            and next(model.parameters()).dtype == torch.float32
+            and cpu_has_native_bf16()
+        )
         self._pad_id = tokenizer.pad_token_id or tokenizer.eos_token_id or 0
         # transformers 5.x renamed past_key_values to cache (the old name warns, then goes).
         base = model.get_base_model() if hasattr(model, "get_base_model") else model
         forward = inspect.signature(base.forward).parameters
         self._cache_arg = "cache" if "cache" in forward else "past_key_values"
+        self._decoder = base.get_decoder()
+        self._head = base.get_output_embeddings()
+        self._softcap = getattr(base.config, "final_logit_softcapping", None)
+        self._window = getattr(base.config, "sliding_window", None)
+        self._bool_mask = getattr(base.config, "_attn_implementation", "") != "eager"
 
     # Answering -------------------------------------------------------------------------------
 
@@ -210,6 +312,7 @@ class TransformersBackend:
         import torch
 
         with self._lock, torch.inference_mode():
+            self.work.hints += len(batch)
             items = [self._item(request) for request in batch]
             cot = [i for i, r in enumerate(batch) if r.request.options.prompting is Prompting.cot]
             if cot:
@@ -232,11 +335,29 @@ class TransformersBackend:
         for i, item in enumerate(items):
             by_prefix.setdefault(item.prefix, []).append(i)
         for prefix, members in by_prefix.items():
-            for i, item_scores in zip(
-                members, self._score(prefix, [items[i] for i in members]), strict=True
-            ):
+            group = [items[i] for i in members]
+            with self._autocast():
+                fast = self._fast_rows(prefix, group) if self.fast else None
+                found = self._score(prefix, group) if fast is None else self._score_fast(fast)
+            for i, item_scores in zip(members, found, strict=True):
                 scores[i] = item_scores
         return scores
+
+    def _autocast(self) -> Any:
+        import torch
+
+        if self._bf16:
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return nullcontext()
+
+    @contextmanager
+    def _timed(self, phase: str) -> Iterator[None]:
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            field = f"{phase}_s"
+            setattr(self.work, field, getattr(self.work, field) + time.perf_counter() - started)
 
     def _priors(self, batch: Sequence[BackendRequest], items: Sequence[_Item]) -> list[list[float]]:
         """Each answer's log-probability under the same prompt with its content (state and
@@ -322,12 +443,14 @@ class TransformersBackend:
     def _prefix_cache(self, prefix: str) -> tuple[int, Any]:
         import torch
 
-        cached = self._prefixes.get(prefix)
+        key = (self._bf16, prefix)
+        cached = self._prefixes.get(key)
         if cached is None:
             ids = torch.tensor([self._prefix_ids(prefix)], device=self._device)
-            out = self._model(input_ids=ids, use_cache=True, logits_to_keep=1)
+            with self._autocast():
+                out = self._model(input_ids=ids, use_cache=True, logits_to_keep=1)
             cached = (ids.shape[1], getattr(out, self._cache_arg))
-            self._prefixes[prefix] = cached
+            self._prefixes[key] = cached
         return cached
 
     def _left_pad(self, sequences: Sequence[Sequence[int]]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -352,6 +475,7 @@ class TransformersBackend:
         import torch
 
         first, cache, mask = self._run_suffixes(prefix, items)
+        started = time.perf_counter()
         scores = [
             [float(first[i, c[0]]) for c in item.candidate_ids] for i, item in enumerate(items)
         ]
@@ -373,6 +497,8 @@ class TransformersBackend:
                 tail[k, : len(tokens)] = 1
             row_cache = copy.deepcopy(cache)
             row_cache.batch_select_indices(rows)
+            self.work.tokens += ids.numel()
+            self.work.scored += ids.numel()
             row_mask = torch.cat([mask[rows], tail.to(self._device)], dim=1)
             positions = mask[rows].sum(1, keepdim=True) + torch.arange(width, device=self._device)
             logits = self._model(
@@ -386,6 +512,7 @@ class TransformersBackend:
             for k, (i, j) in enumerate(chunk):
                 targets = items[i].candidate_ids[j][1:]
                 scores[i][j] += float(sum(logprobs[k, t, tok] for t, tok in enumerate(targets)))
+        self.work.scoring_s += time.perf_counter() - started
         return scores
 
     def _run_suffixes(self, prefix: str, items: list[_Item]) -> tuple[Any, Any, torch.Tensor]:
@@ -395,8 +522,9 @@ class TransformersBackend:
         if self.prefix_reuse:
             prefix_len, prefix_cache = self._prefix_cache(prefix)
             ids, suffix_mask = self._left_pad([item.suffix_ids for item in items])
-            cache = copy.deepcopy(prefix_cache)
-            cache.batch_repeat_interleave(len(items))
+            with self._timed("prefix_copy"):
+                cache = copy.deepcopy(prefix_cache)
+                cache.batch_repeat_interleave(len(items))
             ones = torch.ones(
                 (len(items), prefix_len), dtype=suffix_mask.dtype, device=self._device
             )
@@ -408,12 +536,158 @@ class TransformersBackend:
             cache = None
             positions = (mask.cumsum(1) - 1).clamp(min=0)
         kwargs = {self._cache_arg: cache} if cache is not None else {}
-        out = self._model(
-            input_ids=ids,
-            attention_mask=mask,
-            position_ids=positions,
-            use_cache=True,
-            logits_to_keep=1,
-            **kwargs,
+        self.work.tokens += ids.numel()
+        self.work.scored += len(items)
+        with self._timed("forward"):
+            out = self._model(
+                input_ids=ids,
+                attention_mask=mask,
+                position_ids=positions,
+                use_cache=True,
+                logits_to_keep=1,
+                **kwargs,
+            )
+            first = out.logits[:, -1].float().log_softmax(-1)
+        return first, getattr(out, self._cache_arg), mask
+
+    # The fast path ---------------------------------------------------------------------------
+
+    def _fast_rows(self, prefix: str, items: list[_Item]) -> _Rows | None:
+        """Each item's row: its prompt, then each answer's tokens but the last (the inputs
+        that predict the next ones), right-padded. None when a row would reach past the
+        model's sliding window (the mask below assumes every layer sees the whole row)."""
+        prefix_len = len(self._prefix_ids(prefix)) if self.prefix_reuse else 0
+        rows: list[list[int]] = []
+        groups: list[list[int]] = []
+        positions: list[list[int]] = []
+        prompt_lens: list[int] = []
+        own_prefix = [] if self.prefix_reuse else self._prefix_ids(prefix)
+        for item in items:
+            prompt = own_prefix + item.suffix_ids
+            prompt_lens.append(len(prompt))
+            row, group, position = list(prompt), [0] * len(prompt), list(range(len(prompt)))
+            for j, tokens in enumerate(item.candidate_ids):
+                row += tokens[:-1]
+                group += [j + 1] * (len(tokens) - 1)
+                position += range(len(prompt), len(prompt) + len(tokens) - 1)
+            rows.append(row)
+            groups.append(group)
+            positions.append([prefix_len + p for p in position])
+        deepest = max(max(p) for p in positions) + 1
+        if self._window is not None and deepest > self._window:
+            return None
+        return _Rows(prefix, items, rows, groups, positions, prompt_lens)
+
+    def _score_fast(self, fast: _Rows) -> list[list[float]]:
+        """Each candidate's total log-probability, per item, from one pass of the decoder.
+
+        A prompt token sees the prefix and the prompt before it; an answer's token sees the
+        prefix, the whole prompt and its own answer's earlier tokens, never another
+        answer's. So each logit is the one the exact path computes, up to rounding.
+        """
+        import torch
+
+        prefix, items, rows, groups, positions, prompt_lens = fast
+        width = max(len(r) for r in rows)
+        n = len(rows)
+        ids = torch.full((n, width), self._pad_id, dtype=torch.long)
+        group = torch.full((n, width), -1, dtype=torch.long)
+        position = torch.zeros((n, width), dtype=torch.long)
+        for k, (row, g, p) in enumerate(zip(rows, groups, positions, strict=True)):
+            ids[k, : len(row)] = torch.tensor(row)
+            group[k, : len(row)] = torch.tensor(g)
+            position[k, : len(row)] = torch.tensor(p)
+        index = torch.arange(width)
+        causal = index[:, None] >= index[None, :]
+        same = (group[:, None, :] == 0) | (group[:, None, :] == group[:, :, None])
+        block = causal & same & (group[:, None, :] >= 0)
+        block |= torch.eye(width, dtype=torch.bool)  # a pad sees itself: no row without keys
+        cache = None
+        if self.prefix_reuse:
+            prefix_len, prefix_cache = self._prefix_cache(prefix)
+            with self._timed("prefix_copy"):
+                cache = copy.deepcopy(prefix_cache)
+                cache.batch_repeat_interleave(n)
+            block = torch.cat([torch.ones((n, width, prefix_len), dtype=torch.bool), block], 2)
+        mask = block[:, None].to(self._device)
+        if not self._bool_mask:  # eager attention adds its mask
+            dtype = self._head.weight.dtype
+            mask = torch.zeros(mask.shape, dtype=dtype, device=self._device).masked_fill(
+                ~mask, torch.finfo(dtype).min
+            )
+        kwargs = {self._cache_arg: cache} if cache is not None else {}
+        self.work.tokens += ids.numel()
+        with self._timed("forward"):
+            hidden = self._decoder(
+                input_ids=ids.to(self._device),
+                attention_mask=mask,
+                position_ids=position.to(self._device),
+                use_cache=cache is not None,
+                **kwargs,
+            ).last_hidden_state
+        with self._timed("scoring"):
+            return self._candidate_scores(items, prompt_lens, hidden)
+
+    def _candidate_scores(
+        self, items: list[_Item], prompt_lens: list[int], hidden: torch.Tensor
+    ) -> list[list[float]]:
+        import torch
+
+        # Which (row, column) scores which token: the prompt's last column scores each
+        # answer's first token; an answer's k-th input column scores its (k+1)-th token.
+        where: list[tuple[int, int]] = []
+        wanted: list[list[list[tuple[int, int]]]] = []  # item, answer -> (position, token)
+        for k, item in enumerate(items):
+            where.append((k, prompt_lens[k] - 1))
+            first = len(where) - 1
+            column = prompt_lens[k]
+            answers = []
+            for tokens in item.candidate_ids:
+                pairs = [(first, tokens[0])]
+                for token in tokens[1:]:
+                    where.append((k, column))
+                    pairs.append((len(where) - 1, token))
+                    column += 1
+                answers.append(pairs)
+            wanted.append(answers)
+        self.work.scored += len(where)
+        at = torch.tensor(where, device=hidden.device)
+        picked = hidden[at[:, 0], at[:, 1]].float()
+        triples = [(a, p, t) for a, answer in enumerate(_flat(wanted)) for p, t in answer]
+        answer_of, position, target_token = (
+            torch.tensor(values, device=hidden.device) for values in zip(*triples, strict=True)
         )
-        return out.logits[:, -1].float().log_softmax(-1), getattr(out, self._cache_arg), mask
+        # The target's logit in float32 from the float32 weight (a dot product each); the
+        # normaliser from the whole vocabulary's product, in the pass's precision.
+        weight = self._head.weight
+        target = self._capped((picked[position] * weight[target_token].float()).sum(-1))
+        lse = torch.cat(
+            [
+                self._logsumexp(picked[s : s + SCORE_CHUNK])
+                for s in range(0, len(where), SCORE_CHUNK)
+            ]
+        )
+        totals = torch.zeros(int(answer_of.max()) + 1, dtype=torch.float32, device=hidden.device)
+        totals.index_add_(0, answer_of, target - lse[position])
+        flat = iter(totals.tolist())
+        return [[next(flat) for _ in answers] for answers in wanted]
+
+    def _capped(self, logits: torch.Tensor) -> torch.Tensor:
+        import torch
+
+        if self._softcap:
+            capped: torch.Tensor = torch.tanh(logits / self._softcap) * self._softcap
+            return capped
+        return logits
+
+    def _logsumexp(self, hidden: torch.Tensor) -> torch.Tensor:
+        import torch
+
+        weight = self._head.weight
+        if self._bf16:
+            if self._head_bf16 is None:
+                self._head_bf16 = weight.detach().to(torch.bfloat16)
+            weight = self._head_bf16
+            hidden = hidden.to(torch.bfloat16)
+        logits: torch.Tensor = torch.nn.functional.linear(hidden, weight).float()
+        return self._capped(logits).logsumexp(-1)
