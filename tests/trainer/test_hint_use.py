@@ -355,9 +355,11 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     evaluation = summary["evaluation"]
     assert evaluation["frames"] == [256, 512]
     for view in ("withheld", "hinted"):  # the oracle is cheap: shown as well as withheld
-        assert all(0.0 <= s <= 1.0 for s in evaluation[view]["sampling"])
         assert evaluation[view]["greedy"][0] is None  # greedy at the last point only
         assert 0.0 <= evaluation[view]["greedy"][-1] <= 1.0
+        assert 0.0 <= evaluation[view]["sampling"][-1] <= 1.0
+    assert evaluation["withheld"]["sampling"][0] is not None
+    assert evaluation["hinted"]["sampling"][0] is None  # shown at every second point
     assert ("hint_prior" in summary) == hint_use.startswith("prior")
     # the run's settings travel in its summary (results/ keeps summaries and episodes only)
     assert summary["config"]["hint_use"] == hint_use

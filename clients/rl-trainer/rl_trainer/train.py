@@ -168,8 +168,9 @@ class TrainArgs:
     run): hints withheld, sampling (the headline) and greedy, and hints shown for oracle,
     noisy and random sources (summary.json's evaluation; rl_trainer.algos.evaluation). Unset: a
     tenth of --frames; 0: none. ppo, a2c and dqn (MaskablePPO too). At the defaults it cost
-    about 10% of a 100,000-frame PickupLoc run's wall time on a 2-core machine, less for
-    longer runs (its cost is per point)."""
+    10% of a 100,000-frame PickupLoc baseline's wall time on a 2-core machine, and about 14%
+    of an oracle-hinted run's (its hinted view, which runs the bot at every step, at every
+    second point); less for longer runs, since its cost is per point."""
     eval_episodes: int = 32
     """Episodes per evaluation and view (0: no evaluation)."""
     eval_greedy: Literal["final", "every", "never"] = "final"

@@ -9,7 +9,7 @@ current policy plays ``episodes`` episodes on held-out levels:
   Minigrid policy loops where the sampled one escapes, so greedy alone under-reads a policy
   that learnt the task);
 - **hinted**: with the run's hints shown, where the source is cheap (oracle, noisy, random),
-  on the same levels.
+  on the same levels, at every second point and the last.
 
 The levels are the same for every run and every point: episode ``k`` of an evaluation is
 reset with seed ``EVAL_SEED_BASE + k`` on a vector of ``EVAL_ENVS`` envs of its own, whatever
@@ -221,8 +221,8 @@ class PolicyEvaluation(BaseCallback):
         self.frames: list[int] = []
         self.success: dict[str, dict[str, list[float | None]]] = self._empty()
         self.returns: dict[str, dict[str, list[float | None]]] = self._empty()
-        self.wall_s = 0.0
-        """Seconds spent evaluating, for the share of the run's wall time."""
+        self.wall_s: dict[str, float] = {}
+        """Seconds spent evaluating each view, for the share of the run's wall time."""
         self._next = every
 
     def _empty(self) -> dict[str, dict[str, list[float | None]]]:
@@ -246,12 +246,16 @@ class PolicyEvaluation(BaseCallback):
             venv.close()
 
     def evaluate(self, *, final: bool = False) -> None:
-        started = time.perf_counter()
         self.frames.append(int(self.num_timesteps))
         greedy = self.greedy == "every" or (final and self.greedy == "final")
+        # The hinted view runs the oracle at every step, the costliest part of an
+        # evaluation: at every second point (and the last) it keeps the default within 15%
+        # of a 100,000-frame run's wall time.
+        hinted = final or len(self.frames) % 2 == 0
         for view, make_venv in self.views.items():
+            started = time.perf_counter()
             for mode in ("sampling", "greedy"):
-                if mode == "greedy" and not greedy:
+                if (mode == "greedy" and not greedy) or (view == "hinted" and not hinted):
                     self.success[view][mode].append(None)
                     self.returns[view][mode].append(None)
                     continue
@@ -259,7 +263,7 @@ class PolicyEvaluation(BaseCallback):
                 self.success[view][mode].append(success)
                 self.returns[view][mode].append(mean_return)
                 self.logger.record(f"eval/{view}_{mode}", success)
-        self.wall_s += time.perf_counter() - started
+            self.wall_s[view] = self.wall_s.get(view, 0.0) + time.perf_counter() - started
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps >= self._next:
@@ -298,7 +302,7 @@ class PolicyEvaluation(BaseCallback):
         self.returns = {
             v: {m: list(xs) for m, xs in d.items()} for v, d in state["returns"].items()
         }
-        self.wall_s = float(state["wall_s"])
+        self.wall_s = {view: float(s) for view, s in state["wall_s"].items()}
         self._next = int(state["next"])
 
     def summary(self) -> dict[str, Any]:
@@ -308,17 +312,20 @@ class PolicyEvaluation(BaseCallback):
             "episodes": self.episodes,
             "seeds": f"{EVAL_SEED_BASE} + episode",
             "frames": self.frames,
-            "wall_s": round(self.wall_s, 2),
+            "wall_s": {view: round(s, 2) for view, s in self.wall_s.items()},
         }
         for view in self.views:
             out[view] = {mode: _rounded(xs) for mode, xs in self.success[view].items()}
             out[view]["return"] = {mode: _rounded(xs) for mode, xs in self.returns[view].items()}
             reached: dict[str, float | None] = {}
             before_first: list[str] = []
+            points = [
+                (f, x) for f, x in zip(self.frames, self.success[view]["sampling"], strict=True)
+            ]
+            taken = [(f, x) for f, x in points if x is not None]
             for threshold in THRESHOLDS:
                 key = f"{round(threshold * 100)}"
-                sampling = [float(x or 0.0) for x in self.success[view]["sampling"]]
-                value, bound = frames_to(self.frames, sampling, threshold)
+                value, bound = frames_to([f for f, _ in taken], [x for _, x in taken], threshold)
                 reached[key] = value
                 if bound:
                     before_first.append(key)
