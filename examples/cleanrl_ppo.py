@@ -32,6 +32,7 @@ from rl_trainer.core.client import HintClient
 from rl_trainer.core.gym_vector import HintVectorObservation, make_vector_env
 from rl_trainer.core.hint_sources import HintProvider, OracleHints, ServerHints
 from rl_trainer.domains import get_domain
+from rl_trainer.domains.minigrid import view_cnn
 
 
 @dataclass(frozen=True)
@@ -129,22 +130,14 @@ def layer(inputs: int, outputs: int, std: float = float(np.sqrt(2))) -> nn.Linea
 
 
 class Agent(nn.Module):
-    """A small CNN over Minigrid's 7×7 view (its cells hold indices, not intensities), the
-    direction one-hot, and the hint keys when present, then an actor and a critic."""
+    """The small CNN of BabyAI's agents over Minigrid's 7×7 view (hintrl's Minigrid policies
+    use it too), the direction one-hot, and the hint keys when present; then an actor and
+    a critic."""
 
     def __init__(self, n_actions: int, hinted: bool) -> None:
         super().__init__()
         self.hinted = hinted
-        self.cnn = nn.Sequential(
-            nn.Conv2d(3, 16, 2),
-            nn.ReLU(),
-            nn.MaxPool2d(2),
-            nn.Conv2d(16, 32, 2),
-            nn.ReLU(),
-            nn.Conv2d(32, 64, 2),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        self.cnn = view_cnn(channels=3)  # the BabyAI agents' small CNN: 64 features
         features = 64 + 4 + (n_actions + 1 if hinted else 0)
         self.actor = nn.Sequential(layer(features, 64), nn.Tanh(), layer(64, n_actions, std=0.01))
         self.critic = nn.Sequential(layer(features, 64), nn.Tanh(), layer(64, 1, std=1.0))

@@ -30,6 +30,7 @@ from rl_trainer.domains.base import EnvSettings, OracleInfo, TrainerDomain, wire
 
 if TYPE_CHECKING:
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from torch import nn
 MISSION_TOKENS = 32
 """Mission length in words for the "+Text" observation; longer missions are cut."""
 
@@ -271,6 +272,25 @@ HINT_DIM, AVAILABLE_DIM = 32, 16
 HintInput = Literal["flat", "embedding"]
 
 
+def view_cnn(channels: int = 3) -> nn.Sequential:
+    """The small CNN of the BabyAI/rl-starter-files agents over a Minigrid image, channels
+    first: 64 features from the 7×7 view. Minigrid's image holds small indices, not
+    intensities, so it takes them as they are (no /255). Plain torch, so that any training
+    loop can use it (``examples/cleanrl_ppo.py``); torch is imported when it is called."""
+    from torch import nn
+
+    return nn.Sequential(
+        nn.Conv2d(channels, 16, 2),
+        nn.ReLU(),
+        nn.MaxPool2d(2),
+        nn.Conv2d(16, 32, 2),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 2),
+        nn.ReLU(),
+        nn.Flatten(),
+    )
+
+
 @cache
 def features_extractor() -> type[BaseFeaturesExtractor]:
     """The policy's features: SB3's default for a 7×7×3 image is NatureCNN, which needs
@@ -301,16 +321,7 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
                 channels, width, height = image.shape
             else:
                 width, height, channels = image.shape
-            cnn = nn.Sequential(
-                nn.Conv2d(channels, 16, 2),
-                nn.ReLU(),
-                nn.MaxPool2d(2),
-                nn.Conv2d(16, 32, 2),
-                nn.ReLU(),
-                nn.Conv2d(32, 64, 2),
-                nn.ReLU(),
-                nn.Flatten(),
-            )
+            cnn = view_cnn(channels)
             with torch.no_grad():
                 cnn_dim = int(cnn(torch.zeros(1, channels, width, height)).shape[1])
             embedded = hint_input == "embedding" and "hint" in observation_space.spaces
