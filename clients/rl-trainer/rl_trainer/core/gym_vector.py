@@ -1,7 +1,7 @@
 """Hints for any RL library: a Gymnasium vector wrapper, ``HintVectorObservation``.
 
 Gymnasium's vector API (``gymnasium.vector.VectorEnv``) is what CleanRL, TorchRL's
-``GymEnv`` and most hand-written loops step, so this wrapper is the way to hints without
+``GymWrapper`` and most hand-written loops step, so this wrapper is the way to hints without
 SB3. It adapts the same ``HintCore`` as the SB3 wrapper (``rl_trainer.core.hint_core``'s
 docstring says what a hinted observation shows and when a hint is asked): the same hint
 sources, client, schedule and counts, and, for the same states, the same observations.
