@@ -443,3 +443,29 @@ def test_the_oracles_none_does_not_break_gymnasiums_batching() -> None:
     obs, _ = wrapped.reset(seed=0)  # env 0 gets seed 0 (an answer), env 1 seed 1 (None)
     assert obs["hint_available"].tolist() == [[1.0], [0.0]]
     assert wrapped.unavailable == {UnavailableReason.backend_error.value: 1}
+
+
+def test_the_uncertainty_schedule_judges_only_the_rows_that_go_on() -> None:
+    """NEXT_STEP: a row that ends an episode is neither judged by the policy nor asked."""
+    seen: list[int] = []
+
+    def entropy(obs: Any, masks: Any) -> np.ndarray:
+        assert not obs["hint_available"].any()  # judged on the neutral hint
+        seen.append(len(obs["cells"]))
+        return np.ones(len(obs["cells"]))  # unsure everywhere: every due row is asked
+
+    config = ScheduleConfig(kind="uncertainty", threshold=0.5)
+    schedule = HintSchedule(config, len(WALK.actions))
+    schedule.set_policy(entropy)
+    envs = hinted(n=2, schedule=schedule)
+    obs, _ = envs.reset(seed=0)
+    assert seen == [2]
+    for _ in range(100):
+        obs, _, terminated, truncated, _ = envs.step(np.array([LEFT, LEFT]))
+        ended = np.logical_or(terminated, truncated)
+        if ended.any() and not ended.all():
+            break
+    else:
+        pytest.fail("no step ended one env's episode and not the other's")
+    assert seen[-1] == 1
+    assert obs["hint_available"][~ended].tolist() == [[1.0]]
