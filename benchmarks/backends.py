@@ -252,6 +252,50 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
     return "\n".join(lines), notes
 
 
+def gate_rows(runs: Sequence[Sequence[str]]) -> str:
+    """The agreement gate from ``hint-eval`` runs of the exact and the fast path on the same
+    states (each run's ``hint_eval_states.csv``): per variant, the share of states where the
+    two give the same hint, and each one's agreement with the bot."""
+    import csv
+
+    lines = [
+        "| model | variant | states | same hint as exact | exact agrees with bot "
+        "| fast agrees with bot | difference (points) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for label, exact_dir, fast_dir in runs:
+        found = []
+        for folder in (exact_dir, fast_dir):
+            with (Path(folder) / "hint_eval_states.csv").open() as f:
+                found.append(
+                    {
+                        (
+                            r["encoding"],
+                            r["prompting"],
+                            r["abstraction"],
+                            r["env"],
+                            r["seed"],
+                            r["step"],
+                        ): r
+                        for r in csv.DictReader(f)
+                    }
+                )
+        exact, fast = found
+        if exact.keys() != fast.keys():
+            raise SystemExit(f"{label}: the two runs asked about different states")
+        for variant in sorted({k[:3] for k in exact}):
+            keys = [k for k in exact if k[:3] == variant]
+            same = sum(exact[k]["hint"] == fast[k]["hint"] for k in keys)
+            agree = [sum(run[k]["agree"] == "1" for k in keys) for run in (exact, fast)]
+            n = len(keys)
+            lines.append(
+                f"| {label} | {'/'.join(variant)} | {n} | {100 * same / n:.1f}% "
+                f"| {100 * agree[0] / n:.1f}% | {100 * agree[1] / n:.1f}% "
+                f"| {100 * (agree[1] - agree[0]) / n:+.1f} |"
+            )
+    return "\n".join(lines)
+
+
 @dataclass(frozen=True)
 class Result:
     backend: str
@@ -345,6 +389,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=8.0, help="llama.cpp: per case")
     parser.add_argument("--no-startup", action="store_true", help="skip the start-up time")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument(
+        "--gate",
+        nargs=3,
+        action="append",
+        default=[],
+        metavar=("LABEL", "EXACT_DIR", "FAST_DIR"),
+        help="hint-eval --out folders of the exact and the fast path on the same states",
+    )
+    parser.add_argument(
+        "--gate-command", default="", help="the hint-eval command the gate runs were made with"
+    )
     args = parser.parse_args()
     threads = sorted(set(args.threads))
     rows, notes = roofline(args.rounds, threads)
@@ -358,6 +413,16 @@ def main() -> None:
         rows,
         *notes,
     ]
+    if args.gate:
+        sections += [
+            "### The fast path's answers against the exact path's",
+            "On hint-eval's held-out states (the bot's, seeds 100 to 105), the fast path must "
+            "give the exact path's hint on at least 97% of them and agree with the bot within "
+            "1 point of it.",
+            gate_rows(args.gate),
+        ]
+        if args.gate_command:
+            sections.append(f"Runs: {args.gate_command}")
     peer = llama_cpp_installed()
     if peer:
         pool = minigrid_pool(96)
