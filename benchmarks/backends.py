@@ -36,6 +36,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,6 +87,7 @@ class Case:
     pool: str
     path: Route
     threads: int
+    workers: int = 1
     hints: int = 0
     seconds: float = 0.0
     tokens: int = 0
@@ -128,20 +130,31 @@ def text_pool(n: int) -> list[BackendRequest]:
     return requests_of("text", raw)[:n]
 
 
-def peak_gflops(dtype_name: str, threads: int, n: int = 1024, repeats: int = 8) -> float:
-    """The cores' own matrix-product rate: the best of ``repeats`` n x n products."""
+def peak_gflops(
+    dtype_name: str, threads: int, workers: int = 1, n: int = 1024, repeats: int = 8
+) -> float:
+    """The cores' own matrix-product rate: ``repeats`` n x n products on ``threads`` torch
+    threads, or ``workers`` single-threaded ones at once (as the fast path's workers run),
+    the best batch's rate."""
     import torch
 
     torch.set_num_threads(threads)
     dtype = getattr(torch, dtype_name)
     a, b = torch.randn(n, n).to(dtype), torch.randn(n, n).to(dtype)
     a @ b
-    best = float("inf")
-    for _ in range(repeats):
-        started = time.perf_counter()
-        a @ b
-        best = min(best, time.perf_counter() - started)
-    return 2 * n**3 / best / 1e9
+
+    def products(_: int) -> float:
+        best = float("inf")
+        for _ in range(repeats):
+            started = time.perf_counter()
+            a @ b
+            best = min(best, time.perf_counter() - started)
+        return 2 * n**3 / best / 1e9
+
+    if workers == 1:
+        return products(0)
+    with ThreadPoolExecutor(workers) as pool:
+        return sum(pool.map(products, range(workers)))
 
 
 def run_round(
@@ -158,6 +171,7 @@ def run_round(
         batch = [pool[(offset + i) % len(pool)] for i in range(BATCH)]
         torch.set_num_threads(case.threads)
         backend.fast, backend.precision = case.path.fast, case.path.precision
+        backend.workers = case.workers
         backend.work.reset()
         started = time.perf_counter()
         backend.answer(batch)
@@ -188,25 +202,34 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
         "text": text_pool(96),
     }
     paths = [EXACT, FAST32, FAST] if backend._native_bf16 else [EXACT, FAST]
-    cases = [Case("minigrid, defaults", p, t) for t in threads for p in paths]
+    cases = [Case("minigrid, defaults", EXACT, t) for t in threads]
+    cases += [Case("minigrid, defaults", p, min(threads)) for p in paths if p is not EXACT]
+    cases += [Case("minigrid, defaults", FAST, t) for t in threads if t > min(threads)]
+    # The fast path's default on a CPU: the batch split over single-threaded workers.
+    cases += [Case("minigrid, defaults", FAST, 1, t) for t in threads if t > 1]
+    best = max(threads)
     others = [pool for pool in pools if pool != "minigrid, defaults"]
-    cases += [Case(pool, p, min(threads)) for pool in others for p in (EXACT, FAST)]
+    cases += [Case(pool, EXACT, best) for pool in others]
+    cases += [Case(pool, FAST, 1, best) for pool in others]
     decoder = backend._decoder
     body = sum(p.numel() for p in decoder.layers.parameters())
     head = backend._head.weight.numel()
-    peaks: dict[tuple[str, int], list[float]] = {}
+    peaks: dict[tuple[str, int, int], list[float]] = {}
     loads = [os.getloadavg()]
     run_round(backend, cases, pools, 0, record=False)  # first calls, prefixes' KV
     for r in range(rounds):
-        for t in threads:
+        for t, w in {(c.threads, c.workers) for c in cases}:
             for dtype in ("float32", "bfloat16"):
-                peaks.setdefault((dtype, t), []).append(peak_gflops(dtype, t))
+                peaks.setdefault((dtype, t, w), []).append(peak_gflops(dtype, t, w))
         run_round(backend, cases, pools, BATCH * (r + 1), record=True)
         loads.append(os.getloadavg())
         print(f"round {r + 1}/{rounds} done, load average {loads[-1][0]:.1f}", flush=True)
     torch.set_num_threads(max(threads))
     peak = {key: statistics.median(v) for key, v in peaks.items()}
-    exact_rate = {(c.pool, c.threads): c.hints / c.seconds for c in cases if c.path is EXACT}
+    # Every case against the exact path at the most threads: the server's default before.
+    exact_rate = {
+        c.pool: c.hints / c.seconds for c in cases if c.path is EXACT and c.threads == best
+    }
     lines = [
         "| states | path | threads | hints/s | × exact | ms per hint | tokens per hint "
         "| scored per hint | GFLOP per hint | GFLOP/s | peak GFLOP/s | % of peak "
@@ -221,29 +244,35 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
             if c.path.fast and c.path.precision != "float32" and backend._native_bf16
             else "float32"
         )
-        top = peak[(dtype, c.threads)]
+        top = peak[(dtype, c.threads, c.workers)]
         achieved = gflop / c.seconds
-        rest = c.seconds - c.prefix_copy_s - c.forward_s - c.scoring_s
+        # Workers' phases overlap: their summed time, spread over the wall clock they shared.
+        phases = c.prefix_copy_s + c.forward_s + c.scoring_s
+        rest = max(0.0, c.seconds - phases / c.workers)
 
-        def share(x: float, total: float = c.seconds) -> str:
-            return f"{100 * x / total:.0f}%"
-
+        busy = 1 - rest / c.seconds
+        split = [100 * x / phases * busy for x in (c.prefix_copy_s, c.forward_s, c.scoring_s)]
         name = c.path.name + (" (bfloat16)" if dtype == "bfloat16" else "")
+        threads_text = f"{c.workers} workers × 1" if c.workers > 1 else str(c.threads)
         lines.append(
-            f"| {c.pool} | {name} | {c.threads} | {rate:.2f} "
-            f"| {rate / exact_rate.get((c.pool, c.threads), rate):.2f} | {1000 / rate:.0f} "
+            f"| {c.pool} | {name} | {threads_text} | {rate:.2f} "
+            f"| {rate / exact_rate[c.pool]:.2f} | {1000 / rate:.0f} "
             f"| {c.tokens / c.hints:.0f} | {c.scored / c.hints:.1f} | {gflop / c.hints:.1f} "
             f"| {achieved:.0f} | {top:.0f} ({dtype}) | {100 * achieved / top:.0f}% "
-            f"| {share(c.prefix_copy_s)} | {share(c.forward_s)} | {share(c.scoring_s)} "
-            f"| {share(rest)} |"
+            f"| {split[0]:.0f}% | {split[1]:.0f}% | {split[2]:.0f}% "
+            f"| {100 * rest / c.seconds:.0f}% |"
         )
     asyncio.run(backend.close())
     load_text = ", ".join(f"{a:.1f}" for a, _, _ in loads)
     notes = [
         f"Decoder parameters (non-embedding): {body / 1e6:.1f}M; output layer: {head / 1e6:.1f}M "
         f"(the tied embedding, 262,144 × 640). Peaks: "
-        + "; ".join(f"{d} at {t} thread(s) {v:.0f} GFLOP/s" for (d, t), v in sorted(peak.items()))
-        + ".",
+        + "; ".join(
+            f"{d} on {f'{w} single-threaded workers' if w > 1 else f'{t} thread(s)'} "
+            f"{v:.0f} GFLOP/s"
+            for (d, t, w), v in sorted(peak.items())
+        )
+        + " (1024 × 1024 products, the median over rounds of each round's best).",
         f"**The machine was shared** (the lead's training runs and other helpers' tests on the "
         f"same 2 cores): the 1-minute load average was {load_text} at the start and after "
         "each round. Absolute figures move with that load; the ratios, measured in the same "

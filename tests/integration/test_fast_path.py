@@ -123,3 +123,20 @@ def test_the_settings_keep_the_exact_path(monkeypatch: pytest.MonkeyPatch) -> No
     assert backend.fast is False
     with pytest.raises(ValueError, match="precision"):
         TransformersBackend(cache_dir=Path(), precision="float16")
+
+
+def test_workers_split_the_batch_and_answer_as_one_pass(tuned: TransformersBackend) -> None:
+    batch = states({"encoding": "relative", "abstraction": "instruction"}, per_env=3)
+    tuned.workers = 1
+    whole = answers(tuned, batch, fast=True, precision="float32")
+    tuned.workers = 3
+    try:
+        split = answers(tuned, batch, fast=True, precision="float32")
+    finally:
+        tuned.workers = 1
+    for a, b in zip(whole, split, strict=True):
+        assert a.text == b.text
+        assert a.candidates is not None
+        assert b.candidates is not None
+        for answer, p in a.candidates.items():
+            assert b.candidates[answer] == pytest.approx(p, abs=1e-4)

@@ -114,6 +114,14 @@ class Settings(BaseSettings):
         "on a CPU with native bfloat16 (AVX512-BF16, AMX) and a float32 model, float32 "
         "elsewhere. Norms, softmax and the residual stream stay float32.",
     )
+    embedded_workers: int | None = Field(
+        default=None,
+        ge=1,
+        description="transformers, fast path on a CPU: the batch split over this many "
+        "threads, each one torch thread (independent workers keep pace on cores that other "
+        "processes share, where one multi-threaded product waits for its slowest thread). "
+        "Default: --torch-threads, else torch's own thread count.",
+    )
     openai_base_url: str = Field(
         default="http://127.0.0.1:8080/v1", description="openai: the server's /v1 URL."
     )

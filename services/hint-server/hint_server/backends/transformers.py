@@ -34,6 +34,7 @@ import logging
 import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -145,6 +146,7 @@ class TransformersBackend:
         calibrate: bool = False,
         fast: bool = True,
         precision: str = "auto",
+        workers: int | None = None,
     ) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, not {precision!r}")
@@ -161,7 +163,12 @@ class TransformersBackend:
         self.max_rows = max_rows
         self.fast = fast
         self.precision = precision
+        self._workers_arg = workers
+        self.workers = workers or 1
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_size = 0
         self.work = Work()
+        self._work_lock = threading.Lock()
         self.model_id = resolve(model).model_id
         self.adapter_name = adapter_id(adapter) if adapter is not None else None
         if self.adapter_name is not None:
@@ -189,6 +196,7 @@ class TransformersBackend:
             calibrate=settings.calibrate,
             fast=settings.embedded_fast,
             precision=settings.embedded_precision,
+            workers=settings.embedded_workers,
         )
 
     @classmethod
@@ -248,6 +256,9 @@ class TransformersBackend:
         self._ready = False
         self._model = None
         self._prefixes.clear()
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def count_tokens(self, text: str) -> int | None:
         if self._tokenizer is None:
@@ -268,6 +279,14 @@ class TransformersBackend:
         device = self._device_name
         if device == "auto":
             device = "cuda" if torch.cuda.is_available() else "cpu"
+        if self.fast and device == "cpu":
+            # Each worker one torch thread, on its share of the batch: on cores that other
+            # processes share, a multi-threaded product waits for its slowest thread at every
+            # step (measured: 2 threads answered 4.7x slower than 1 at a load average of 11),
+            # where independent workers each go on at their own pace.
+            self.workers = self._workers_arg or torch.get_num_threads()
+            if self.workers > 1:
+                torch.set_num_threads(1)
         dtype = {"auto": torch.float32 if device == "cpu" else torch.bfloat16}.get(
             self._dtype_name, getattr(torch, self._dtype_name, None)
         )
@@ -338,10 +357,50 @@ class TransformersBackend:
             group = [items[i] for i in members]
             with self._autocast():
                 fast = self._fast_rows(prefix, group) if self.fast else None
-                found = self._score(prefix, group) if fast is None else self._score_fast(fast)
+                found = self._score(prefix, group) if fast is None else self._score_split(fast)
             for i, item_scores in zip(members, found, strict=True):
                 scores[i] = item_scores
         return scores
+
+    def _score_split(self, fast: _Rows) -> list[list[float]]:
+        """The fast pass on up to ``workers`` contiguous shares of the group at once."""
+        import torch
+
+        shares = min(self.workers, len(fast.items))
+        if shares <= 1:
+            return self._score_fast(fast)
+        if self.prefix_reuse:
+            self._prefix_cache(fast.prefix)  # made once, before the workers read it
+        if self._bf16 and self._head_bf16 is None:
+            self._head_bf16 = self._head.weight.detach().to(torch.bfloat16)
+        if self._pool is None or self._pool_size < shares:
+            if self._pool is not None:
+                self._pool.shutdown()
+            self._pool = ThreadPoolExecutor(max_workers=shares, thread_name_prefix="embedded")
+            self._pool_size = shares
+        size = -(-len(fast.items) // shares)
+        parts = [
+            _Rows(
+                fast.prefix,
+                fast.items[s : s + size],
+                fast.rows[s : s + size],
+                fast.groups[s : s + size],
+                fast.positions[s : s + size],
+                fast.prompt_lens[s : s + size],
+            )
+            for s in range(0, len(fast.items), size)
+        ]
+        bf16 = self._bf16
+
+        def run(part: _Rows) -> list[list[float]]:
+            # Inference mode and autocast are per thread: each worker enters its own.
+            with torch.inference_mode():
+                if bf16:
+                    with torch.autocast("cpu", dtype=torch.bfloat16):
+                        return self._score_fast(part)
+                return self._score_fast(part)
+
+        return [scores for part in self._pool.map(run, parts) for scores in part]
 
     def _autocast(self) -> Any:
         import torch
@@ -356,8 +415,13 @@ class TransformersBackend:
         try:
             yield
         finally:
-            field = f"{phase}_s"
-            setattr(self.work, field, getattr(self.work, field) + time.perf_counter() - started)
+            self._count(**{f"{phase}_s": time.perf_counter() - started})
+
+    def _count(self, **amounts: float) -> None:
+        """Add to the work's figures (workers add at once: under a lock)."""
+        with self._work_lock:
+            for name, amount in amounts.items():
+                setattr(self.work, name, getattr(self.work, name) + amount)
 
     def _priors(self, batch: Sequence[BackendRequest], items: Sequence[_Item]) -> list[list[float]]:
         """Each answer's log-probability under the same prompt with its content (state and
@@ -497,8 +561,7 @@ class TransformersBackend:
                 tail[k, : len(tokens)] = 1
             row_cache = copy.deepcopy(cache)
             row_cache.batch_select_indices(rows)
-            self.work.tokens += ids.numel()
-            self.work.scored += ids.numel()
+            self._count(tokens=ids.numel(), scored=ids.numel())
             row_mask = torch.cat([mask[rows], tail.to(self._device)], dim=1)
             positions = mask[rows].sum(1, keepdim=True) + torch.arange(width, device=self._device)
             logits = self._model(
@@ -512,7 +575,7 @@ class TransformersBackend:
             for k, (i, j) in enumerate(chunk):
                 targets = items[i].candidate_ids[j][1:]
                 scores[i][j] += float(sum(logprobs[k, t, tok] for t, tok in enumerate(targets)))
-        self.work.scoring_s += time.perf_counter() - started
+        self._count(scoring_s=time.perf_counter() - started)
         return scores
 
     def _run_suffixes(self, prefix: str, items: list[_Item]) -> tuple[Any, Any, torch.Tensor]:
@@ -536,8 +599,7 @@ class TransformersBackend:
             cache = None
             positions = (mask.cumsum(1) - 1).clamp(min=0)
         kwargs = {self._cache_arg: cache} if cache is not None else {}
-        self.work.tokens += ids.numel()
-        self.work.scored += len(items)
+        self._count(tokens=ids.numel(), scored=len(items))
         with self._timed("forward"):
             out = self._model(
                 input_ids=ids,
@@ -616,7 +678,7 @@ class TransformersBackend:
                 ~mask, torch.finfo(dtype).min
             )
         kwargs = {self._cache_arg: cache} if cache is not None else {}
-        self.work.tokens += ids.numel()
+        self._count(tokens=ids.numel())
         with self._timed("forward"):
             hidden = self._decoder(
                 input_ids=ids.to(self._device),
@@ -650,7 +712,7 @@ class TransformersBackend:
                     column += 1
                 answers.append(pairs)
             wanted.append(answers)
-        self.work.scored += len(where)
+        self._count(scored=len(where))
         at = torch.tensor(where, device=hidden.device)
         picked = hidden[at[:, 0], at[:, 1]].float()
         triples = [(a, p, t) for a, answer in enumerate(_flat(wanted)) for p, t in answer]
