@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from rl_trainer.reporting.report import Group, _mean_std, seed_sd
+from rl_trainer.reporting.groups import Group, mean_sd, seed_sd
 
 HEADLINE = ("withheld", "sampling")
 
@@ -86,10 +86,10 @@ def evaluation_table(groups: Sequence[Group]) -> str:
         hinted = [final(x, "hinted", "sampling") for x in s]
         lines.append(
             f"| {g.env} | {g.method}{control} | {len(s)} | {frames:,} "
-            f"| {_mean_std([final(x, *HEADLINE) for x in s], 100)} "
-            f"| {_mean_std([final(x, 'withheld', 'greedy') for x in s], 100)} "
-            f"| {_mean_std(hinted, 100) if any(v is not None for v in hinted) else '–'} "
-            f"| {_mean_std([frames_to(x, 'withheld', '50') for x in s], 1, 0)} "
+            f"| {mean_sd([final(x, *HEADLINE) for x in s], 100)} "
+            f"| {mean_sd([final(x, 'withheld', 'greedy') for x in s], 100)} "
+            f"| {mean_sd(hinted, 100) if any(v is not None for v in hinted) else '–'} "
+            f"| {mean_sd([frames_to(x, 'withheld', '50') for x in s], 1, 0)} "
             f"| {gap_to_baseline(g, baselines.get(g.env))} |"
         )
     return "\n".join(lines)

@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +28,7 @@ import numpy as np
 from rl_trainer.core.ledger import ledger_table
 from rl_trainer.domains import domain_names, get_domain
 from rl_trainer.reporting import student
+from rl_trainer.reporting.groups import Group, load_groups, mean_sd, seed_sd
 from rl_trainer.running.runlog import (
     THRESHOLDS,
     WINDOW,
@@ -38,57 +37,10 @@ from rl_trainer.running.runlog import (
     read_episodes,
     rolling_return,
     rolling_success,
-    summarize,
 )
 
 Rolling = Callable[[Sequence[Episode]], tuple[np.ndarray, np.ndarray]]
-
-
-@dataclass(frozen=True)
-class Group:
-    env: str
-    algo: str
-    method: str
-    runs: tuple[Path, ...]
-    summaries: tuple[dict[str, Any], ...]
-
-
-def load_groups(runs_dir: Path) -> list[Group]:
-    found: dict[tuple[str, str, str], list[tuple[Path, dict[str, Any]]]] = {}
-    for path in sorted(runs_dir.rglob("summary.json")):
-        # Success figures are recomputed from the episodes, so that runs summarised by an
-        # older version still compare.
-        summary = json.loads(path.read_text())
-        summary |= summarize(read_episodes(path.parent / "episodes.csv"))
-        env = summary["env"]
-        if "opponent" in summary:  # a two-player game: each opponent is its own setting
-            env = f"{env}-vs-{summary['opponent']}"
-        key = (env, summary["algo"], summary["method"])
-        found.setdefault(key, []).append((path.parent, summary))
-    return [
-        Group(*key, tuple(p for p, _ in runs), tuple(s for _, s in runs))
-        for key, runs in found.items()
-    ]
-
-
-def seed_sd(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np.ndarray:
-    """The spread over seeds: the sample standard deviation (ddof 1), NaNs left out, 0 where
-    fewer than two values are known. Every ± and band over seeds uses it."""
-    data = np.asarray(values, dtype=np.float64)
-    known = np.sum(~np.isnan(data), axis=axis)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # one seed: no spread, not a warning
-        sd = np.nanstd(data, axis=axis, ddof=1)
-    return np.where(known > 1, sd, 0.0)
-
-
-def _mean_std(values: Sequence[float | None], scale: float = 1.0, digits: int = 1) -> str:
-    known = [v * scale for v in values if v is not None]
-    if not known:
-        return "–"
-    missing = len(values) - len(known)
-    text = f"{np.mean(known):.{digits}f} ± {float(seed_sd(known)):.{digits}f}"
-    return text + (f" ({missing} never)" if missing else "")
+__all__ = ["Group", "load_groups", "report", "seed_sd"]
 
 
 def hint_use(summary: dict[str, Any]) -> str:
@@ -148,10 +100,10 @@ def success_table(groups: Sequence[Group]) -> str:
         s = g.summaries
         lines.append(
             f"| {g.env} | {g.algo} | {g.method} | {hint_use(s[0])} | {len(s)} "
-            f"| {_mean_std([x['final_success'] for x in s], 100)} "
-            f"| {_mean_std([x['hint_available'] for x in s], 100)} "
-            f"| {_mean_std([x['hint_followed'] for x in s], 100)} "
-            f"| {_mean_std([withheld_success(x) for x in s], 100)} |"
+            f"| {mean_sd([x['final_success'] for x in s], 100)} "
+            f"| {mean_sd([x['hint_available'] for x in s], 100)} "
+            f"| {mean_sd([x['hint_followed'] for x in s], 100)} "
+            f"| {mean_sd([withheld_success(x) for x in s], 100)} |"
         )
     return "\n".join(lines)
 
@@ -164,7 +116,7 @@ def frames_table(groups: Sequence[Group]) -> str:
         for t in THRESHOLDS:
             key = f"{round(t * 100)}"
             values, early = frames_to_success(g.summaries, key)
-            cell = _mean_std(values, 1, 0) if values else ""
+            cell = mean_sd(values, 1, 0) if values else ""
             # A floor set by the window is no figure: those seeds are counted apart.
             cells.append(f"{cell} ({early} by the first window)".strip() if early else cell)
         lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
@@ -186,9 +138,9 @@ def student_table(groups: Sequence[Group]) -> str:
             continue
         lines.append(
             f"| {g.env} | {g.algo} | {g.method} | {len(runs)} "
-            f"| {_mean_std([student.agreement(s) for s in runs], 100)} "
-            f"| {_mean_std([student.agreement(s, recent=True) for s in runs], 100)} "
-            f"| {_mean_std([student.answer_share(s) for s in runs], 100)} |"
+            f"| {mean_sd([student.agreement(s) for s in runs], 100)} "
+            f"| {mean_sd([student.agreement(s, recent=True) for s in runs], 100)} "
+            f"| {mean_sd([student.answer_share(s) for s in runs], 100)} |"
         )
     return "\n".join(lines) if len(lines) > 2 else ""
 
@@ -218,9 +170,9 @@ def outcome_table(groups: Sequence[Group]) -> str:
         mean_return = [w - lo for w, lo in zip(wins, losses, strict=True)]
         lines.append(
             f"| {g.env} | {g.algo} | {_method_cell(g, same)} | {len(g.runs)} "
-            f"| {_mean_std(wins, 100)} "
-            f"| {_mean_std(draws, 100)} | {_mean_std(losses, 100)} "
-            f"| {_mean_std(mean_return, 1, 2)} |"
+            f"| {mean_sd(wins, 100)} "
+            f"| {mean_sd(draws, 100)} | {mean_sd(losses, 100)} "
+            f"| {mean_sd(mean_return, 1, 2)} |"
         )
     return "\n".join(lines) if len(lines) > 2 else ""
 
@@ -294,8 +246,8 @@ def return_table(groups: Sequence[Group]) -> str:
     for g in (g for g in groups if graded(g)):
         lines.append(
             f"| {g.env} | {g.algo} | {_method_cell(g, same)} | {len(g.runs)} "
-            f"| {_mean_std(final_returns(g), 1, 2)} "
-            f"| {_mean_std([x['final_success'] for x in g.summaries], 100)} |"
+            f"| {mean_sd(final_returns(g), 1, 2)} "
+            f"| {mean_sd([x['final_success'] for x in g.summaries], 100)} |"
         )
     return "\n".join(lines) if len(lines) > 2 else ""
 
