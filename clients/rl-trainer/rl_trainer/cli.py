@@ -58,6 +58,10 @@ class ReportArgs:
     student: Path | None = None
     """With --markdown: a folder of Minigrid runs whose LLM hints came through the server's
     student (configs/student_llm.yaml's), a section beside the grid's baseline."""
+    matched: Path | None = None
+    """With --markdown: a folder of runs evaluated at matched frames
+    (configs/weaning_screen.yaml's), a section first: hinted, hints withheld and the
+    baseline side by side."""
 
 
 LOCAL_RAY = "local"
@@ -129,6 +133,7 @@ def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
                 command.extended,
                 command.thesis_budget,
                 command.student,
+                command.matched,
             )
             print(f"results page: {command.markdown}")
 

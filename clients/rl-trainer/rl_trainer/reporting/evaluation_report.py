@@ -11,6 +11,7 @@ each env's random rows are marked so.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -66,6 +67,11 @@ def gap_to_baseline(group: Group, baseline: Group | None) -> str:
     return f"{gap:+.1f}{beyond}"
 
 
+def _frames_cell(values: list[float | None]) -> str:
+    """Frames to a threshold over seeds; a None is a seed that never reached it."""
+    return "never" if all(v is None for v in values) else mean_sd(values, 1, 0)
+
+
 def evaluation_table(groups: Sequence[Group]) -> str:
     """One row per env and method: at the last evaluation point, the success with the
     hints withheld (sampling, the headline; greedy), with them shown, the frames to 50%
@@ -89,7 +95,7 @@ def evaluation_table(groups: Sequence[Group]) -> str:
             f"| {mean_sd([final(x, *HEADLINE) for x in s], 100)} "
             f"| {mean_sd([final(x, 'withheld', 'greedy') for x in s], 100)} "
             f"| {mean_sd(hinted, 100) if any(v is not None for v in hinted) else '–'} "
-            f"| {mean_sd([frames_to(x, 'withheld', '50') for x in s], 1, 0)} "
+            f"| {_frames_cell([frames_to(x, 'withheld', '50') for x in s])} "
             f"| {gap_to_baseline(g, baselines.get(g.env))} |"
         )
     return "\n".join(lines)
@@ -104,3 +110,66 @@ EVALUATION_NOTE = (
     "counts seeds that did not get there). \\* marks a gap to the baseline larger than the "
     "two spreads together. Random hints are the control for a hint's mere presence."
 )
+
+
+def _points(summary: dict[str, Any], view: str) -> list[float]:
+    values = (summary["evaluation"].get(view) or {}).get("sampling", [])
+    return [np.nan if v is None else float(v) for v in values]
+
+
+def plot_matched_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
+    """Each method's success with the hints withheld (sampling) against frames, mean over
+    seeds with a band of one sd, at the evaluation points; dashed: with the hints shown."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for g in sorted(groups, key=lambda g: (not _is_baseline(g), g.method)):
+        frames = np.array(g.summaries[0]["evaluation"]["frames"], dtype=float)
+        color: str | None = None
+        for view, style in (("withheld", "-"), ("hinted", "--")):
+            curves = [_points(s, view) for s in g.summaries]
+            if not curves[0] or any(len(c) != len(frames) for c in curves):
+                continue
+            data = np.array(curves, dtype=float)
+            keep = ~np.isnan(data).any(axis=0)
+            mean, sd = np.nanmean(data, axis=0)[keep], seed_sd(data, axis=0)[keep]
+            label = g.method if view == "withheld" else f"{g.method}, hints shown"
+            line = ax.plot(frames[keep], mean, style, label=label, color=color)[0]
+            color = str(line.get_color())  # the same method's views in one colour
+            if view == "withheld":
+                ax.fill_between(frames[keep], mean - sd, mean + sd, alpha=0.15, color=color)
+    ax.set_xlabel("frames")
+    ax.set_ylabel("success on held-out levels (sampling)")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{env}: hints withheld (solid) and shown (dashed)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def matched_section(runs_dir: Path, figures: Path) -> list[str]:
+    """The results page's section for a folder of runs evaluated at matched frames: the
+    table, its note and a curve per env."""
+    from rl_trainer.reporting.groups import load_groups
+
+    groups = evaluated(load_groups(runs_dir))
+    if not groups:
+        return []
+    parts = [
+        "## Hints that teach: at matched frames, hints withheld",
+        "",
+        f"From `{runs_dir}/`. {EVALUATION_NOTE}",
+        "",
+        evaluation_table(groups),
+    ]
+    for env in sorted({g.env for g in groups}):
+        path = plot_matched_curves(
+            env, [g for g in groups if g.env == env], figures / f"{env}_matched.png"
+        )
+        parts += ["", f"![{env} at matched frames]({figures.name}/{path.name})"]
+    return [*parts, ""]

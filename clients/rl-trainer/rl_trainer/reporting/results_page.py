@@ -496,9 +496,12 @@ def results_page(
     extended: Sequence[Path] = (),
     thesis_budget: Path | None = None,
     student: Path | None = None,
+    matched: Path | None = None,
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
+    ``matched``: a folder of runs evaluated at matched frames (hinted, withheld, baseline),
+    a section of its own first;
     ``intro``: a hand-written markdown file put first instead of the comparison's
     ``differences``;
     ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's;
@@ -519,6 +522,8 @@ def results_page(
         command += f" --thesis-budget {thesis_budget}"
     if student is not None:
         command += f" --student {student}"
+    if matched is not None:
+        command += f" --matched {matched}"
     parts = [
         "# Results",
         "",
@@ -528,6 +533,10 @@ def results_page(
         _provenance(runs_dir),
         "",
     ]
+    if matched is not None:
+        from rl_trainer.reporting.evaluation_report import matched_section
+
+        parts += matched_section(matched, figures)
     parts += [
         intro.read_text().strip() if intro is not None else comparison.differences.strip(),
         "",
