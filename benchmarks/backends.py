@@ -19,6 +19,9 @@ reused static prefix not), the positions scored through the output layer, GFLOP 
 own products left out), the GFLOP/s achieved, against the cores' own matrix-product peak
 (torch, 1024 x 1024 products at the same threads and type, measured each round), and where
 the time went: the prefix's KV copy, the decoder's forward, the answers' scoring, the rest.
+"cores busy" is the process's CPU time over the wall time (what the shared machine let it
+have), and "hints per CPU-s" the hints per second of that CPU time: a figure the load
+moves less than hints/s.
 
 Then llama.cpp's OpenAI-compatible server (``pip install 'hintrl[peer]'``) on the same GGUF
 through the openai backend, when installed, and the server's start-up time.
@@ -90,6 +93,7 @@ class Case:
     workers: int = 1
     hints: int = 0
     seconds: float = 0.0
+    cpu_s: float = 0.0
     tokens: int = 0
     scored: int = 0
     prefix_copy_s: float = 0.0
@@ -173,14 +177,15 @@ def run_round(
         backend.fast, backend.precision = case.path.fast, case.path.precision
         backend.workers = case.workers
         backend.work.reset()
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         backend.answer(batch)
-        elapsed = time.perf_counter() - started
+        elapsed, cpu = time.perf_counter() - started, time.process_time() - cpu
         if not record:
             continue
         work = backend.work
         case.hints += work.hints
         case.seconds += elapsed
+        case.cpu_s += cpu
         case.batch_s.append(elapsed)
         case.tokens += work.tokens
         case.scored += work.scored
@@ -233,8 +238,8 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
     lines = [
         "| states | path | threads | hints/s | × exact | ms per hint | tokens per hint "
         "| scored per hint | GFLOP per hint | GFLOP/s | peak GFLOP/s | % of peak "
-        "| prefix copy | forward | scoring | rest |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| cores busy | hints per CPU-s | prefix copy | forward | scoring | rest |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for c in cases:
         rate = c.hints / c.seconds
@@ -259,9 +264,13 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
             f"| {rate / exact_rate[c.pool]:.2f} | {1000 / rate:.0f} "
             f"| {c.tokens / c.hints:.0f} | {c.scored / c.hints:.1f} | {gflop / c.hints:.1f} "
             f"| {achieved:.0f} | {top:.0f} ({dtype}) | {100 * achieved / top:.0f}% "
+            f"| {c.cpu_s / c.seconds:.2f} | {c.hints / c.cpu_s:.2f} "
             f"| {split[0]:.0f}% | {split[1]:.0f}% | {split[2]:.0f}% "
             f"| {100 * rest / c.seconds:.0f}% |"
         )
+    int8 = int8_check(backend, pools["minigrid, defaults"], 16)
+    print(int8, flush=True)
+    loads.append(os.getloadavg())
     asyncio.run(backend.close())
     load_text = ", ".join(f"{a:.1f}" for a, _, _ in loads)
     notes = [
@@ -275,10 +284,49 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
         + " (1024 × 1024 products, the median over rounds of each round's best).",
         f"**The machine was shared** (the lead's training runs and other helpers' tests on the "
         f"same 2 cores): the 1-minute load average was {load_text} at the start and after "
-        "each round. Absolute figures move with that load; the ratios, measured in the same "
-        "rounds on the same states, are the comparison.",
+        "each round, and after the int8 trial. Absolute figures move with that load; the "
+        "ratios, measured in the same rounds on the same states, are the comparison.",
     ]
-    return "\n".join(lines), notes
+    return "\n".join(lines), [*notes, int8]
+
+
+def int8_check(backend: TransformersBackend, pool: Sequence[BackendRequest], n: int) -> str:
+    """torch's dynamic int8 quantization of every linear layer (``quantize_dynamic``: int8
+    weights, activations quantized per tensor at run time), tried as the issue suggests: its
+    answers and time on ``n`` states against float32's, both by the exact path, on one
+    thread, interleaved by batch."""
+    import copy
+
+    import torch
+
+    torch.set_num_threads(1)
+    quantized = torch.ao.quantization.quantize_dynamic(  # type: ignore[no-untyped-call]
+        copy.deepcopy(backend._model), {torch.nn.Linear}, dtype=torch.qint8
+    )
+    int8 = TransformersBackend.from_loaded(
+        quantized, backend._tokenizer, model_id=backend.model_id + "+int8"
+    )
+    int8.fast = False  # its layers have no float weight for the fast path's own products
+    backend.fast, backend.precision, backend.workers = False, "float32", 1
+    states = list(pool[:n])
+    seconds = {"float32": 0.0, "int8": 0.0}
+    answers: dict[str, list[str]] = {"float32": [], "int8": []}
+    int8.answer(states[:1])
+    for start in range(0, len(states), BATCH):
+        batch = states[start : start + BATCH]
+        for name, which in (("float32", backend), ("int8", int8)):
+            began = time.perf_counter()
+            answers[name] += [a.text for a in which.answer(batch)]
+            seconds[name] += time.perf_counter() - began
+    same = sum(a == b for a, b in zip(answers["float32"], answers["int8"], strict=True))
+    return (
+        f"int8 (`torch.ao.quantization.quantize_dynamic` on every `nn.Linear`, the exact "
+        f"path, 1 thread, the same {len(states)} default-option states): "
+        f"{len(states) / seconds['int8']:.2f} hints/s against float32's "
+        f"{len(states) / seconds['float32']:.2f} ({seconds['float32'] / seconds['int8']:.2f}×); "
+        f"the same answer as float32 on {same} of {len(states)} "
+        f"({100 * same / len(states):.0f}%; the gate asks 97%)."
+    )
 
 
 def gate_rows(runs: Sequence[Sequence[str]]) -> str:
@@ -375,13 +423,14 @@ async def llama_cpp_results(
         await backend.close()
 
 
-def ready_seconds() -> float:
+def ready_seconds(fast: bool) -> float:
     port = free_port()
     started = time.perf_counter()
     server = subprocess.Popen(
         [sys.executable, "-m", "hint_server.cli", "--backend", "transformers", "--port", str(port)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        env={**os.environ, "HINT_EMBEDDED_FAST": str(fast).lower()},
     )
     try:
         while True:
@@ -468,11 +517,13 @@ def main() -> None:
     else:
         sections.append("llama.cpp's server is not installed here: no comparison in this run.")
     if not args.no_startup:
-        ready = ready_seconds()
+        exact, fast = ready_seconds(fast=False), ready_seconds(fast=True)
         sections.append(
             f"Start-up: `hint-server --backend transformers` answered `/readyz` 200 after "
-            f"{ready:.1f} s, the converted model already in `~/.cache/hintrl/models` (the "
-            "first start converts the GGUF once: about a minute here)."
+            f"{fast:.1f} s (with `HINT_EMBEDDED_FAST=false`, just before: {exact:.1f} s; load "
+            f"average {os.getloadavg()[0]:.1f}), the converted model already in "
+            "`~/.cache/hintrl/models` (the first start converts the GGUF once: about a minute "
+            "here)."
         )
     sections.append(TARGET)
     body = "\n\n".join(sections)
