@@ -20,8 +20,9 @@ own products left out), the GFLOP/s achieved, against the cores' own matrix-prod
 (torch, 1024 x 1024 products at the same threads and type, measured each round), and where
 the time went: the prefix's KV copy, the decoder's forward, the answers' scoring, the rest.
 "cores busy" is the process's CPU time over the wall time (what the shared machine let it
-have), and "hints per CPU-s" the hints per second of that CPU time: a figure the load
-moves less than hints/s.
+have); "hints per CPU-s" and "GFLOP per CPU-s" are per second of that CPU time, against the
+products' own rate per CPU second: figures the load moves less than the wall clock's. A
+torch thread that waits for its partner spins on its CPU, so that waste counts.
 
 Then llama.cpp's OpenAI-compatible server (``pip install 'hintrl[peer]'``) on the same GGUF
 through the openai backend, when installed, and the server's start-up time.
@@ -136,10 +137,12 @@ def text_pool(n: int) -> list[BackendRequest]:
 
 def peak_gflops(
     dtype_name: str, threads: int, workers: int = 1, n: int = 1024, repeats: int = 8
-) -> float:
+) -> tuple[float, float]:
     """The cores' own matrix-product rate: ``repeats`` n x n products on ``threads`` torch
-    threads, or ``workers`` single-threaded ones at once (as the fast path's workers run),
-    the best batch's rate."""
+    threads, or on ``workers`` single-threaded ones at once (as the fast path's workers
+    run). Two figures: the best product's rate by the wall clock, and all products' rate
+    per second of the process's CPU time (what a core does while it has the core, which a
+    shared machine's load moves less)."""
     import torch
 
     torch.set_num_threads(threads)
@@ -155,10 +158,15 @@ def peak_gflops(
             best = min(best, time.perf_counter() - started)
         return 2 * n**3 / best / 1e9
 
+    cpu, started = time.process_time(), time.perf_counter()
     if workers == 1:
-        return products(0)
-    with ThreadPoolExecutor(workers) as pool:
-        return sum(pool.map(products, range(workers)))
+        wall = products(0)
+    else:  # all workers' products over the time they took together
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(products, range(workers)))
+        wall = 2 * n**3 * repeats * workers / (time.perf_counter() - started) / 1e9
+    cpu = time.process_time() - cpu
+    return wall, 2 * n**3 * repeats * workers / cpu / 1e9
 
 
 def run_round(
@@ -219,7 +227,7 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
     decoder = backend._decoder
     body = sum(p.numel() for p in decoder.layers.parameters())
     head = backend._head.weight.numel()
-    peaks: dict[tuple[str, int, int], list[float]] = {}
+    peaks: dict[tuple[str, int, int], list[tuple[float, float]]] = {}
     loads = [os.getloadavg()]
     run_round(backend, cases, pools, 0, record=False)  # first calls, prefixes' KV
     for r in range(rounds):
@@ -230,7 +238,8 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
         loads.append(os.getloadavg())
         print(f"round {r + 1}/{rounds} done, load average {loads[-1][0]:.1f}", flush=True)
     torch.set_num_threads(max(threads))
-    peak = {key: statistics.median(v) for key, v in peaks.items()}
+    peak = {key: statistics.median(w for w, _ in v) for key, v in peaks.items()}
+    peak_cpu = {key: statistics.median(c for _, c in v) for key, v in peaks.items()}
     # Every case against the exact path at the most threads: the server's default before.
     exact_rate = {
         c.pool: c.hints / c.seconds for c in cases if c.path is EXACT and c.threads == best
@@ -238,8 +247,10 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
     lines = [
         "| states | path | threads | hints/s | × exact | ms per hint | tokens per hint "
         "| scored per hint | GFLOP per hint | GFLOP/s | peak GFLOP/s | % of peak "
-        "| cores busy | hints per CPU-s | prefix copy | forward | scoring | rest |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| cores busy | hints per CPU-s | GFLOP per CPU-s | peak per CPU-s | % of peak per CPU-s "
+        "| prefix copy | forward | scoring | rest |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "---:|---:|---:|",
     ]
     for c in cases:
         rate = c.hints / c.seconds
@@ -250,6 +261,7 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
             else "float32"
         )
         top = peak[(dtype, c.threads, c.workers)]
+        top_cpu = peak_cpu[(dtype, c.threads, c.workers)]
         achieved = gflop / c.seconds
         # Workers' phases overlap: their summed time, spread over the wall clock they shared.
         phases = c.prefix_copy_s + c.forward_s + c.scoring_s
@@ -264,7 +276,8 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
             f"| {rate / exact_rate[c.pool]:.2f} | {1000 / rate:.0f} "
             f"| {c.tokens / c.hints:.0f} | {c.scored / c.hints:.1f} | {gflop / c.hints:.1f} "
             f"| {achieved:.0f} | {top:.0f} ({dtype}) | {100 * achieved / top:.0f}% "
-            f"| {c.cpu_s / c.seconds:.2f} | {c.hints / c.cpu_s:.2f} "
+            f"| {c.cpu_s / c.seconds:.2f} | {c.hints / c.cpu_s:.2f} | {gflop / c.cpu_s:.0f} "
+            f"| {top_cpu:.0f} | {100 * gflop / c.cpu_s / top_cpu:.0f}% "
             f"| {split[0]:.0f}% | {split[1]:.0f}% | {split[2]:.0f}% "
             f"| {100 * rest / c.seconds:.0f}% |"
         )
@@ -278,10 +291,11 @@ def roofline(rounds: int, threads: Sequence[int]) -> tuple[str, list[str]]:
         f"(the tied embedding, 262,144 × 640). Peaks: "
         + "; ".join(
             f"{d} on {f'{w} single-threaded workers' if w > 1 else f'{t} thread(s)'} "
-            f"{v:.0f} GFLOP/s"
+            f"{v:.0f} GFLOP/s ({peak_cpu[(d, t, w)]:.0f} per CPU-s)"
             for (d, t, w), v in sorted(peak.items())
         )
-        + " (1024 × 1024 products, the median over rounds of each round's best).",
+        + " (1024 × 1024 products, the median over rounds of each round's best product by "
+        "the wall clock, and of each round's products per second of CPU time).",
         f"**The machine was shared** (the lead's training runs and other helpers' tests on the "
         f"same 2 cores): the 1-minute load average was {load_text} at the start and after "
         "each round, and after the int8 trial. Absolute figures move with that load; the "
