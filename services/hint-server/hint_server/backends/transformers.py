@@ -204,9 +204,9 @@ class TransformersBackend:
         cls, model: Any, tokenizer: Any, *, model_id: str, cot_max_tokens: int = 64
     ) -> TransformersBackend:
         """A backend over a model already in memory (``hint-tune`` scores its held-out split
-        with the model it is training, as the server would; in float32, its figures as
-        before)."""
-        backend = cls(cache_dir=Path(), cot_max_tokens=cot_max_tokens, precision="float32")
+        with the model it is training, exactly as the server would: the same path, and
+        bfloat16 products where the server would have them)."""
+        backend = cls(cache_dir=Path(), cot_max_tokens=cot_max_tokens)
         backend.model_id = model_id
         backend._attach(model, tokenizer)
         backend._ready = True
