@@ -690,9 +690,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     threads.use_threads(torch_threads)  # before any model exists
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
-    config = {**asdict(replace(args, seeds=(seed,))), "out": str(args.out), "seed": seed}
-    config["method"] = method_label(args)
-    config["python"] = platform.python_version()
+    config = run_config(args, seed)
     finished = checkpoints.finished_summary(run_dir, config) if args.resume else None
     if finished is not None:  # resuming a finished run: nothing to train, nothing to lose
         print(f"{run_dir}: finished already, nothing to resume", file=sys.stderr)
@@ -762,8 +760,7 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     summary = {"run": str(run_dir), "method": config["method"], "env": args.env}
     # The run's full settings, so that a committed summary says how it was made (results/
     # keeps summaries and episodes only) and a report need not parse method labels.
-    summary["config"] = json.loads(json.dumps(config, default=str))
-    summary["config"].pop("api_key", None)  # summaries are committed: never a secret
+    summary["config"] = config
     summary["domain"] = args.domain
     if has_opponent(args):
         summary["opponent"] = opponent_of(args)
@@ -817,6 +814,27 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
 
         plot_run(run_dir)
     return RunResult(run_dir, summary, time.perf_counter() - started, client_stats)
+
+
+SECRET_SETTINGS = frozenset({"api_key"})
+"""Settings no file may hold (config.json, summary.json and checkpoints are kept, and
+summaries are committed)."""
+
+
+def run_config(args: TrainArgs, seed: int) -> dict[str, Any]:
+    """The run's settings as JSON's values, as config.json, summary.json and its checkpoints
+    keep them: without ``SECRET_SETTINGS`` or any other secret (a pydantic ``SecretStr``)."""
+    from pydantic import SecretStr
+
+    settings = {
+        k: v
+        for k, v in asdict(replace(args, seeds=(seed,))).items()
+        if k not in SECRET_SETTINGS and not isinstance(v, SecretStr)
+    }
+    config = {**settings, "out": str(args.out), "seed": seed, "method": method_label(args)}
+    config["python"] = platform.python_version()
+    plain: dict[str, Any] = json.loads(json.dumps(config, default=str))
+    return plain
 
 
 def evaluation_for(args: TrainArgs, model: Any) -> PolicyEvaluation | None:

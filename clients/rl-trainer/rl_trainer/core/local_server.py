@@ -84,11 +84,15 @@ def local_hint_server_process(
         start_new_session=True,
     )
     url = f"http://127.0.0.1:{port}"
+    # The server reads HINT_API_KEY from the environment it inherits: its /readyz then
+    # wants the key too.
+    key = os.environ.get("HINT_API_KEY")
+    headers = {"authorization": f"Bearer {key}"} if key else {}
     try:
         deadline = time.monotonic() + ready_timeout_s
         while True:
             with contextlib.suppress(httpx.TransportError):
-                if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
+                if httpx.get(f"{url}/readyz", headers=headers, timeout=1).status_code == 200:
                     break
             if process.poll() is not None or time.monotonic() > deadline:
                 raise ServerDidNotStart(
