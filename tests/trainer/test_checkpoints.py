@@ -5,6 +5,7 @@ state and of the run's counters. The SIGKILL tests of real runs are tests/e2e/te
 from __future__ import annotations
 
 import io
+import json
 import random
 from collections import Counter
 from dataclasses import replace
@@ -180,9 +181,10 @@ def test_resumable_refuses_other_settings_and_a_short_log(tmp_path: Path) -> Non
     found, line = checkpoints.resumable(tmp_path, config | {"progress": False})
     assert found is not None
     assert line.endswith("(frame 512)")
-    found, line = checkpoints.resumable(tmp_path, config | {"frames": 20_000})
-    assert found is None
-    assert "other settings (frames)" in line
+    with pytest.raises(
+        checkpoints.OtherSettings, match=r"other settings \(frames 10000, now 20000"
+    ):
+        checkpoints.resumable(tmp_path, config | {"frames": 20_000})
     checkpoints.save(tmp_path / checkpoints.FOLDER, replace(saved, frames=1_024, episodes=5))
     found, line = checkpoints.resumable(tmp_path, config)
     assert found is None
@@ -413,5 +415,7 @@ def test_resuming_a_finished_run_returns_it_untouched(tmp_path: Path) -> None:
     assert again.run_dir == run_dir_for(args, 0)
     assert again.summary == first.summary
     assert (first.run_dir / "episodes.csv").read_text() == episodes
-    other = run_one(replace(args, resume=True, frames=512), 0, None)  # another budget
-    assert other.summary["frames"] == 512
+    with pytest.raises(checkpoints.OtherSettings, match="frames 256, now 512"):
+        run_one(replace(args, resume=True, frames=512), 0, None)  # another budget
+    assert json.loads((first.run_dir / "summary.json").read_text()) == first.summary
+    assert (first.run_dir / "episodes.csv").read_text() == episodes

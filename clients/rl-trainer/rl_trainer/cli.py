@@ -13,6 +13,7 @@ import tyro
 
 from rl_trainer.core.hint_quality import describe
 from rl_trainer.core.local_server import ServerDidNotStart
+from rl_trainer.running.checkpoints import OtherSettings
 from rl_trainer.train import RunResult, TrainArgs, train
 from rl_trainer.usage import UsageError, check_choice_flags, check_train_args
 
@@ -89,7 +90,7 @@ def main() -> None:
             args=argv,
         )
         run(command)
-    except UsageError as exc:
+    except (UsageError, OtherSettings) as exc:
         # The user's input: one line, and the status argparse gives a bad flag.
         print(f"rl-trainer: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -691,17 +691,17 @@ def run_one(args: TrainArgs, seed: int, server_url: ServerURLs) -> RunResult:
     run_dir = run_dir_for(args, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     config = run_config(args, seed)
-    finished = checkpoints.finished_summary(run_dir, config) if args.resume else None
-    if finished is not None:  # resuming a finished run: nothing to train, nothing to lose
-        print(f"{run_dir}: finished already, nothing to resume", file=sys.stderr)
-        return RunResult(run_dir, finished, 0.0, None)
-    # A summary means a finished run: one left by an earlier budget goes before the new
-    # episodes.csv replaces that run's episodes.
-    (run_dir / "summary.json").unlink(missing_ok=True)
     resume_from: checkpoints.Checkpoint | None = None
     if args.resume:
-        resume_from, how = checkpoints.resumable(run_dir, config)
+        finished, how = finished_run(run_dir, config)
+        if finished is not None:  # resuming a finished run: nothing to train, nothing to lose
+            print(f"{run_dir}: finished already, nothing to resume{how}", file=sys.stderr)
+            return RunResult(run_dir, finished, 0.0, None)
+        resume_from, how = checkpoints.resumable(run_dir, config, default_settings())
         print(f"{run_dir}: {how}", file=sys.stderr)
+    # A summary means a finished run: one left by an earlier budget goes before the new
+    # episodes.csv replaces that run's episodes (without --resume, as asked).
+    (run_dir / "summary.json").unlink(missing_ok=True)
     if resume_from is None:
         # An earlier run's must not mix in; kept aside, not deleted (a mistyped flag on
         # --resume must not cost a long run its checkpoints).
@@ -826,6 +826,7 @@ def run_config(args: TrainArgs, seed: int) -> dict[str, Any]:
     keep them: without ``SECRET_SETTINGS`` or any other secret (a pydantic ``SecretStr``)."""
     from pydantic import SecretStr
 
+    args = resolved(args)
     settings = {
         k: v
         for k, v in asdict(replace(args, seeds=(seed,))).items()
@@ -835,6 +836,21 @@ def run_config(args: TrainArgs, seed: int) -> dict[str, Any]:
     config["python"] = platform.python_version()
     plain: dict[str, Any] = json.loads(json.dumps(config, default=str))
     return plain
+
+
+def default_settings() -> dict[str, Any]:
+    """Every setting's default, as a run's config keeps it: what a run saved before a
+    setting existed ran at."""
+    return run_config(TrainArgs(), 0)
+
+
+def finished_run(run_dir: Path, config: dict[str, Any]) -> tuple[dict[str, Any] | None, str]:
+    """The summary of the run that finished in ``run_dir`` with ``config``'s settings, the
+    notion of "finished" that ``--resume`` and a sweep share (``checkpoints.recorded``), and
+    a note to print after it; ``checkpoints.OtherSettings`` (a usage error) when the
+    folder's results are of other settings: nothing is touched."""
+    summary, note = checkpoints.recorded(run_dir, config, default_settings())
+    return summary, f" ({note})" if note else ""
 
 
 def evaluation_for(args: TrainArgs, model: Any) -> PolicyEvaluation | None:

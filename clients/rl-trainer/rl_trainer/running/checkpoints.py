@@ -81,11 +81,15 @@ RESUME_NEUTRAL = frozenset(
         "price_per_mtok",
     }
 )
-"""Settings a resumed run may change: how it runs or reports, not what it learns."""
+"""Settings that change how a run is run or reported, not what it learns: the one notion of
+"the same run" that ``--resume`` and a sweep's skip share (``recorded``, ``resumable``). The
+folder (``out``) and the server's address may move; ``deadline_ms`` is measured afresh by
+each local server's warm-up; ``metrics_window`` only reads the episodes."""
 ADDED_SETTINGS: dict[str, Any] = {"student": False, "student_min_confidence": None}
 """Settings added after checkpoints existed, with their defaults: a run saved before one was
 added ran at its default, so a saved config without it is not another run's (without this,
-every run under way when the setting came would start afresh on resume)."""
+every run under way when the setting came would start afresh on resume). The trainer passes
+every setting's default (``defaults``), so that a setting added later needs no entry here."""
 NAME = re.compile(r"frame-(\d+)\.ckpt")
 """A checkpoint's name; its number orders them (another tool's may differ: ``hint-tune``)."""
 
@@ -231,17 +235,54 @@ def set_aside(run_dir: Path) -> Path | None:
     return stale
 
 
-def finished_summary(run_dir: Path, config: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The run's summary when it finished with these settings (but ``RESUME_NEUTRAL``'s)."""
+class OtherSettings(ValueError):
+    """The run's folder holds results (a summary, checkpoints) of other settings, or of
+    settings it did not record: resuming would replace them, so nothing is touched."""
+
+
+SUMMARY = "summary.json"
+
+
+def recorded(
+    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+) -> tuple[dict[str, Any] | None, str | None]:
+    """The run's ``summary.json`` when it finished with ``config``'s settings (but
+    ``RESUME_NEUTRAL``'s), with a note when that is taken on trust; (None, None) when none
+    finished. ``OtherSettings`` when the summary is of other settings, or records none (an
+    older run's) and another budget: an older summary of the same budget counts as this
+    run's, since nothing else can be told of it.
+
+    ``defaults``: each setting's default, which a summary written before the setting
+    existed ran at."""
     import json
 
-    path = run_dir / "summary.json"
+    path = run_dir / SUMMARY
     if not path.exists():
-        return None
-    summary: dict[str, Any] = json.loads(path.read_text())
-    if differences(summary.get("config", {}), saved_config(config)):
-        return None
-    return summary
+        return None, None
+    try:
+        summary: dict[str, Any] = json.loads(path.read_text())
+    except json.JSONDecodeError:  # written by a run that was stopped mid-write
+        return None, None
+    now = saved_config(config)
+    if "config" not in summary:
+        frames = summary.get("frames")
+        if frames == now.get("frames"):
+            return (
+                summary,
+                f"{path} records no settings (an older run's): finished at {frames:,} frames",
+            )
+        raise OtherSettings(
+            f"{path} records no settings (an older run's) and is of {frames} frames, not "
+            f"{now.get('frames')}: move it away to train this run there, or leave --resume off"
+        )
+    changed = differences(summary["config"], now, defaults)
+    if changed:
+        raise OtherSettings(
+            f"{path} is of other settings ({described(summary['config'], now, changed, defaults)}):"
+            " move the run away to train this one there, leave --resume off to train over it,"
+            " or name this method apart (--name)"
+        )
+    return summary, None
 
 
 def save(folder: Path, checkpoint: Checkpoint, keep: int = KEEP) -> Path:
@@ -356,27 +397,49 @@ def saved_config(config: Mapping[str, Any]) -> dict[str, Any]:
     return plain
 
 
-def differences(saved: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
-    """The settings that differ between a checkpoint's run and this one, but for
-    ``RESUME_NEUTRAL``'s (one of ``ADDED_SETTINGS`` missing reads as its default)."""
+def differences(
+    saved: Mapping[str, Any], now: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+) -> list[str]:
+    """The settings that differ between a saved run and this one, but for
+    ``RESUME_NEUTRAL``'s (a setting missing reads as its default in ``defaults``)."""
     keys = (set(saved) | set(now)) - RESUME_NEUTRAL
-
-    def value(config: Mapping[str, Any], key: str) -> Any:
-        return config.get(key, ADDED_SETTINGS.get(key))
-
-    return sorted(k for k in keys if value(saved, k) != value(now, k))
+    return sorted(k for k in keys if _value(saved, k, defaults) != _value(now, k, defaults))
 
 
-def resumable(run_dir: Path, config: Mapping[str, Any]) -> tuple[Checkpoint | None, str]:
-    """The run's newest checkpoint that can be resumed with ``config``, or None; and a line
-    that says which, or why it starts afresh."""
+def _value(config: Mapping[str, Any], key: str, defaults: Mapping[str, Any]) -> Any:
+    return config.get(key, defaults.get(key))
+
+
+def described(
+    saved: Mapping[str, Any],
+    now: Mapping[str, Any],
+    keys: Sequence[str],
+    defaults: Mapping[str, Any] = ADDED_SETTINGS,
+) -> str:
+    """``keys`` with both values: ``frames 1024, now 2048``."""
+    return "; ".join(
+        f"{k} {_value(saved, k, defaults)!r}, now {_value(now, k, defaults)!r}" for k in keys
+    )
+
+
+def resumable(
+    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+) -> tuple[Checkpoint | None, str]:
+    """The run's newest checkpoint, to be resumed with ``config``, or None; and a line that
+    says which, or why it starts afresh. ``OtherSettings`` when the checkpoint is of other
+    settings (starting afresh would set it aside: a mistyped flag must not do that)."""
     found = newest_loadable(run_dir / FOLDER)
     if found is None:
         return None, f"no checkpoint in {run_dir / FOLDER}: starting afresh"
     checkpoint, path = found
-    changed = differences(checkpoint.config, saved_config(config))
+    now = saved_config(config)
+    changed = differences(checkpoint.config, now, defaults)
     if changed:
-        return None, f"{path} is of other settings ({', '.join(changed)}): starting afresh"
+        raise OtherSettings(
+            f"{path} is of other settings ({described(checkpoint.config, now, changed, defaults)}):"
+            " leave --resume off to start afresh (its checkpoints are set aside), or name this"
+            " method apart (--name)"
+        )
     rows = _episode_rows(run_dir / "episodes.csv")
     if rows < checkpoint.episodes:
         return None, (

@@ -4,10 +4,13 @@ The config names the shared settings (any ``TrainArgs`` field), the envs, the se
 methods (each a label and the ``TrainArgs`` fields it changes; a method may name its own
 ``envs``, a subset of the grid's, where it belongs to some envs only). ``envs`` is a list
 of env ids, or a mapping of env id to the settings of that env alone (a budget of frames
-per env, say); a method's own settings come last. A run whose ``summary.json`` exists for
-the same budget of frames is skipped, so a stopped sweep goes on where it stopped, and a
-changed budget reruns what it changed; a run stopped half-way resumes from its last
-checkpoint (``--resume``, on unless the config sets ``resume: false``). Runs go to
+per env, say); a method's own settings come last. A run whose ``summary.json`` is of the
+same settings (all but those that change only how it runs or reports, as for ``--resume``)
+is skipped, so a stopped sweep goes on where it stopped; a run stopped half-way resumes from
+its last checkpoint (``--resume``, on unless the config sets ``resume: false``). A run whose
+folder holds results of other settings (a method edited under the same ``name``, another
+budget) is refused and its folder left as it is: move it, name the method apart, or set
+``resume: false`` to train over it. Runs go to
 several processes at once, or with ``--ray`` to Ray tasks (``rl_trainer.running.ray_sweep``); the
 LLM runs share one hint server (the config's ``server``, or a local one started for the
 sweep). Every env and method runs its first seed before any runs its second. A run that
@@ -18,7 +21,6 @@ rest are done, and a rerun retries only what is missing.
 from __future__ import annotations
 
 import concurrent.futures
-import json
 import multiprocessing
 import traceback
 from dataclasses import fields, replace
@@ -27,11 +29,13 @@ from typing import Any
 
 import yaml
 
-from rl_trainer.running import threads
+from rl_trainer.running import checkpoints, threads
 from rl_trainer.train import (
     ServerURLs,
     TrainArgs,
+    finished_run,
     hint_server_for,
+    run_config,
     run_dir_for,
     run_one,
     starts_local_server,
@@ -139,16 +143,25 @@ def _one_hint_server(runs: list[Run], path: Path) -> None:
 
 
 def finished(args: TrainArgs, seed: int) -> bool:
-    """The run has a ``summary.json`` of the same budget (a smaller or larger budget of
-    frames is another run, trained again into the same folder)."""
-    path = run_dir_for(args, seed) / "summary.json"
-    if not path.exists():
-        return False
+    """The run finished with these settings, by the notion ``--resume`` uses
+    (``train.finished_run``): its ``summary.json`` is of the same settings but those that
+    change only how it runs or reports (``checkpoints.RESUME_NEUTRAL``). A folder whose
+    results are of other settings is not finished: ``conflict`` says why."""
+    return conflict(args, seed) is None and finished_run(*_where(args, seed))[0] is not None
+
+
+def conflict(args: TrainArgs, seed: int) -> str | None:
+    """Why the run's folder holds results this run would replace (other settings, or an
+    older summary of another budget that records none), or None."""
     try:
-        summary = json.loads(path.read_text())
-    except json.JSONDecodeError:  # written by a run that was stopped mid-write
-        return False
-    return int(summary.get("frames", -1)) == args.frames
+        finished_run(*_where(args, seed))
+    except checkpoints.OtherSettings as exc:
+        return str(exc)
+    return None
+
+
+def _where(args: TrainArgs, seed: int) -> tuple[Path, dict[str, Any]]:
+    return run_dir_for(args, seed), run_config(args, seed)
 
 
 def pending(runs: list[Run]) -> list[Run]:
@@ -191,13 +204,22 @@ def sweep(
     """
     runs, processes = load_runs(path, **overrides)
     todo = run_order(runs)
-    print(f"{len(runs)} runs, {len(runs) - len(todo)} done already, {len(todo)} to go")
+    # A run resumed over results of other settings would replace them: refused, untouched.
+    refused = {run_dir_for(a, s): why for a, s in todo if a.resume and (why := conflict(a, s))}
+    todo = [(a, s) for a, s in todo if run_dir_for(a, s) not in refused]
+    done = len(runs) - len(todo) - len(refused)
+    print(f"{len(runs)} runs, {done} done already, {len(todo)} to go", end="")
+    print(
+        f", {len(refused)} refused (their folders hold other settings' results)" if refused else ""
+    )
+    for why in refused.values():
+        print(f"refused: {why}", flush=True)
     if ray:
         from rl_trainer.running.ray_sweep import run_on_ray
 
-        failures = run_on_ray(todo, address=ray_address)
+        failures = refused | run_on_ray(todo, address=ray_address)
     else:
-        failures = _run_locally(todo, processes)
+        failures = refused | _run_locally(todo, processes)
     if failures:
         raise SweepFailed(failures)
     return [run_dir_for(a, s) for a, s in runs]
