@@ -37,7 +37,7 @@ def test_no_file_a_run_writes_holds_its_api_key(
         n_envs=2,
         ppo_steps=64,
         checkpoint_every=128,
-        withheld_episodes=0,
+        eval_episodes=0,
         torch_threads=1,
         out=tmp_path / "runs",
         progress=False,
