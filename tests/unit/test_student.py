@@ -153,7 +153,7 @@ def test_the_teachers_rate_and_share_hold_calls_back() -> None:
     assert share.take(0.0, hints_answered=99) is None
     assert share.take(0.0, hints_answered=100) == "c"
     assert share.take(0.0, hints_answered=100) is None
-    assert share.over_budget == 2
+    assert share.over_budget == 3  # states held back, each once: a, b and c
 
 
 def test_a_full_teacher_queue_drops_its_oldest_states() -> None:
@@ -295,3 +295,57 @@ def test_students_are_one_per_options() -> None:
         students.for_request(DOMAINS["minigrid"], b, key, 8).id
         != students.for_request(DOMAINS["minigrid"], a, key, 8).id
     )
+
+
+# The teacher's budget counts the model's calls ----------------------------------------------
+
+
+async def test_the_teacher_counts_the_states_the_model_computed_not_those_taken_out(
+    make_service: Callable[..., Any],
+) -> None:
+    """States whose prompt is one the model answers once cost one call, not one each."""
+    backend = RecordingBackend(needs_prompt=True)
+    service: HintService = await make_service(backend, StudentConfig(min_confidence=0.6))
+    hints = await service.hints(models(_same_prompt(4)))
+    assert {h.reason for h in hints} == {UnavailableReason.unsure}
+    await until(lambda: not len(service.teacher) and not service.teacher.reserved)
+    await until(lambda: not service._inflight)
+    assert backend.prompts == service.model_prompts == 1
+    assert service.teacher.calls == 1
+
+
+async def test_a_state_put_back_on_a_full_batcher_is_not_charged(
+    make_service: Callable[..., Any],
+) -> None:
+    """While the model holds the only place in the batcher, the teacher's loop takes the
+    next state out and puts it back many times: none of those passes is a call."""
+    gate = asyncio.Event()
+    backend = RecordingBackend(gate=gate)
+    service: HintService = await make_service(
+        backend, StudentConfig(min_confidence=0.6), max_queue=1, max_concurrent_batches=1
+    )
+    await service.hints(models(distinct_requests(3)))
+    await until(lambda: backend.started.is_set())
+    await asyncio.sleep(0.2)  # the loop meets the full batcher again and again
+    assert service.teacher.calls == 0  # nothing computed yet
+    gate.set()
+    await until(lambda: service.teacher.calls == 3 and not service._inflight)
+    assert backend.prompts == 3
+    assert service.teacher.reserved == 0
+
+
+def test_the_budget_counts_each_state_it_held_back_once() -> None:
+    queue: TeacherQueue[str] = TeacherQueue(maxlen=100, rate_per_s=None, per_thousand=10.0)
+    for key in "abc":
+        queue.offer(key, key)
+    for _ in range(5):  # the teacher's loop asks again and again
+        assert queue.take(0.0, hints_answered=50) is None
+    assert queue.over_budget == 3
+    assert queue.take(0.0, hints_answered=100) == "c"
+    queue.settle(sent=False)  # never reached the model: the share is still there
+    assert queue.calls == 0
+    assert queue.take(0.0, hints_answered=100) == "b"
+    queue.settle(sent=True)
+    assert queue.calls == 1
+    assert queue.take(0.0, hints_answered=100) is None
+    assert queue.over_budget == 3  # "a" was counted already

@@ -669,6 +669,7 @@ class HintService:
                     await asyncio.wait_for(self._teacher_wake.wait(), timeout=wait)
                 continue
             if computation.key in self._inflight or computation.key in self._unwritten:
+                self.teacher.settle(sent=False)  # answered another way: no model call
                 self._teacher_slots.release()
                 continue
             try:
@@ -676,17 +677,26 @@ class HintService:
             except QueueFull:
                 # The clients' own misses fill the queue: they come first.
                 self.teacher.offer(computation.key, computation)
+                self.teacher.settle(sent=False)
                 self._teacher_slots.release()
                 await asyncio.sleep(self.config.max_wait_s or 0.01)
                 continue
             except BatcherClosed:
+                self.teacher.settle(sent=False)
                 self._teacher_slots.release()
                 return
-            self.metrics.teacher_calls.inc()
             self._inflight[computation.key] = future
             future.add_done_callback(self._finished(computation.key))
             future.add_done_callback(lambda _: self._teacher_slots.release())
             self.metrics.teacher_queue.set(len(self.teacher))
+
+    def _charge_teacher(self, computation: _Computation, *, sent: bool) -> None:
+        """Settle a teacher's state with its budget: a call when the model computed it."""
+        if computation.client != TEACHER:
+            return
+        self.teacher.settle(sent=sent)
+        if sent:
+            self.metrics.teacher_calls.inc()
 
     def student_status(self) -> dict[str, Any]:
         """What ``GET /v1/student`` answers."""
@@ -726,6 +736,7 @@ class HintService:
             prompt = self._prompt(computation) if self.backend.needs_prompt else None
             if isinstance(prompt, UnavailableReason):
                 outcomes[i] = prompt
+                self._charge_teacher(computation, sent=False)
                 continue
             batch.append(BackendRequest(computation.model, computation.spec, prompt))
             asked.append(i)
@@ -746,9 +757,14 @@ class HintService:
         except Exception:
             self.metrics.backend_errors.inc()
             log.exception("backend call failed", extra={"batch_size": len(batch)})
+            for computation in computations:  # the model was called, and failed
+                self._charge_teacher(computation, sent=True)
             return [UnavailableReason.backend_error] * len(batch)
         finally:
             self.metrics.backend_latency.observe(time.perf_counter() - started)
+        for computation, own in zip(computations, computed, strict=True):
+            # Answered by another state's call of the same prompt: no call of its own.
+            self._charge_teacher(computation, sent=own)
         self._cost(computations, batch, answers, computed, time.perf_counter() - started)
 
         outcomes: list[Outcome] = []
