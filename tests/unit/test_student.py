@@ -349,3 +349,60 @@ def test_the_budget_counts_each_state_it_held_back_once() -> None:
     assert queue.calls == 1
     assert queue.take(0.0, hints_answered=100) is None
     assert queue.over_budget == 3  # "a" was counted already
+
+
+def test_a_save_waits_for_the_training_round_that_steps_the_optimiser(tmp_path: Path) -> None:
+    """At shutdown the server saves while a round may still run in its thread: the save
+    writes the optimiser after that round's step, never in the middle of one."""
+    import threading
+
+    import numpy as np
+
+    student = _student(4, save_dir=tmp_path, save_every=10**9)
+    student.observe([np.ones(4, dtype=np.float32)], [None], [1])
+    stepping, release = threading.Event(), threading.Event()
+    step = student.optimizer.step
+
+    def held_step(*args: Any, **kwargs: Any) -> Any:
+        stepping.set()
+        assert release.wait(10)
+        return step(*args, **kwargs)
+
+    student.optimizer.step = held_step  # type: ignore[method-assign]
+    training = threading.Thread(target=student.train_round)
+    training.start()
+    assert stepping.wait(10)
+    saving = threading.Thread(target=student.save)
+    saving.start()
+    saving.join(0.5)
+    assert saving.is_alive()  # held back while the round steps
+    release.set()
+    training.join(10)
+    saving.join(10)
+    import torch
+
+    saved = torch.load(tmp_path / f"{student.id}.pt", weights_only=False)
+    steps = [s["step"] for s in saved["optimizer"]["state"].values()]
+    assert steps  # the round's steps are in the file, all of them
+    assert all(int(s) == student.config.steps_per_label_batch for s in steps)
+
+
+async def test_with_a_student_a_prompt_the_model_answered_gets_the_models_answer(
+    make_service: Callable[..., Any],
+) -> None:
+    """The prompt level of the cache comes before the student: a state whose prompt the
+    model answered for another state gets that answer, not the student's guess."""
+    backend = RecordingBackend(needs_prompt=True)
+    service: HintService = await make_service(backend, StudentConfig(min_confidence=0.6))
+    first, later = models(_same_prompt(2)[:1]), models(_same_prompt(2)[1:])
+    (unsure,) = await service.hints(first)
+    assert unsure.reason is UnavailableReason.unsure
+    await until(lambda: service.teacher.calls == 1 and not service._inflight)
+    await until(lambda: not service._writes)
+    (hint,) = await service.hints(later)
+    assert hint.available
+    assert hint.source is HintSource.cache
+    assert backend.prompts == 1  # no second model call
+    (student,) = service.students.all()  # type: ignore[union-attr]
+    assert student.labels == 2  # the shared answer taught the student too
+    assert not len(service.teacher)  # and the state is not queued for the model

@@ -12,18 +12,18 @@ When the queue cannot take a batch's new states, the batch is still answered: it
 its states already in flight) as usual, its other misses with the neutral ``overloaded``
 hint. Only a batch with nothing to answer is refused whole (``Overloaded``, a 503).
 
-With a student (``ServiceConfig.student``, issue 28) a miss never waits for the model: the
-student answers it at once (``source: student``) or, below its confidence, the hint is
-neutral (``unsure``), and the state joins the teacher's queue, from which the model's calls
-go in the background, newest first, within the budget; every valid model answer trains the
-student. Prompt-identical states share one model call (``prompt_sharing``): a second cache
+With a student (``ServiceConfig.student``) a miss never waits for the model: a state whose
+prompt the model answered already gets that answer; otherwise the student answers it at
+once (``source: student``) or, below its confidence, the hint is neutral (``unsure``), and
+the state joins the teacher's queue, from which the model's calls go in the background,
+newest first, within the budget; every valid model answer trains the student. That
+orchestration is ``hint_server.tutoring``'s; this module hands it the misses and answers. Prompt-identical states share one model call (``prompt_sharing``): a second cache
 level keyed on the rendered prompt, its allowed answers, the model and the decoding.
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import hashlib
 import logging
 import random
@@ -31,23 +31,22 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import msgspec
 import orjson
 from pydantic import ValidationError
 
 from hint_server.backends import Backend, BackendAnswer, BackendRequest
-from hint_server.batcher import BatcherClosed, MicroBatcher, QueueFull
+from hint_server.batcher import BatcherClosed, MicroBatcher
 from hint_server.cache import HintCache
-from hint_server.domains import server_domain
-from hint_server.domains.base import ServerDomain
 from hint_server.hint_log import HintLog
 from hint_server.metrics import Metrics
 from hint_server.parsing import Proposal, action_distribution, parse_answer
 from hint_server.prompts import RenderedPrompt, render, template_version
-from hint_server.student import Student, StudentAnswer, StudentConfig, Students
+from hint_server.student import StudentAnswer, StudentConfig, Students
 from hint_server.teacher import TeacherQueue
+from hint_server.tutoring import TEACHER, Lesson, Tutor
 from hintrl_schemas import DOMAINS, DomainSpec, Hint, HintSource, UnavailableReason, cache_key
 from hintrl_schemas.base import HintRequestBase
 from hintrl_schemas.cache_key import canonical_json, to_wire
@@ -58,9 +57,6 @@ log = logging.getLogger(__name__)
 
 ANONYMOUS = "anonymous"
 """The client id of requests that send no ``X-Client-Id``; they share one lane."""
-TEACHER = "teacher"
-"""The batcher's lane of the student's background model calls (taken in turn with the
-clients' lanes, so that a client waiting on the model is not starved by them)."""
 PROMPT_PREFIX = "prompt:"
 """Cache keys of the prompt level (a state's keys are bare hex digests)."""
 
@@ -124,13 +120,6 @@ class _Lookup:
     spec: DomainSpec
     request: WireRequestBase
     deadline_ms: int
-
-
-class _StudentInput(NamedTuple):
-    key: str
-    features: Any
-    """The domain's ``student_features`` (a numpy vector)."""
-    mask: Sequence[bool] | None
 
 
 @dataclass
@@ -219,10 +208,6 @@ def _student_hint(answer: StudentAnswer | None, latency_ms: float, spec: DomainS
     return _proposed_hint(answer, HintSource.student, latency_ms, spec)
 
 
-def _has_student(domain: ServerDomain[Any]) -> bool:
-    return type(domain).student_features is not ServerDomain.student_features
-
-
 class HintService:
     def __init__(
         self,
@@ -254,18 +239,22 @@ class HintService:
         self._rng = random.Random()
         self._backend_start: asyncio.Task[None] | None = None
         self._backend_failed: BaseException | None = None
-        self.students = Students(config.student) if config.student is not None else None
-        self.teacher: TeacherQueue[_Computation] = TeacherQueue(
+        self.teacher: TeacherQueue[Lesson] = TeacherQueue(
             config.teacher_queue, config.teacher_rate_per_s, config.teacher_per_thousand
         )
-        self._teacher_wake = asyncio.Event()
-        # At most one batch of the teacher's calls waits in the batcher at a time, so that
-        # the newest states are the ones sent (the queue orders them, the batcher would not).
-        self._teacher_slots = asyncio.Semaphore(config.max_batch_size)
-        self._teaching: asyncio.Task[None] | None = None
-        # Students training now, and whether labels came for another round meanwhile.
-        self._training: dict[Student, bool] = {}
-        self._training_tasks: set[asyncio.Task[None]] = set()
+        self.tutor = (
+            None
+            if config.student is None
+            else Tutor(
+                config.student,
+                self.teacher,
+                self,
+                metrics,
+                max_batch_size=config.max_batch_size,
+                max_wait_s=config.max_wait_s,
+            )
+        )
+        self.students: Students | None = None if self.tutor is None else self.tutor.students
         self.answered = 0
         """Hints answered since the start, every source: the teacher's per-1,000 budget."""
         self.model_prompts = 0
@@ -280,8 +269,8 @@ class HintService:
         """Start batching now; load the backend in the background (``/readyz`` tells when)."""
         self._batcher.start()
         self._backend_start = asyncio.create_task(self._start_backend(), name="backend-start")
-        if self.students is not None:
-            self._teaching = asyncio.create_task(self._teach(), name="teacher")
+        if self.tutor is not None:
+            self.tutor.start()
 
     async def _start_backend(self) -> None:
         try:
@@ -297,17 +286,19 @@ class HintService:
         if self._backend_start is not None:
             await asyncio.shield(self._backend_start)
 
+    async def backend_ready(self) -> bool:
+        """Wait until the backend has loaded; False when it failed to."""
+        await self.backend_started()
+        return self._backend_failed is None
+
     async def stop(self, drain_timeout_s: float) -> None:
         """Answer everything accepted (within the timeout), then release the backend."""
         started = time.monotonic()
-        if self._teaching is not None:
-            self._teaching.cancel()
-            await asyncio.gather(self._teaching, return_exceptions=True)
+        if self.tutor is not None:
+            await self.tutor.stop_teaching()
         await self._batcher.stop(drain_timeout_s)
-        if self._training_tasks:
-            await asyncio.wait(list(self._training_tasks), timeout=drain_timeout_s)
-        if self.students is not None:
-            self.students.save()
+        if self.tutor is not None:
+            await self.tutor.stop(drain_timeout_s)
         if self._writes:
             remaining = max(0.0, drain_timeout_s - (time.monotonic() - started))
             await asyncio.wait(list(self._writes), timeout=remaining)
@@ -400,9 +391,14 @@ class HintService:
 
         misses = [lookup for lookup in lookups if cached[lookup.key] is None]
         taught: dict[str, StudentAnswer | None] = {}
-        if self.students is not None and misses:
-            taught = self._ask_students(misses)
-            misses = [m for m in misses if m.key not in taught]
+        if self.tutor is not None and misses:
+            lessons = self._lessons(misses)
+            # A state whose prompt the model answered already gets that answer, as the
+            # batcher's prompt level would give it; the student answers the others.
+            shared = await self._answered_prompts(lessons)
+            cached |= shared
+            taught = self.tutor.answer([lesson for lesson in lessons if lesson.key not in shared])
+            misses = [m for m in misses if m.key not in shared and m.key not in taught]
         new = self._validate(misses, client)
         # While the model loads, hits are served; misses answer at once instead of queueing.
         ready = self.backend.ready
@@ -555,14 +551,13 @@ class HintService:
             return Hint.neutral(outcome, latency_ms)
         return _proposed_hint(outcome, self.backend.source, latency_ms, spec)
 
-    # The student and its teacher ---------------------------------------------------------
+    # The student and its teacher (hint_server.tutoring) -----------------------------------
 
-    def _ask_students(self, misses: list[_Lookup]) -> dict[str, StudentAnswer | None]:
-        """The student's answer (None: unsure) to each missing state of a domain with a
-        student, each of them queued for the model; the other misses are left out."""
-        asked: dict[str, tuple[_Lookup, HintRequestBase]] = {}
+    def _lessons(self, misses: list[_Lookup]) -> list[Lesson]:
+        """Each missing state once, validated in full, for the student."""
+        lessons: dict[str, Lesson] = {}
         for lookup in misses:
-            if lookup.key in asked or not _has_student(server_domain(lookup.spec.name)):
+            if lookup.key in lessons:
                 continue
             try:
                 model = lookup.spec.request_model.model_validate_json(
@@ -570,145 +565,63 @@ class HintService:
                 )
             except ValidationError as exc:
                 raise InvalidRequest(lookup.index, exc) from None
-            asked[lookup.key] = (lookup, model)
-        answers: dict[str, StudentAnswer | None] = {}
-        groups = self._by_student((key, model) for key, (_, model) in asked.items())
-        for student, inputs in groups.items():
-            replies = student.answer([i.features for i in inputs], [i.mask for i in inputs])
-            answers.update(zip((i.key for i in inputs), replies, strict=True))
-        for key, (lookup, model) in asked.items():
-            if key not in self._inflight:
-                self.teacher.offer(key, _Computation(key, lookup.spec, model, TEACHER))
-        if asked:
-            self._teacher_wake.set()
-            self.metrics.teacher_queue.set(len(self.teacher))
-        return answers
+            lessons[lookup.key] = Lesson(lookup.key, lookup.spec, model)
+        return list(lessons.values())
 
-    def _by_student(
-        self, requests: Iterable[tuple[str, HintRequestBase]]
-    ) -> dict[Student, list[_StudentInput]]:
-        """Each (key, request)'s student input, grouped by the student that reads it."""
-        assert self.students is not None
-        key_params = self.key_params()
-        groups: dict[Student, list[_StudentInput]] = {}
-        for key, request in requests:
-            domain = server_domain(request.domain)
-            features = domain.student_features(request)
-            if features is None:
+    async def _answered_prompts(self, lessons: list[Lesson]) -> dict[str, bytes | None]:
+        """The cache entry of each lesson whose prompt the prompt level of the cache has an
+        answer to that is an action for the lesson's state; the answers teach the student
+        as the model's do."""
+        if not (self.config.prompt_sharing and self.backend.needs_prompt) or not lessons:
+            return {}
+        prompts: dict[str, tuple[Lesson, RenderedPrompt]] = {}
+        for lesson in lessons:
+            prompt = self._prompt(_Computation(lesson.key, lesson.spec, lesson.model, TEACHER))
+            if not isinstance(prompt, UnavailableReason):
+                prompts[lesson.key] = (lesson, prompt)
+        keys = {key: self._prompt_key(prompt) for key, (_, prompt) in prompts.items()}
+        unique = list(dict.fromkeys(keys.values()))
+        stored = dict(zip(unique, await self.cache.get_many(unique), strict=True))
+        entries: dict[str, tuple[bytes, float]] = {}
+        labelled: list[tuple[str, HintRequestBase, Proposal]] = []
+        for key, (lesson, prompt) in prompts.items():
+            raw = stored[keys[key]] or self._unwritten.get(keys[key])
+            if raw is None:
                 continue
-            student = self.students.for_request(
-                DOMAINS[request.domain], request, key_params, features.size
-            )
-            groups.setdefault(student, []).append(
-                _StudentInput(key, features, domain.student_mask(request))
-            )
-        return groups
+            item = BackendRequest(lesson.model, lesson.spec, prompt)
+            proposal = parse_answer(lesson.spec, lesson.model, _shared(_decoded_answer(raw), item))
+            if proposal is None:
+                continue
+            entries[key] = (_encode(proposal), self._ttl())
+            labelled.append((key, lesson.model, proposal))
+        self.prompt_hits += len(entries)
+        self.metrics.prompt_cache.labels("hit").inc(len(entries))
+        self._write_behind(entries)
+        if self.tutor is not None:
+            self.tutor.learn(labelled)
+        return {key: value for key, (value, _) in entries.items()}
 
-    def _learn(self, labelled: list[tuple[str, HintRequestBase, Proposal]]) -> None:
-        """Train the students on the model's valid answers (the cache's own entries)."""
-        if self.students is None or not labelled:
-            return
-        action = {key: proposal.action for key, _, proposal in labelled}
-        for student, inputs in self._by_student((k, r) for k, r, _ in labelled).items():
-            agreed = student.observe(
-                [i.features for i in inputs],
-                [i.mask for i in inputs],
-                [action[i.key] for i in inputs],
-            )
-            self._train_soon(student)
-            self.metrics.student_labels.inc(len(inputs))
-            self.metrics.student_agreed.inc(agreed)
-            recent = student.recent_agreement
-            if recent is not None:
-                self.metrics.student_recent_agreement.labels(student.id).set(recent)
+    def answered_already(self, key: str) -> bool:
+        return key in self._inflight or key in self._unwritten
 
-    def _train_soon(self, student: Student) -> None:
-        """Train ``student`` in a thread unless it is training already (labels that come
-        meanwhile are in its next round)."""
-        if student in self._training:
-            self._training[student] = True
-            return
-        self._training[student] = False
-        task = asyncio.create_task(self._train(student), name="student-train")
-        self._training_tasks.add(task)
-        task.add_done_callback(self._training_tasks.discard)
-
-    async def _train(self, student: Student) -> None:
-        try:
-            while True:
-                await asyncio.to_thread(student.train_round)
-                student.publish()
-                if not self._training[student]:
-                    break
-                self._training[student] = False
-        except Exception:
-            log.exception("student training failed", extra={"student": student.id})
-        finally:
-            del self._training[student]
-
-    async def _teach(self) -> None:
-        """Send the teacher's queue to the model, newest first, within its budget."""
-        await self.backend_started()
-        if self._backend_failed is not None:
-            return
-        while True:
-            if not len(self.teacher):
-                await self._teacher_wake.wait()
-                self._teacher_wake.clear()
-                continue
-            await self._teacher_slots.acquire()
-            computation = self.teacher.take(time.monotonic(), self.answered)
-            if computation is None:
-                self._teacher_slots.release()
-                self.metrics.teacher_queue.set(len(self.teacher))
-                # Held back by the budget: by the rate until its next token, by the share
-                # until more hints are answered.
-                wait = self.teacher.wait_s() or 1.0
-                self._teacher_wake.clear()
-                with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(self._teacher_wake.wait(), timeout=wait)
-                continue
-            if computation.key in self._inflight or computation.key in self._unwritten:
-                self.teacher.settle(sent=False)  # answered another way: no model call
-                self._teacher_slots.release()
-                continue
-            try:
-                future = self._batcher.submit(computation, lane=TEACHER)
-            except QueueFull:
-                # The clients' own misses fill the queue: they come first.
-                self.teacher.offer(computation.key, computation)
-                self.teacher.settle(sent=False)
-                self._teacher_slots.release()
-                await asyncio.sleep(self.config.max_wait_s or 0.01)
-                continue
-            except BatcherClosed:
-                self.teacher.settle(sent=False)
-                self._teacher_slots.release()
-                return
-            self._inflight[computation.key] = future
-            future.add_done_callback(self._finished(computation.key))
-            future.add_done_callback(lambda _: self._teacher_slots.release())
-            self.metrics.teacher_queue.set(len(self.teacher))
+    def submit_lesson(self, lesson: Lesson) -> asyncio.Future[Outcome]:
+        computation = _Computation(lesson.key, lesson.spec, lesson.model, TEACHER)
+        future = self._batcher.submit(computation, lane=TEACHER)
+        self._inflight[computation.key] = future
+        future.add_done_callback(self._finished(computation.key))
+        return future
 
     def _charge_teacher(self, computation: _Computation, *, sent: bool) -> None:
         """Settle a teacher's state with its budget: a call when the model computed it."""
-        if computation.client != TEACHER:
-            return
-        self.teacher.settle(sent=sent)
-        if sent:
-            self.metrics.teacher_calls.inc()
+        if computation.client == TEACHER and self.tutor is not None:
+            self.tutor.settle(sent=sent)
 
     def student_status(self) -> dict[str, Any]:
         """What ``GET /v1/student`` answers."""
         return {
             "enabled": self.students is not None,
             "students": [s.describe() for s in self.students.all()] if self.students else [],
-            "teacher": {
-                "calls": self.teacher.calls,
-                "queued": len(self.teacher),
-                "dropped": self.teacher.dropped,
-                "skipped_budget": self.teacher.over_budget,
-            },
+            "teacher": self.teacher.status(),
             "prompt_cache": {"hits": self.prompt_hits, "misses": self.prompt_misses},
             "model_prompts": self.model_prompts,
         }
@@ -802,7 +715,8 @@ class HintService:
             if isinstance(outcomes[i], Proposal):
                 to_cache[prompt_key] = (_encode_answer(answers[i]), self._ttl())
         self._write_behind(to_cache)
-        self._learn(labelled)
+        if self.tutor is not None:
+            self.tutor.learn(labelled)
         return outcomes
 
     async def _answers(

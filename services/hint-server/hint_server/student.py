@@ -105,6 +105,9 @@ class Student:
         self._rng = np.random.default_rng(0)
         # The labels grow on the event loop while a training thread samples and saves them.
         self._buffer_lock = threading.Lock()
+        # Held through a training round and a save: a save at shutdown must not read the
+        # optimiser while a round still running in its thread steps it.
+        self._round_lock = threading.RLock()
         self.labels = 0
         self.agreed = 0
         self.answers = 0
@@ -197,6 +200,10 @@ class Student:
     def train_round(self) -> None:
         """A few minibatch steps of the learning copy on the labels kept (safe in a thread
         while the answering copy answers); saved every ``save_every`` labels."""
+        with self._round_lock:
+            self._train_round()
+
+    def _train_round(self) -> None:
         torch, np = self._torch, self._np
         loss_fn = torch.nn.functional.cross_entropy
         for _ in range(self.config.steps_per_label_batch):
@@ -237,33 +244,34 @@ class Student:
 
     def save(self) -> None:
         """Write the learning network, optimiser, labels and counts atomically (a reader sees
-        the old file or the new one, never half of one). Call it where no ``train_round``
-        runs at the same time: in the training thread, or after training has stopped."""
+        the old file or the new one, never half of one); a training round under way in
+        another thread finishes first."""
         path = self.path()
         if path is None:
             return
-        with self._buffer_lock:
-            state = {
-                "id": self.id,
-                "net": self._learner.state_dict(),
-                "optimizer": self.optimizer.state_dict(),
-                "features": self._np.stack(self._features) if self._features else None,
-                "labels": list(self._labels),
-                "recent": list(self._recent),
-                "counts": [self.labels, self.agreed, self.answers, self.unsure],
-            }
-            self._unsaved = 0
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                self._torch.save(state, f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with self._round_lock:  # the tensors are written as they are: no step meanwhile
+            with self._buffer_lock:
+                state = {
+                    "id": self.id,
+                    "net": self._learner.state_dict(),
+                    "optimizer": self.optimizer.state_dict(),
+                    "features": self._np.stack(self._features) if self._features else None,
+                    "labels": list(self._labels),
+                    "recent": list(self._recent),
+                    "counts": [self.labels, self.agreed, self.answers, self.unsure],
+                }
+                self._unsaved = 0
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    self._torch.save(state, f)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, path)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
 
     def load(self) -> bool:
         """Take up a saved student of the same id; False when there is none (or it cannot

@@ -111,3 +111,12 @@ class TeacherQueue(Generic[T]):
             self.calls += 1
         elif self.rate_per_s is not None:
             self._tokens = min(max(1.0, self.rate_per_s), self._tokens + 1.0)
+
+    def status(self) -> dict[str, int]:
+        """The teacher's part of ``GET /v1/student``."""
+        return {
+            "calls": self.calls,
+            "queued": len(self),
+            "dropped": self.dropped,
+            "skipped_budget": self.over_budget,
+        }
