@@ -17,8 +17,9 @@ prompt the model answered already gets that answer; otherwise the student answer
 once (``source: student``) or, below its confidence, the hint is neutral (``unsure``), and
 the state joins the teacher's queue, from which the model's calls go in the background,
 newest first, within the budget; every valid model answer trains the student. That
-orchestration is ``hint_server.tutoring``'s; this module hands it the misses and answers. Prompt-identical states share one model call (``prompt_sharing``): a second cache
-level keyed on the rendered prompt, its allowed answers, the model and the decoding.
+orchestration is ``hint_server.tutoring``'s; this module hands it the misses and answers.
+Prompt-identical states share one model call (``prompt_sharing``): a second cache level
+keyed on the rendered prompt, its allowed answers, the model and the decoding.
 """
 
 from __future__ import annotations
