@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from rl_trainer.running import checkpoints  # noqa: E402
-from rl_trainer.train import TrainArgs, run_one  # noqa: E402
+from rl_trainer.running.run import run_one  # noqa: E402
+from rl_trainer.train import TrainArgs  # noqa: E402
 
 
 @dataclass

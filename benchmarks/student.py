@@ -45,7 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from rl_trainer.core.local_server import local_hint_server  # noqa: E402
-from rl_trainer.train import TrainArgs, run_one  # noqa: E402
+from rl_trainer.running.run import run_one  # noqa: E402
+from rl_trainer.train import TrainArgs  # noqa: E402
 
 HEADER = (
     "| case | frames | wall s | frames/s vs no hints | due hints shown | model prompts per "

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,20 +30,15 @@ import torch
 from sb3_contrib.common.maskable.utils import get_action_masks
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from rl_trainer.algos.models import build_model
 from rl_trainer.core.hint_sources import HintProvider
 from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.domains.text import TextEnvOptions
 from rl_trainer.domains.text.textworld import game_files
-from rl_trainer.train import (
-    TrainArgs,
-    build_model,
-    hint_server_for,
-    provider_for,
-    schedule_for,
-    train_args,
-    warmed_up,
-)
+from rl_trainer.running.parts import provider_for, schedule_for
+from rl_trainer.running.server import hint_server
+from rl_trainer.train import TrainArgs, train_args
 
 DOMAIN = get_domain("text")
 
@@ -114,12 +108,10 @@ def run(
         text_step_limit=limit,
         out=Path(tempfile.mkdtemp()),
     )
-    with hint_server_for(args, torch_threads=1) as url:
-        if llm:
-            assert isinstance(url, str)
-            args, warm = warmed_up(args, url)
-            print(warm.describe(), file=sys.stderr)
-        hints = provider_for(args, seed, url)
+    # The run builder's hint server: a local one is warmed up and sets the deadline.
+    with hint_server(args, torch_threads=1) as server:
+        args = args if server is None else server.settle(args)
+        hints = provider_for(args, seed, None if server is None else server.urls)
         venv = venv_for(train, args.n_envs, limit, hints, args if llm else None)
         # The trainer's own MaskablePPO (its settings, and --hint-use's policy or loss).
         model = build_model(args, venv, seed, args.out / "tb")

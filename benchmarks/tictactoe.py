@@ -29,8 +29,10 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.report import machine, update_section  # noqa: E402
 from rl_trainer.algos.masked_dqn import GreedyPolicy  # noqa: E402
 from rl_trainer.domains.tictactoe.env import CELLS, TicTacToeEnv  # noqa: E402
+from rl_trainer.running.run import run_one  # noqa: E402
 from rl_trainer.running.runlog import read_episodes  # noqa: E402
-from rl_trainer.train import POLICY_FILE, run_one, train_args  # noqa: E402
+from rl_trainer.running.settings import POLICY_FILE  # noqa: E402
+from rl_trainer.train import train_args  # noqa: E402
 
 TARGET = 0.8
 WINDOW = 1_000

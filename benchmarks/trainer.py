@@ -70,7 +70,8 @@ from rl_trainer.core.client import HTTPTransport  # noqa: E402
 from rl_trainer.core.hint_sources import HintQuery  # noqa: E402
 from rl_trainer.core.local_server import free_port, local_hint_server  # noqa: E402
 from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS  # noqa: E402
-from rl_trainer.train import TrainArgs, run_one  # noqa: E402
+from rl_trainer.running.run import run_one  # noqa: E402
+from rl_trainer.train import TrainArgs  # noqa: E402
 
 TARGETS = (
     "Targets (mock, warm cache): hinted / unhinted frames/s at least 0.95 at f=5 and 0.90 at "
@@ -278,7 +279,7 @@ class WarmServer:
         return self._client
 
     def __call__(self) -> Case:
-        from rl_trainer import train as train_module
+        from rl_trainer.running import parts as train_module
 
         original = vars(train_module)["HintClient"]
         vars(train_module)["HintClient"] = self._one_client
@@ -424,7 +425,7 @@ def thesis_pipeline_run(
     args: TrainArgs, openai_url: str, grammar: bool = False
 ) -> tuple[float, dict[str, Any]]:
     """``run_one`` with the thesis's pipeline as the hint source."""
-    from rl_trainer import train as train_module
+    from rl_trainer.running import parts as train_module
 
     original = train_module.provider_for
     train_module.provider_for = lambda *_: ThesisPipeline(openai_url, grammar)

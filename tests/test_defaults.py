@@ -18,7 +18,8 @@ import pytest
 from hintrl_schemas import DOMAINS
 from rl_trainer.algos.hint_use import HintUse
 from rl_trainer.reporting import hint_use_default, hint_use_report
-from rl_trainer.train import TrainArgs, prompt_options
+from rl_trainer.running.settings import prompt_options
+from rl_trainer.train import TrainArgs
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "hint-eval.md"
 RECORD = re.compile(r"<!-- default-options (\w+): ([^>]*?) -->")

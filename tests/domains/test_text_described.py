@@ -23,7 +23,8 @@ from rl_trainer.core.hint_sources import OracleHints
 from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.domains.text import TextEnvOptions, state_of
-from rl_trainer.train import run_one, train_args
+from rl_trainer.running.run import run_one
+from rl_trainer.train import train_args
 from rl_trainer.usage import UsageError, check_train_args
 from tests.domains import described_toy as toy
 

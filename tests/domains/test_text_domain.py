@@ -188,7 +188,8 @@ def test_the_history_sent_is_the_commands_typed() -> None:
 @pytest.mark.slow
 def test_a_short_training_run_with_mock_hints(tmp_path: Path) -> None:
     from rl_trainer.core.local_server import local_hint_server
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(domain="text", frames=512, n_envs=2, out=tmp_path, progress=False, plot=False)
     args = replace(args, hints="llm", algo="ppo", torch_threads=1)

@@ -58,7 +58,8 @@ def test_following_the_walkthrough_wins_with_the_mask_on_its_commands(games: Pat
 
 
 def test_a_short_maskable_ppo_run_with_oracle_hints(games: Path, tmp_path: Path) -> None:
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(domain="text", frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
     args = replace(args, env=f"textworld:{games}", hints="oracle", algo="ppo", torch_threads=1)

@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from hintrl_schemas import Hint
-from rl_trainer import train as train_module
 from rl_trainer.core.client import HintClient
-from rl_trainer.train import RunResult, TrainArgs, run_one
+from rl_trainer.running import parts as parts_module
+from rl_trainer.running.run import RunResult, run_one
+from rl_trainer.train import TrainArgs
 from tests.helpers import distinct_requests
 from tests.processes import RedisProcess, ServerProcess, wait_until
 
@@ -58,7 +59,7 @@ class RecordingClient(HintClient):
 @pytest.fixture
 def recording(monkeypatch: pytest.MonkeyPatch) -> type[RecordingClient]:
     RecordingClient.made = []
-    monkeypatch.setattr(train_module, "HintClient", RecordingClient)
+    monkeypatch.setattr(parts_module, "HintClient", RecordingClient)
     return RecordingClient
 
 

@@ -154,8 +154,8 @@ def test_the_oracle_hint_counts_cover_the_whole_run(tmp_path: Path) -> None:
 def test_a_sweep_resumes_a_half_finished_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    from rl_trainer.running.run import run_one
     from rl_trainer.running.sweep import load_runs, sweep
-    from rl_trainer.train import run_one
 
     config = tmp_path / "sweep.yaml"
     config.write_text(

@@ -31,6 +31,7 @@ from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.domains.tictactoe.env import TicTacToeEnv
 from rl_trainer.running import checkpoints
+from rl_trainer.running.atomic import save_atomically
 from rl_trainer.running.checkpoints import Checkpoint, CheckpointClock
 from rl_trainer.running.runlog import Episode, EpisodeLog, read_episodes
 from rl_trainer.train import TrainArgs
@@ -57,7 +58,7 @@ def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temp(tmp_path: Pa
         raise OSError("disk full")
 
     with pytest.raises(OSError, match="disk full"):
-        checkpoints.save_atomically(path, fails)
+        save_atomically(path, fails)
     assert path.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
 
@@ -380,7 +381,8 @@ def test_the_hint_wrappers_counts_and_its_sources_rng_round_trip() -> None:
 def test_resume_without_a_checkpoint_starts_afresh_and_says_so(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(
         domain="tictactoe", frames=1_024, n_envs=2, out=tmp_path, progress=False, plot=False
@@ -405,7 +407,9 @@ def test_a_run_starting_afresh_sets_the_earlier_checkpoints_aside(tmp_path: Path
 
 
 def test_resuming_a_finished_run_returns_it_untouched(tmp_path: Path) -> None:
-    from rl_trainer.train import TrainArgs, run_dir_for, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.running.settings import run_dir_for
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
     first = run_one(args, 0, None)

@@ -149,3 +149,47 @@ def test_a_sweep_with_a_student_and_a_server_of_its_own(cli: Cli, tmp_path: Path
     line = cli("sweep", str(config))
     assert f"{config}: method llm student" in line
     assert "HINT_STUDENT=1" in line
+
+
+# Flags the run would ignore ------------------------------------------------------------------
+
+
+def test_a_hint_use_mode_without_hints(cli: Cli) -> None:
+    line = cli("train", "--hints", "none", "--hint-use", "prior")
+    assert "--hint-use prior takes hints: --hints none trains the baseline" in line
+
+
+def test_prior_settings_for_a_mode_without_the_prior(cli: Cli) -> None:
+    line = cli("train", "--hints", "oracle", "--prior-decay", "0.1", "--prior-floor", "0")
+    assert "--prior-decay, --prior-floor: for --hint-use prior, not observation" in line
+    line = cli("train", "--hints", "oracle", "--hint-use", "kickstart", "--prior-speed", "5")
+    assert "--prior-speed: for --hint-use prior, not kickstart" in line
+
+
+def test_kickstart_settings_for_a_mode_without_the_kickstart(cli: Cli) -> None:
+    line = cli("train", "--hints", "oracle", "--hint-use", "prior", "--kickstart-weight", "2")
+    assert "--kickstart-weight: for --hint-use kickstart, not prior" in line
+
+
+def test_another_domains_option(cli: Cli) -> None:
+    line = cli("train", "--env", "BabyAI-GoToObj-v0", "--opponent", "self")
+    assert "--opponent: not an option of domain minigrid" in line
+
+
+def test_the_hint_input_of_a_masked_domain(cli: Cli) -> None:
+    line = cli("train", "--domain", "tictactoe", "--hint-input", "embedding")
+    assert "--hint-input embedding: domain tictactoe takes the flat input only" in line
+
+
+def test_maskable_ppo_takes_its_steps_per_update_from_ppo_steps() -> None:
+    from rl_trainer.algos.models import build_model
+    from rl_trainer.running.parts import make_vec_env
+    from rl_trainer.train import TrainArgs
+
+    args = TrainArgs(domain="tictactoe", ppo_steps=32, n_envs=2, frames=64)
+    venv = make_vec_env(args, 0, oracle=False)
+    try:
+        model = build_model(args, venv, 0, Path("unused-tb"))
+        assert model.n_steps == 32
+    finally:
+        venv.close()

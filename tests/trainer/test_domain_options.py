@@ -14,8 +14,9 @@ from hintrl_schemas.registry import RegistryError
 from rl_trainer.config import with_domain_options
 from rl_trainer.domains import all_domains, get_domain
 from rl_trainer.evaluation.cli import EvalArgs
+from rl_trainer.running.settings import env_label, method_label
 from rl_trainer.running.sweep import load_runs
-from rl_trainer.train import TrainArgs, env_label, method_label
+from rl_trainer.train import TrainArgs
 
 
 def test_every_domain_option_is_a_train_and_an_eval_setting() -> None:

@@ -18,14 +18,16 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from hintrl_schemas import Hint, HintSource
 from hintrl_schemas.domains.dond import ACTIONS, Act, action_index
+from rl_trainer.algos.models import build_model
 from rl_trainer.algos.reinforce import Reinforce
 from rl_trainer.core.hint_sources import HintQuery, OracleHints
 from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.reporting.report import report
+from rl_trainer.running.parts import make_vec_env
 from rl_trainer.running.runlog import FIELDS
 from rl_trainer.running.sweep import load_runs
-from rl_trainer.train import TrainArgs, build_model, make_vec_env, resolved
+from rl_trainer.train import TrainArgs, resolved
 
 
 def test_structured_hint_encoding_is_accepted_on_the_cli_for_dond() -> None:

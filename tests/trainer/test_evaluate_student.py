@@ -112,7 +112,9 @@ def test_one_prompt_variant_is_taken_from_the_options_given(tmp_path: Path) -> N
 
 def test_the_student_mode_is_minigrids_alone(tmp_path: Path) -> None:
     args = student_args(tmp_path, 8, 8, "--domain", "tictactoe")
-    with pytest.raises(SystemExit, match="minigrid alone"):
+    with pytest.raises(
+        SystemExit, match="--student-labels, --student-heldout is not an option of domain tictactoe"
+    ):
         cli.run(args)
 
 

@@ -13,7 +13,8 @@ from rl_trainer.core.hint_quality import HintQuality
 from rl_trainer.core.hint_sources import OracleHints
 from rl_trainer.core.local_server import local_hint_server
 from rl_trainer.core.wrappers import HintObservation
-from rl_trainer.train import TrainArgs, run_one
+from rl_trainer.running.run import run_one
+from rl_trainer.train import TrainArgs
 from tests.trainer.test_wrapper import Recorder, step
 from tests.trainer.toy_env import ToyGrid
 

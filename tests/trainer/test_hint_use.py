@@ -332,7 +332,8 @@ def test_withheld_eval_plays_the_episodes_with_the_neutral_hint(
 def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
     tmp_path: Any, env: str, hint_use: str
 ) -> None:
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(
         env=env,
@@ -367,7 +368,8 @@ def test_a_run_records_its_mode_and_its_success_with_the_hints_withheld(
 
 
 def test_a_run_lets_the_head_start_fall_with_prior_decay(tmp_path: Any) -> None:
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     def head_start(decay: float) -> float:
         args = TrainArgs(
@@ -398,7 +400,8 @@ def test_a_run_lets_the_head_start_fall_with_prior_decay(tmp_path: Any) -> None:
 def test_a_baseline_gets_the_same_evaluation_without_hints(tmp_path: Any) -> None:
     """The figure a hinted agent's withheld success compares with: a greedy policy can loop
     where the sampled one escapes, so the baseline's training success is not it."""
-    from rl_trainer.train import TrainArgs, run_one
+    from rl_trainer.running.run import run_one
+    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(
         frames=256, n_envs=2, eval_episodes=4, out=tmp_path, progress=False, plot=False

@@ -12,7 +12,8 @@ from rl_trainer.core.ledger import ledger
 from rl_trainer.core.local_server import local_hint_server
 from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
 from rl_trainer.reporting.report import report
-from rl_trainer.train import TrainArgs, run_one
+from rl_trainer.running.run import run_one
+from rl_trainer.train import TrainArgs
 
 
 def test_the_estimated_cost_is_the_tokens_at_the_price() -> None:

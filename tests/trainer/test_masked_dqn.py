@@ -114,9 +114,10 @@ def test_a_short_run_never_tries_an_illegal_move_and_learns_from_full_games(
 
 
 def test_on_dond_the_network_reads_the_observation_not_the_wire_integers(tmp_path: Path) -> None:
+    from rl_trainer.algos.models import build_model
     from rl_trainer.domains import get_domain
     from rl_trainer.domains.dond.env import OBSERVATION_SIZE
-    from rl_trainer.train import TrainArgs, build_model
+    from rl_trainer.train import TrainArgs
 
     domain = get_domain("dond")
     venv = DummyVecEnv([lambda: domain.make_env("DoND-value-aware-v0")] * 2)

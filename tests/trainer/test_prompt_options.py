@@ -6,7 +6,9 @@ import pytest
 import tyro
 
 from hintrl_schemas import DOMAINS
-from rl_trainer.train import TrainArgs, prompt_options, resolved, train
+from rl_trainer.running.run import train
+from rl_trainer.running.settings import prompt_options
+from rl_trainer.train import TrainArgs, resolved
 
 
 def cli(*flags: str) -> TrainArgs:

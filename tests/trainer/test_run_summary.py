@@ -15,7 +15,7 @@ from rl_trainer.cli import main
 from rl_trainer.core.client import ClientStats
 from rl_trainer.core.warm_up import WarmUp
 from rl_trainer.reporting.run_summary import availability_sentence, summary_table
-from rl_trainer.train import RunResult
+from rl_trainer.running.run import RunResult
 
 
 def run_result(

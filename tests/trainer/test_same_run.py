@@ -13,8 +13,10 @@ import pytest
 
 from rl_trainer.cli import main
 from rl_trainer.running import checkpoints
+from rl_trainer.running.run import run_one
+from rl_trainer.running.settings import run_config, run_dir_for
 from rl_trainer.running.sweep import SweepFailed, conflict, finished, load_runs, sweep
-from rl_trainer.train import TrainArgs, run_config, run_dir_for, run_one
+from rl_trainer.train import TrainArgs
 
 TINY = ("--domain", "tictactoe", "--frames", "256", "--n-envs", "2", "--no-plot")
 

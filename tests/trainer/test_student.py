@@ -7,7 +7,7 @@ import contextlib
 import json
 from collections import Counter
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,16 +15,21 @@ import orjson
 import pytest
 
 from hintrl_schemas import Hint, UnavailableReason
-from rl_trainer import train as train_module
 from rl_trainer.core.client import KEY_HEADER, ClientStats, HintClient, Response
 from rl_trainer.core.hint_sources import ServerHints
 from rl_trainer.core.ledger import ledger
 from rl_trainer.core.local_server import local_server_args
 from rl_trainer.core.schedule import HintSchedule, ScheduleConfig
+from rl_trainer.core.warm_up import WarmUp
 from rl_trainer.reporting.report import report, student_table
+from rl_trainer.running import parts as parts_module
+from rl_trainer.running import server as server_module
+from rl_trainer.running.run import STUDENT_DIR, Run, RunResult, run_one, train
 from rl_trainer.running.runlog import FIELDS, Episode
+from rl_trainer.running.server import HintServer, hint_server_for
+from rl_trainer.running.settings import prompt_options, run_dir_for
 from rl_trainer.running.sweep import SweepConfigError, load_runs
-from rl_trainer.train import TrainArgs, hint_server_for, prompt_options, run_dir_for, run_one
+from rl_trainer.train import TrainArgs
 from tests.trainer.test_client import STUDENT_STATUS, fake, json_response
 
 # Asking a local server for a student ------------------------------------------------------------
@@ -52,7 +57,7 @@ def test_the_trainers_own_server_is_started_with_the_student(
         started.append(list(args))
         yield "http://127.0.0.1:9"
 
-    monkeypatch.setattr(train_module, "local_hint_server", server)
+    monkeypatch.setattr(server_module, "local_hint_server", server)
     args = TrainArgs(hints="llm", backend="mock", student=True, student_min_confidence=0.7)
     with hint_server_for(args, torch_threads=2) as url:
         assert url == "http://127.0.0.1:9"
@@ -63,6 +68,41 @@ def test_the_trainers_own_server_is_started_with_the_student(
         ["--backend", "mock", "--torch-threads", "2", *student],
         ["--backend", "mock"],
     ]
+
+
+def test_each_student_run_has_a_server_of_its_own_that_keeps_it_in_its_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A student learns from its own run alone (not from the other seeds'), and a resumed
+    run takes it up from the run's folder."""
+    started: list[list[str]] = []
+
+    @contextlib.contextmanager
+    def server(args: Sequence[str]) -> Iterator[str]:
+        started.append(list(args))
+        yield "http://127.0.0.1:9"
+
+    monkeypatch.setattr(server_module, "local_hint_server", server)
+    monkeypatch.setattr(server_module, "warmed_up", lambda args, url: WarmUp(2, 0.1, 3_000, False))
+    trained: list[tuple[int, HintServer | None]] = []
+
+    def fake_train(run: Run) -> RunResult:
+        with run.own_server():
+            trained.append((run.seed, run.server))
+            assert run.config["deadline_ms"] == 3_000  # its own server's warm-up's
+        return RunResult(run.run_dir)
+
+    monkeypatch.setattr(Run, "train", fake_train)
+    args = TrainArgs(hints="llm", backend="mock", student=True, seeds=(0, 1), out=tmp_path)
+    train(args)
+    assert [seed for seed, _ in trained] == [0, 1]
+    assert all(s is not None and s.urls == "http://127.0.0.1:9" for _, s in trained)
+    dirs = [flags[flags.index("--student-dir") + 1] for flags in started]
+    assert dirs == [str(run_dir_for(args, seed) / STUDENT_DIR) for seed in (0, 1)]
+    started.clear()
+    train(replace(args, student=False, seeds=(0, 1)))  # without one, the seeds share
+    assert len(started) == 1
+    assert "--student-dir" not in started[0]
 
 
 def test_a_student_run_has_a_folder_of_its_own(tmp_path: Path) -> None:
@@ -166,7 +206,7 @@ def run_against(
         client = HintClient(url, transport=fake(server), near_cache=args.near_cache)
         return ServerHints(client, options=prompt_options(args), deadline_ms=2500)
 
-    monkeypatch.setattr(train_module, "provider_for", provider)
+    monkeypatch.setattr(parts_module, "provider_for", provider)
     args = TrainArgs(
         hints="llm",
         history=0,  # so that states recur within a few hundred frames, for the near cache

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from rl_trainer.running.settings import run_dir_for
 from rl_trainer.running.sweep import SweepConfigError, load_runs, pending, seeds_first
-from rl_trainer.train import TrainArgs, run_dir_for
+from rl_trainer.train import TrainArgs
 
 
 def test_a_sweep_runs_every_first_seed_before_any_second() -> None:

@@ -20,10 +20,12 @@ from hintrl_schemas.domains.minigrid import (
     egocentric,
     is_full_grid,
 )
+from rl_trainer.algos.models import build_model
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import AVAILABLE_DIM, HINT_DIM, MinigridOptions, env_factory
+from rl_trainer.running.parts import make_vec_env
 from rl_trainer.running.runlog import Episode, summarize
-from rl_trainer.train import TrainArgs, build_model, make_vec_env, train_args
+from rl_trainer.train import TrainArgs, train_args
 
 WALL, EMPTY, AGENT, BALL = (2, 5, 0), (1, 0, 0), 10, 6
 

@@ -11,8 +11,9 @@ import pytest
 
 from rl_trainer.core.local_server import local_server_args
 from rl_trainer.running import threads
+from rl_trainer.running.run import run_one, train
 from rl_trainer.running.sweep import sweep
-from rl_trainer.train import TrainArgs, run_one, train
+from rl_trainer.train import TrainArgs
 
 CORES = threads.available_cores()
 

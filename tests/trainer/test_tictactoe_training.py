@@ -14,8 +14,10 @@ from rl_trainer.algos.masked_dqn import GreedyPolicy
 from rl_trainer.core.local_server import local_hint_server
 from rl_trainer.domains.tictactoe.env import TicTacToeEnv
 from rl_trainer.reporting.report import report
+from rl_trainer.running.run import run_one, train
+from rl_trainer.running.settings import POLICY_FILE
 from rl_trainer.running.sweep import load_runs
-from rl_trainer.train import POLICY_FILE, TrainArgs, run_one, train
+from rl_trainer.train import TrainArgs
 
 CONFIG = Path(__file__).parents[2] / "configs" / "tictactoe.yaml"
 

@@ -12,8 +12,9 @@ import pytest
 
 from rl_trainer.core.local_server import local_hint_server
 from rl_trainer.reporting.report import report
+from rl_trainer.running.run import run_one, train
 from rl_trainer.running.sweep import SweepConfigError, load_runs, sweep
-from rl_trainer.train import TrainArgs, run_one, train
+from rl_trainer.train import TrainArgs
 
 pytestmark = pytest.mark.slow
 

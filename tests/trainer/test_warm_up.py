@@ -13,7 +13,10 @@ import pytest
 
 from rl_trainer.core.local_server import local_hint_server
 from rl_trainer.core.warm_up import choose_deadline_ms, warm_up
-from rl_trainer.train import TrainArgs, make_vec_env, train, warm_up_requests
+from rl_trainer.running.parts import make_vec_env
+from rl_trainer.running.run import train
+from rl_trainer.running.server import warm_up_requests
+from rl_trainer.train import TrainArgs
 
 pytestmark = pytest.mark.slow
 

@@ -1,5 +1,8 @@
-"""No import cycle among hintrl's packages, counting the imports inside functions too: a
-lazy import hides a cycle at import time, it does not remove it."""
+"""No import cycle among hintrl's packages, counting the imports inside functions and under
+``if TYPE_CHECKING:`` too: a lazy import hides a cycle at import time, and a type-only one
+at run time, neither removes the dependency. And no package-level cycle between the
+trainer's settings (``rl_trainer.train``) and the packages that build on them (``running``,
+``reporting``)."""
 
 from __future__ import annotations
 
@@ -30,19 +33,11 @@ def modules() -> dict[str, Path]:
     return found
 
 
-def _type_checking_only(node: ast.AST) -> bool:
-    test = node.test if isinstance(node, ast.If) else None
-    return isinstance(test, ast.Name) and test.id == "TYPE_CHECKING"
-
-
 def _imports(tree: ast.AST) -> Iterator[ast.Import | ast.ImportFrom]:
-    """Every import statement, at any depth, except under ``if TYPE_CHECKING:``."""
-    for node in ast.iter_child_nodes(tree):
-        if _type_checking_only(node):
-            continue
+    """Every import statement, at any depth (in functions, under ``if TYPE_CHECKING:``)."""
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import | ast.ImportFrom):
             yield node
-        yield from _imports(node)
 
 
 def import_graph(known: Mapping[str, Path]) -> dict[str, set[str]]:
@@ -81,23 +76,57 @@ def test_the_finder_sees_a_cycle_through_a_lazy_import(tmp_path: Path) -> None:
     (package / "__init__.py").write_text("")
     (package / "a.py").write_text("from pkg.b import f\n")
     (package / "b.py").write_text("def f() -> None:\n    from pkg import a\n")
+    known = {f"pkg.{p.stem}": p for p in package.glob("[ab].py")} | {"pkg": package / "__init__.py"}
+    graph = import_graph(known)
+    assert sorted(set(first_cycle(graph) or [])) == ["pkg.a", "pkg.b"]
+
+
+def test_the_finder_sees_a_cycle_through_a_type_checking_import(tmp_path: Path) -> None:
+    package = tmp_path / "pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "a.py").write_text("from pkg.c import f\n")
     (package / "c.py").write_text(
         "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import pkg.a\n"
     )
-    known = {f"pkg.{p.stem}": p for p in package.glob("[abc].py")} | {
-        "pkg": package / "__init__.py"
-    }
+    known = {"pkg": package / "__init__.py", "pkg.a": package / "a.py", "pkg.c": package / "c.py"}
     graph = import_graph(known)
-    assert graph["pkg.c"] == set()
-    assert sorted(set(first_cycle(graph) or [])) == ["pkg.a", "pkg.b"]
+    assert graph["pkg.c"] == {"pkg.a"}
+    assert sorted(set(first_cycle(graph) or [])) == ["pkg.a", "pkg.c"]
 
 
 def test_the_graph_has_the_lazy_imports() -> None:
     graph = import_graph(modules())
-    assert "rl_trainer.algos.masked_dqn" in graph["rl_trainer.train"]  # inside build_model
+    assert "rl_trainer.algos.masked_dqn" in graph["rl_trainer.algos.models"]  # in build_model
 
 
 def test_no_import_cycle_in_the_packages() -> None:
     cycle = first_cycle(import_graph(modules()))
     if cycle is not None:
         pytest.fail("import cycle: " + " -> ".join(cycle))
+
+
+def unit(module: str) -> str:
+    """The trainer's module or subpackage a module belongs to (``rl_trainer.running``);
+    another package's name for the other packages."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == "rl_trainer" else parts[0]
+
+
+def package_graph(graph: Mapping[str, set[str]]) -> dict[str, set[str]]:
+    collapsed: dict[str, set[str]] = {}
+    for module, targets in graph.items():
+        edges = collapsed.setdefault(unit(module), set())
+        edges |= {unit(t) for t in targets if unit(t) != unit(module)}
+    return collapsed
+
+
+@pytest.mark.parametrize("package", ["rl_trainer.running", "rl_trainer.reporting"])
+def test_the_settings_and_the_packages_built_on_them_do_not_import_each_other(
+    package: str,
+) -> None:
+    """``running`` and ``reporting`` build on ``train``'s settings: ``train`` imports
+    neither, lazily or for its types."""
+    graph = package_graph(import_graph(modules()))
+    assert "rl_trainer.train" in graph[package]
+    assert package not in graph["rl_trainer.train"]

@@ -47,6 +47,7 @@ from hint_tune.data import Example, deduplicated, read_examples, split_by_seed
 from hintrl_schemas import DOMAINS
 from hintrl_schemas.base import HintRequestBase
 from rl_trainer.running import checkpoints
+from rl_trainer.running.atomic import save_atomically
 from rl_trainer.running.threads import use_threads
 
 if TYPE_CHECKING:
@@ -398,7 +399,7 @@ def train(args: TuneArgs) -> dict[str, Any]:
             (folder / "progress.json").write_text(json.dumps(asdict(progress)))
 
         folder = args.out / CHECKPOINTS
-        checkpoints.save_atomically(folder / f"step-{progress.step:09d}", write)
+        save_atomically(folder / f"step-{progress.step:09d}", write)
         checkpoints.prune(folder, name=STEP)
 
     def save_best() -> None:

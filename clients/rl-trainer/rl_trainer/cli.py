@@ -14,8 +14,14 @@ import tyro
 from rl_trainer.core.hint_quality import describe
 from rl_trainer.core.local_server import ServerDidNotStart
 from rl_trainer.running.checkpoints import OtherSettings
-from rl_trainer.train import RunResult, TrainArgs, train
-from rl_trainer.usage import UsageError, check_choice_flags, check_train_args
+from rl_trainer.running.run import RunResult, train
+from rl_trainer.train import TrainArgs
+from rl_trainer.usage import (
+    UsageError,
+    check_choice_flags,
+    check_nothing_ignored,
+    check_train_args,
+)
 
 
 @dataclass
@@ -102,6 +108,7 @@ def main() -> None:
 def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
     if isinstance(command, TrainArgs):
         check_train_args(command)
+        check_nothing_ignored(command)
         for result in train(command):
             print_result(result, as_json=command.json)
     elif isinstance(command, SweepArgs):

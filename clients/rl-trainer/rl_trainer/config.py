@@ -58,7 +58,7 @@ def with_domain_options(
     that its instances pickle (sweeps, SubprocVecEnv, Ray).
     """
     core = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    declared: dict[str, tuple[str, Any]] = {}
+    declared: dict[str, tuple[str, Any, Any]] = {}
     extra: list[tuple[str, Any, Any]] = []
     for domain in all_domains():
         options = options_of(domain)
@@ -70,15 +70,17 @@ def with_domain_options(
                 raise RegistryError(
                     f"domain {domain.name}'s option {option.name!r} is also a core setting"
                 )
+            default_value = _default_of(option)
             if option.name in declared:
-                owner, owner_kind = declared[option.name]
-                if owner_kind != kind:
+                owner, owner_kind, owner_default = declared[option.name]
+                if owner_kind != kind or owner_default != default_value:
+                    what = "types" if owner_kind != kind else "defaults"
                     raise RegistryError(
                         f"domains {owner} and {domain.name} both have an option "
-                        f"{option.name!r}, of different types"
+                        f"{option.name!r}, of different {what}"
                     )
                 continue
-            declared[option.name] = (domain.name, kind)
+            declared[option.name] = (domain.name, kind, default_value)
             help_text = f"{domain.name}: {docs.get(option.name, option.name)}"
             default: Any = (
                 dataclasses.field(default_factory=option.default_factory)
@@ -91,3 +93,27 @@ def with_domain_options(
     extended.__qualname__ = cls.__qualname__
     extended.__doc__ = cls.__doc__
     return typing.cast(type[T], extended)
+
+
+def _default_of(option: dataclasses.Field[Any]) -> Any:
+    if option.default_factory is not dataclasses.MISSING:
+        return option.default_factory()
+    return option.default
+
+
+def foreign_options(
+    settings: object,
+    domain: TrainerDomain,
+    options_of: Callable[[TrainerDomain], type[Any]] = _env_options,
+) -> list[str]:
+    """The options of other domains that ``settings`` set away from their defaults: ``domain``
+    would ignore them (``--opponent`` on a Minigrid run)."""
+    own = {f.name for f in dataclasses.fields(options_of(domain))}
+    given = []
+    for other in all_domains():
+        for option in dataclasses.fields(options_of(other)):
+            if option.name in own or option.name in given or not hasattr(settings, option.name):
+                continue
+            if getattr(settings, option.name) != _default_of(option):
+                given.append(option.name)
+    return given

@@ -7,6 +7,7 @@ sweep's YAML is checked the same way, run by run, with the file named.
 
 from __future__ import annotations
 
+import dataclasses
 import types
 import typing
 import urllib.parse
@@ -15,7 +16,9 @@ from enum import Enum
 from functools import cache
 from typing import Any, Literal
 
-from rl_trainer.train import TrainArgs, domain_of, resolved, server_urls
+from rl_trainer.config import foreign_options
+from rl_trainer.running.settings import server_urls
+from rl_trainer.train import TrainArgs, domain_of, resolved
 
 
 class UsageError(ValueError):
@@ -40,6 +43,50 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         _check_student(args)
     except ValueError as exc:  # resolved()'s own checks say what is known
         raise UsageError(f"{prefix}{exc}") from None
+
+
+PRIOR_SETTINGS = ("prior_follow", "prior_speed", "prior_gate", "prior_decay", "prior_floor")
+KICKSTART_SETTINGS = (
+    "kickstart_weight",
+    "kickstart_decay",
+    "kickstart_floor",
+    "kickstart_teacher",
+    "kickstart_preset",
+)
+
+
+def check_nothing_ignored(args: TrainArgs) -> None:
+    """Raises ``UsageError`` for a flag ``rl-trainer train`` was given that the run would
+    ignore (a sweep's shared settings may name what only some of its methods use, so this
+    is for the command line)."""
+    args = resolved(args)
+    given = _given(args)
+    if args.hints == "none" and args.hint_use != "observation":
+        raise UsageError(
+            f"--hint-use {args.hint_use} takes hints: --hints none trains the baseline"
+        )
+    for mode, names in (("prior", PRIOR_SETTINGS), ("kickstart", KICKSTART_SETTINGS)):
+        unused = [n for n in names if n in given]
+        if unused and (args.hints == "none" or mode not in args.hint_use):
+            flags = ", ".join(f"--{_flag(n)}" for n in unused)
+            raise UsageError(f"{flags}: for --hint-use {mode}, not {args.hint_use}")
+    domain = domain_of(args)
+    foreign = foreign_options(args, domain)
+    if foreign:
+        flags = ", ".join(f"--{_flag(n)}" for n in foreign)
+        raise UsageError(f"{flags}: not an option of domain {domain.name}")
+    if args.hint_input != "flat" and (domain.has_action_masks or args.algo == "reinforce"):
+        where = f"domain {domain.name}" if domain.has_action_masks else "--algo reinforce"
+        raise UsageError(f"--hint-input {args.hint_input}: {where} takes the flat input only")
+
+
+def _given(args: TrainArgs) -> set[str]:
+    """The settings of ``args`` away from their defaults."""
+    return {
+        f.name
+        for f in dataclasses.fields(args)
+        if f.default is not dataclasses.MISSING and getattr(args, f.name) != f.default
+    }
 
 
 def _check_student(args: TrainArgs) -> None:

@@ -38,10 +38,12 @@ def local_server_args(
     *,
     student: bool = False,
     student_min_confidence: float | None = None,
+    student_dir: Path | None = None,
 ) -> list[str]:
     """Flags for a local server: its backend, its share of the cores when it shares them
     with trainers (unset: the server's own default), a LoRA adapter to serve, and its
-    student (``--student``; the confidence only with it: the server's default otherwise)."""
+    student (``--student``; the confidence and the folder it is saved in and taken up from
+    only with it: the server's defaults otherwise)."""
     args = ["--backend", backend] if backend else []
     if torch_threads:
         args += ["--torch-threads", str(torch_threads)]
@@ -51,6 +53,8 @@ def local_server_args(
         args.append("--student")
         if student_min_confidence is not None:
             args += ["--student-min-confidence", str(student_min_confidence)]
+        if student_dir is not None:
+            args += ["--student-dir", str(student_dir)]
     return args
 
 

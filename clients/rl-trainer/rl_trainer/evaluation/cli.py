@@ -22,7 +22,7 @@ import httpx
 import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
-from rl_trainer.config import with_domain_options
+from rl_trainer.config import foreign_options, with_domain_options
 from rl_trainer.core.local_server import local_hint_server, local_server_args
 from rl_trainer.domains import DEFAULT_DOMAIN, all_domains, get_domain
 
@@ -68,14 +68,6 @@ class EvalArgs:
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
     trained DQN, in games against --opponents), dond (against the expert on the dataset) or
     text (against the oracle's next command on --envs, e.g. textworld:DIR)."""
-    student_labels: int = 0
-    """Minigrid: evaluate the student hinter alone instead of the variants: a
-    fresh student learns the model's hints on this many bot states of seeds 0, 1, ... (a
-    neutral hint teaches nothing), in one prompt variant (each of --encodings, --promptings
-    and --abstractions given once, or the shipped default); 0: off. Needs torch."""
-    student_heldout: int = 200
-    """With --student-labels: bot states of held-out seeds (10000, 10001, ...) on which the
-    student, the model, uniform chance and always forward meet the bot."""
 
     def env_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.episodes))
@@ -107,13 +99,11 @@ def run(args: EvalArgs) -> str:
         domain = get_domain(args.domain)
     except ValueError as error:
         raise SystemExit(f"hint-eval: {error}") from None
+    foreign = foreign_options(args, domain, lambda d: d.eval_options)
+    if foreign:
+        flags = ", ".join(f"--{name.replace('_', '-')}" for name in foreign)
+        raise SystemExit(f"hint-eval: {flags} is not an option of domain {domain.name}")
     evaluation = domain.evaluation()
-    if args.student_labels:
-        if args.domain != "minigrid":
-            raise SystemExit("hint-eval --student-labels is for minigrid alone")
-        from rl_trainer.domains.minigrid import student_eval
-
-        evaluation = student_eval.run
     if evaluation is None:
         evaluated = [d.name for d in all_domains() if d.evaluator is not None]
         raise SystemExit(f"hint-eval knows {sorted(evaluated)}, not {args.domain!r}")

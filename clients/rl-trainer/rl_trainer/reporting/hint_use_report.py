@@ -392,8 +392,8 @@ def not_run(config: Path | None, out: Path) -> list[NotRun] | None:
     config to say what should be there."""
     if config is None or not config.exists():
         return None
+    from rl_trainer.running.settings import env_label, method_label, run_dir_for
     from rl_trainer.running.sweep import load_runs, pending
-    from rl_trainer.train import env_label, method_label, run_dir_for
 
     runs, _ = load_runs(config, out=out)
     found: dict[tuple[str, str, str], list[tuple[int, int | None]]] = {}

@@ -338,8 +338,8 @@ def robustness_text(data: dict[str, dict[str, Any]]) -> str:
 
 
 def pending_text(configs: Sequence[Path]) -> str:
+    from rl_trainer.running.settings import env_label, method_label
     from rl_trainer.running.sweep import load_runs, pending
-    from rl_trainer.train import env_label, method_label
 
     lines = []
     for config in configs:

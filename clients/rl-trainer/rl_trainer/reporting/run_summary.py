@@ -20,7 +20,7 @@ from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS
 from rl_trainer.reporting.student import agreement
 
 if TYPE_CHECKING:
-    from rl_trainer.train import RunResult
+    from rl_trainer.running.run import RunResult
 
 MOSTLY_UNAVAILABLE = 0.5
 """Below this share of the hints asked shown, the summary says why the others were not."""

@@ -20,11 +20,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from rl_trainer.train import ServerURLs, TrainArgs, hint_server_for, run_dir_for, run_one
+from rl_trainer.running.run import Run
+from rl_trainer.running.server import HintServer, hint_server, server_per_run
+from rl_trainer.running.settings import run_dir_for
+from rl_trainer.train import TrainArgs
 
 log = logging.getLogger(__name__)
 
-Run = tuple[TrainArgs, int]
+GridRun = tuple[TrainArgs, int]
+"""One run of a grid: its settings and its seed."""
 MAX_RETURNED_BYTES = 64 * 1024 * 1024
 """A run's files come back through Ray's object store; TensorBoard logs past this stay behind."""
 
@@ -35,11 +39,11 @@ def cpus_for(args: TrainArgs) -> int:
     return max(1, args.torch_threads or 1)
 
 
-def run_task(args: TrainArgs, seed: int, server_url: ServerURLs) -> dict[str, bytes]:
+def run_task(args: TrainArgs, seed: int, server: HintServer | None) -> dict[str, bytes]:
     """One run in a scratch folder; its files by path relative to the run folder."""
     with tempfile.TemporaryDirectory(prefix="hintrl-ray-") as scratch:
         local = replace(args, out=Path(scratch))
-        run_dir = run_one(local, seed, server_url).run_dir
+        run_dir = Run(local, seed, server).train().run_dir
         files: dict[str, bytes] = {}
         total = 0
         # The small text first (summary, episodes, config), so a cap drops only logs.
@@ -69,7 +73,7 @@ def gather(args: TrainArgs, seed: int, files: dict[str, bytes]) -> Path:
     return run_dir
 
 
-def run_on_ray(todo: list[Run], *, address: str | None = None, **init: Any) -> dict[Path, str]:
+def run_on_ray(todo: list[GridRun], *, address: str | None = None, **init: Any) -> dict[Path, str]:
     """Runs ``todo`` as Ray tasks and gathers each under its ``out``; the failures by run.
 
     ``address``: a running cluster (``ray://…`` or ``auto``); unset starts a local Ray, or
@@ -86,12 +90,14 @@ def run_on_ray(todo: list[Run], *, address: str | None = None, **init: Any) -> d
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=True, **init)
     server_args = next((a for a, _ in todo if a.hints == "llm"), TrainArgs())
+    if server_per_run(server_args):  # each task starts its run's own, on its node
+        server_args = TrainArgs()
     remote = ray.remote(run_task)
     failures: dict[Path, str] = {}
-    with hint_server_for(server_args) as url:
+    with hint_server(server_args) as server:
         pending = {
             remote.options(num_cpus=cpus_for(a)).remote(
-                replace(a, torch_threads=cpus_for(a)), s, url if a.hints == "llm" else None
+                replace(a, torch_threads=cpus_for(a)), s, server if a.hints == "llm" else None
             ): (a, s)
             for a, s in todo
         }

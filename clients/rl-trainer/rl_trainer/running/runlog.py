@@ -91,7 +91,7 @@ class EpisodeLog:
 def truncate(path: Path, keep: int) -> list[Episode]:
     """Keeps the header and the first ``keep`` rows of an episode log (atomically), and
     returns them; raises ``ValueError`` when it has fewer."""
-    from rl_trainer.running.checkpoints import save_atomically
+    from rl_trainer.running.atomic import save_atomically
 
     lines = path.read_bytes().splitlines(keepends=True)
     kept = lines[: 1 + keep]

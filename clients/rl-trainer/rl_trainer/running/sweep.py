@@ -30,23 +30,23 @@ from typing import Any
 import yaml
 
 from rl_trainer.running import checkpoints, threads
-from rl_trainer.train import (
-    ServerURLs,
-    TrainArgs,
+from rl_trainer.running.run import Run
+from rl_trainer.running.server import HintServer, hint_server, server_per_run
+from rl_trainer.running.settings import (
     finished_run,
-    hint_server_for,
     run_config,
     run_dir_for,
-    run_one,
     starts_local_server,
 )
+from rl_trainer.train import TrainArgs
 
 _FIELDS = {f.name for f in fields(TrainArgs)}
 _SWEEP_KEYS = {"envs", "seeds", "methods", "processes"}
 _METHOD_KEYS = frozenset({"envs"})
 """Keys a method may have beyond ``TrainArgs`` fields."""
 
-Run = tuple[TrainArgs, int]
+GridRun = tuple[TrainArgs, int]
+"""One run of a grid: its settings and its seed."""
 
 
 class SweepConfigError(ValueError):
@@ -76,7 +76,7 @@ def _with_paths(settings: dict[str, Any]) -> dict[str, Any]:
     return {k: Path(v) if k in _PATH_FIELDS and v is not None else v for k, v in settings.items()}
 
 
-def load_runs(path: Path, **overrides: Any) -> tuple[list[Run], int]:
+def load_runs(path: Path, **overrides: Any) -> tuple[list[GridRun], int]:
     """Every (args, seed) of the grid, and how many processes to use.
 
     ``overrides`` (``TrainArgs`` fields) replace the config's shared settings.
@@ -128,7 +128,7 @@ _SERVER_FIELDS = ("server", "backend", "adapter", "student", "student_min_confid
 its clients): one per sweep."""
 
 
-def _one_hint_server(runs: list[Run], path: Path) -> None:
+def _one_hint_server(runs: list[GridRun], path: Path) -> None:
     """A sweep's LLM runs share one hint server, so they must agree on which it is: a
     method with its own backend, adapter or student would otherwise be answered by
     another's."""
@@ -164,12 +164,12 @@ def _where(args: TrainArgs, seed: int) -> tuple[Path, dict[str, Any]]:
     return run_dir_for(args, seed), run_config(args, seed)
 
 
-def pending(runs: list[Run]) -> list[Run]:
+def pending(runs: list[GridRun]) -> list[GridRun]:
     """The runs not finished: the resumable skip."""
     return [(a, s) for a, s in runs if not finished(a, s)]
 
 
-def seeds_first(runs: list[Run]) -> list[Run]:
+def seeds_first(runs: list[GridRun]) -> list[GridRun]:
     """The runs with the first seed of every env and method first, then the second seed's:
     a sweep stopped early has covered the grid once before it has repeated any of it."""
     rank: dict[int, int] = {}
@@ -178,21 +178,21 @@ def seeds_first(runs: list[Run]) -> list[Run]:
     return sorted(runs, key=lambda run: rank[run[1]])  # stable: grid order within a seed
 
 
-def run_order(runs: list[Run]) -> list[Run]:
+def run_order(runs: list[GridRun]) -> list[GridRun]:
     """What is left to run, in ``seeds_first`` order ranked over the whole grid: ranking
     only what is left would run a later seed first when the first seed of the grid's first
     method is done."""
     return pending(seeds_first(runs))
 
 
-def server_args_for(todo: list[Run]) -> TrainArgs:
+def server_args_for(todo: list[GridRun]) -> TrainArgs:
     """The settings a shared hint server is started or named with: the first LLM run's."""
     needs_server = [a for a, _ in todo if a.hints == "llm"]
     return needs_server[0] if needs_server else TrainArgs()
 
 
-def _run(args: TrainArgs, seed: int, server_url: ServerURLs) -> str:
-    return str(run_one(args, seed, server_url).run_dir)
+def _run(args: TrainArgs, seed: int, server: HintServer | None) -> str:
+    return str(Run(args, seed, server).train().run_dir)
 
 
 def sweep(
@@ -225,19 +225,25 @@ def sweep(
     return [run_dir_for(a, s) for a, s in runs]
 
 
-def _run_locally(todo: list[Run], processes: int) -> dict[Path, str]:
+def _run_locally(todo: list[GridRun], processes: int) -> dict[Path, str]:
     server_args = server_args_for(todo)
-    # Every run process and a local hint server share the cores: each takes its share.
-    share = threads.share(min(processes, max(len(todo), 1)) + starts_local_server(server_args))
+    # Every run process and a local hint server share the cores: each takes its share. A
+    # student's runs start a server each (``server_per_run``): none is shared.
+    per_run = server_per_run(server_args)
+    at_once = min(processes, max(len(todo), 1))
+    share = threads.share(at_once + (at_once if per_run else starts_local_server(server_args)))
+    if per_run:
+        server_args = TrainArgs()
     todo = [
         (a if a.torch_threads is not None else replace(a, torch_threads=share), s) for a, s in todo
     ]
     failures: dict[Path, str] = {}
-    with hint_server_for(server_args, torch_threads=share) as url:
+    # A local server is warmed up as train's is: its runs' deadline comes from its latency.
+    with hint_server(server_args, torch_threads=share) as server:
         context = multiprocessing.get_context("spawn")  # torch and forked threads do not mix
         with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
             futures = {
-                pool.submit(_run, a, s, url if a.hints == "llm" else None): run_dir_for(a, s)
+                pool.submit(_run, a, s, server if a.hints == "llm" else None): run_dir_for(a, s)
                 for a, s in todo
             }
             completed = concurrent.futures.as_completed(futures)

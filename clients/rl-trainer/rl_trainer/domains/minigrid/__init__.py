@@ -137,6 +137,18 @@ class MinigridEvalOptions:
     observation: Observation = "view"
     """The state each prompt shows, the agent's 7×7 view or the full grid (what the
     thesis's LLM saw); the bot, and so the states and its actions, are the same."""
+    student_labels: int = 0
+    """Evaluate the student hinter alone instead of the variants: a fresh student learns
+    the model's hints on this many bot states of seeds 0, 1, ... (a neutral hint teaches
+    nothing), in one prompt variant (each of --encodings, --promptings and --abstractions
+    given once, or the shipped default); 0: off. Needs torch."""
+    student_heldout: int = 200
+    """With --student-labels: bot states of held-out seeds (10000, 10001, ...) on which the
+    student, the model, uniform chance and always forward meet the bot."""
+    student_label_batch: int = 8
+    """With --student-labels: the labels between two training rounds of the student, as the
+    server trains a round per batch of model answers (not --batch-size, the requests per
+    POST)."""
 
 
 def method_label(options: MinigridOptions) -> str:
@@ -391,7 +403,7 @@ DOMAIN = TrainerDomain(
     env_options=MinigridOptions,
     hint_inputs=("flat", "embedding"),
     method_label=method_label,
-    evaluator="rl_trainer.domains.minigrid.evaluate:run",
+    evaluator="rl_trainer.domains.minigrid.student_eval:evaluate",
     thesis="rl_trainer.domains.minigrid.thesis:COMPARISON",
     short_env=lambda env_id: env_id.removeprefix("BabyAI-").removesuffix("-v0"),
     eval_options=MinigridEvalOptions,

@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 import httpx
 
 from hintrl_schemas import DOMAINS
+from rl_trainer.domains.minigrid import DOMAIN as MINIGRID
+from rl_trainer.domains.minigrid import MinigridEvalOptions
 from rl_trainer.domains.minigrid.evaluate import (
     Visit,
     bot_visits,
@@ -39,6 +41,7 @@ from rl_trainer.domains.minigrid.evaluate import (
     observation_of,
     uniform_agreement,
 )
+from rl_trainer.domains.minigrid.evaluate import run as evaluate_variants
 from rl_trainer.evaluation.core import rate_columns, write_csv
 
 if TYPE_CHECKING:
@@ -250,6 +253,19 @@ def markdown(curve: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]]) ->
     return "\n".join(lines)
 
 
+def evaluate(client: httpx.Client, args: EvalArgs) -> str:
+    """hint-eval on Minigrid: the student alone with ``--student-labels``, else the prompt
+    variants (``evaluate.run``)."""
+    if student_options(args).student_labels:
+        return run(client, args)
+    return evaluate_variants(client, args)
+
+
+def student_options(args: EvalArgs) -> MinigridEvalOptions:
+    options: MinigridEvalOptions = MINIGRID.options_from(args, MinigridEvalOptions)
+    return options
+
+
 def run(client: httpx.Client, args: EvalArgs) -> str:
     """The student alone: trained on ``--student-labels`` states, tested on
     ``--student-heldout`` others."""
@@ -259,16 +275,17 @@ def run(client: httpx.Client, args: EvalArgs) -> str:
     from hint_server.student import Student, StudentConfig
 
     options = one_variant(args)
+    asked = student_options(args)
     seen: set[str] = set()
-    train_states = draw(args, range(HELDOUT_SEED), args.student_labels, seen)
-    test_states = draw(args, itertools.count(HELDOUT_SEED), args.student_heldout, seen)
+    train_states = draw(args, range(HELDOUT_SEED), asked.student_labels, seen)
+    test_states = draw(args, itertools.count(HELDOUT_SEED), asked.student_heldout, seen)
     labelled = label(client, args, train_states, options)
     tested = label(client, args, test_states, options)
     size = labelled[0].features.size
     torch.manual_seed(0)  # the network's first weights: the same run, the same report
     # Confidence 0: every answer comes back with its confidence, cut at each threshold here.
     student = Student("hint-eval", DOMAINS[DOMAIN], size, StudentConfig(min_confidence=0.0))
-    curve = train(student, labelled, args.batch_size)
+    curve = train(student, labelled, asked.student_label_batch)
     server_default = Settings.model_fields["student_min_confidence"].default
     rows, per_state = heldout(client, student, tested, (0.0, server_default))
 
