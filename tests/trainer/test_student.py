@@ -47,9 +47,8 @@ def test_the_local_server_is_asked_for_a_student_and_its_confidence() -> None:
     assert local_server_args("mock", student_min_confidence=0.8) == ["--backend", "mock"]
 
 
-def test_the_trainers_own_server_is_started_with_the_student(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def fake_local_servers(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
+    """Local servers not started: each one's flags recorded, its URL a made-up one."""
     started: list[list[str]] = []
 
     @contextlib.contextmanager
@@ -58,6 +57,13 @@ def test_the_trainers_own_server_is_started_with_the_student(
         yield "http://127.0.0.1:9"
 
     monkeypatch.setattr(server_module, "local_hint_server", server)
+    return started
+
+
+def test_the_trainers_own_server_is_started_with_the_student(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    started = fake_local_servers(monkeypatch)
     args = TrainArgs(hints="llm", backend="mock", student=True, student_min_confidence=0.7)
     with hint_server_for(args, torch_threads=2) as url:
         assert url == "http://127.0.0.1:9"
@@ -75,14 +81,7 @@ def test_each_student_run_has_a_server_of_its_own_that_keeps_it_in_its_folder(
 ) -> None:
     """A student learns from its own run alone (not from the other seeds'), and a resumed
     run takes it up from the run's folder."""
-    started: list[list[str]] = []
-
-    @contextlib.contextmanager
-    def server(args: Sequence[str]) -> Iterator[str]:
-        started.append(list(args))
-        yield "http://127.0.0.1:9"
-
-    monkeypatch.setattr(server_module, "local_hint_server", server)
+    started = fake_local_servers(monkeypatch)
     monkeypatch.setattr(server_module, "warmed_up", lambda args, url: WarmUp(2, 0.1, 3_000, False))
     trained: list[tuple[int, HintServer | None]] = []
 

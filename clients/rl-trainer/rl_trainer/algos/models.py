@@ -35,23 +35,11 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         if args.hint_input not in domain.hint_inputs:
             raise ValueError(f"--hint-input {args.hint_input} is not one of {domain.name}'s")
         policy_kwargs["features_extractor_kwargs"] = {"hint_input": args.hint_input}
-    common: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir)}
-    common["device"] = "cpu"
+    common = sb3_common(seed, tb_dir)
     if args.algo == "ppo":
         algo, policy, extra = with_hint_use(args, PPO, MultiInputActorCriticPolicy, policy_kwargs)
         return algo(
-            policy,
-            venv,
-            n_steps=args.ppo_steps,
-            batch_size=256,
-            n_epochs=4,
-            learning_rate=args.learning_rate or 2.5e-4,
-            ent_coef=args.ent_coef,
-            clip_range=0.2,
-            gae_lambda=0.95,
-            policy_kwargs=policy_kwargs,
-            **extra,
-            **common,
+            policy, venv, **ppo_settings(args), policy_kwargs=policy_kwargs, **extra, **common
         )
     if args.algo == "a2c":
         algo, policy, extra = with_hint_use(args, A2C, MultiInputActorCriticPolicy, policy_kwargs)
@@ -77,6 +65,24 @@ def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:
         policy_kwargs=policy_kwargs,
         **common,
     )
+
+
+def sb3_common(seed: int, tb_dir: Path) -> dict[str, Any]:
+    """Every SB3 algorithm's: the seed, quiet, TensorBoard's folder, the CPU."""
+    return {"seed": seed, "verbose": 0, "tensorboard_log": str(tb_dir), "device": "cpu"}
+
+
+def ppo_settings(args: TrainArgs) -> dict[str, Any]:
+    """PPO's settings, MaskablePPO's too."""
+    return {
+        "n_steps": args.ppo_steps,
+        "batch_size": 256,
+        "n_epochs": 4,
+        "learning_rate": args.learning_rate or 2.5e-4,
+        "ent_coef": args.ent_coef,
+        "clip_range": 0.2,
+        "gae_lambda": 0.95,
+    }
 
 
 def with_hint_use(
@@ -143,17 +149,10 @@ def build_masked_model(
         return algo(
             policy,
             venv,
-            n_steps=args.ppo_steps,
-            batch_size=256,
-            n_epochs=4,
-            learning_rate=args.learning_rate or 2.5e-4,
-            ent_coef=args.ent_coef,
+            **ppo_settings(args),
             policy_kwargs=policy_kwargs,
             **extra,
-            seed=seed,
-            verbose=0,
-            tensorboard_log=str(tb_dir),
-            device="cpu",
+            **sb3_common(seed, tb_dir),
         )
     if args.algo == "reinforce":
         from rl_trainer.algos.reinforce import Reinforce
