@@ -179,6 +179,41 @@ def test_a_floor_keeps_the_trust_from_going_below_it() -> None:
     assert model.policy.hint_trust(obs).mean().item() == pytest.approx(math.log(K - 1))
 
 
+def test_at_the_floor_the_trust_may_rise_again_but_not_fall_further() -> None:
+    """A clamp would leave the trust no gradient at the floor: it would never move again."""
+    model = prior_ppo(floor=0.0)
+    w = model.policy.action_net.w
+    with torch.no_grad():
+        w.fill_(-1.0)  # at the floor
+    (-model.policy.hint_trust(batch(hint=2)).sum()).backward()  # a loss that wants it up
+    assert w.grad is not None
+    assert w.grad.item() < 0  # gradient descent raises it
+    w.grad = None
+    model.policy.hint_trust(batch(hint=2)).sum().backward()  # one that wants it down
+    assert w.grad is not None
+    assert w.grad.item() == 0.0
+
+
+def test_a_state_gate_moves_the_trust_about_as_fast_as_the_scalar() -> None:
+    """Adam moves each weight about a learning rate a step: the gate's many weights must
+    not move the trust width times as far as the scalar's one."""
+
+    def step_of(gate: str) -> float:
+        model = prior_ppo(gate=gate)
+        obs = batch(hint=2)
+        params = [p for n, p in model.policy.named_parameters() if "action_net" in n]
+        before: float = model.policy.hint_trust(obs).mean().item()
+        optimizer = torch.optim.Adam(params, lr=1e-3)
+        (-model.policy.hint_trust(obs).mean()).backward()
+        optimizer.step()
+        after: float = model.policy.hint_trust(obs).mean().item()
+        return after - before
+
+    scalar, state = step_of("scalar"), step_of("state")
+    assert scalar > 0
+    assert state < 3 * scalar
+
+
 def test_a_prior_model_saves_and_loads_its_head_start(tmp_path: Any) -> None:
     model = prior_ppo()
     with torch.no_grad():

@@ -140,7 +140,8 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             return critic
 
     class PriorHead(nn.Module):
-        """``logits = W·latent + g(s)·hint`` with ``g(s) = h·g0 + speed·(w + gate(latent))``,
+        """``logits = W·latent + g(s)·hint`` with ``g(s) = h·g0 + speed·(w + gate(latent)/d)``
+        (``d`` the latent's width), at least ``floor`` when one is given,
         ``h`` the head start's share left (1 unless ``--prior-decay``: ``PriorHeadStart``
         lowers it as hinted steps go by, counted in ``hinted_steps``)."""
 
@@ -178,13 +179,16 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             """``g(s)`` per row of ``latent`` (the actor's latent, without the hint)."""
             w = self.w.expand(latent.shape[0])
             if self.gate is not None:
-                # detached: the speed-scaled gate must not shake the shared features
-                w = w + self.gate(latent.detach()).squeeze(-1)
+                # detached: the speed-scaled gate must not shake the shared features. Over
+                # its width: Adam moves each of its weights about as far a step as the
+                # scalar ``w``, so the sum of them would move the trust width times faster.
+                gate = self.gate(latent.detach()).squeeze(-1) / self.gate.in_features
+                w = w + gate
             trust: th.Tensor = self.head_start * self.trust0 + self.speed * w
             if self.floor is not None:
-                # Below the floor the trust has no gradient: a source learnt down to it is
-                # ignored from then on, not followed against.
-                trust = trust.clamp(min=self.floor)
+                # A source learnt down to the floor is ignored, not followed against; but
+                # the trust may rise from it again (a clamp would have no gradient there).
+                trust = floored(trust, self.floor)
             return trust
 
         def forward(self, latent_with_hint: th.Tensor) -> th.Tensor:
@@ -192,6 +196,27 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
             hint = latent_with_hint[:, -self.n_actions :]
             logits: th.Tensor = self.logits(latent) + self.trust(latent).unsqueeze(-1) * hint
             return logits
+
+    class Floor(th.autograd.Function):
+        """``max(x, floor)``, whose gradient at the floor passes when it would raise ``x``
+        (gradient descent moves against it: a negative gradient) and stops when it would
+        lower ``x`` further."""
+
+        @staticmethod
+        def forward(ctx: Any, x: th.Tensor, floor: float) -> th.Tensor:
+            ctx.save_for_backward(x)
+            ctx.floor = floor
+            return x.clamp(min=floor)
+
+        @staticmethod
+        def backward(ctx: Any, grad: th.Tensor) -> tuple[th.Tensor, None]:
+            (x,) = ctx.saved_tensors
+            passes = (x > ctx.floor) | (grad < 0)
+            return grad * passes, None
+
+    def floored(x: th.Tensor, floor: float) -> th.Tensor:
+        out: th.Tensor = Floor.apply(x, floor)  # type: ignore[no-untyped-call]
+        return out
 
     return HintPassing, PriorHead
 
