@@ -219,12 +219,15 @@ class TrainArgs:
     is minutes to redo), else every 5% of the frames or every 50,000 frames if sooner (a
     twentieth of the run, at most about a minute of CPU training, lost); 0: none."""
     resume: bool = False
-    """Continue the run in its folder from its newest checkpoint (same settings; the
-    episodes after the checkpoint are dropped from episodes.csv and played again); a run
-    that finished with these settings is left as it is; otherwise it starts afresh, saying
-    why. A run starting afresh moves an earlier run's checkpoints to checkpoints.stale/.
-    A checkpoint unpickles (SB3's zip and buffers do): resume only runs of your own.
-    SB3's TensorBoard events logged after the checkpoint stay in its log (ours drop them)."""
+    """Continue the run in its folder from its newest checkpoint (the episodes after it are
+    dropped from episodes.csv and played again); a run that finished with these settings
+    is left as it is; without a checkpoint it starts afresh. The same settings are all but
+    those that change only how a run is run or reported (progress, plot, json, out, server,
+    threads, deadline, ...: rl_trainer.running.checkpoints.RESUME_NEUTRAL): a summary or a
+    checkpoint of other settings is refused, naming them, and nothing is touched. Without
+    --resume an earlier run's checkpoints go to checkpoints.stale/. A checkpoint unpickles
+    (SB3's zip and buffers do): resume only runs of your own. SB3's TensorBoard events
+    logged after the checkpoint stay in its log (ours drop them)."""
     name: str | None = None
     """The method's label in reports (default: from the hint settings)."""
     torch_threads: int | None = None
