@@ -120,3 +120,20 @@ def test_the_student_mode_is_minigrids_alone(tmp_path: Path) -> None:
 
 def test_a_rate_of_nothing_is_empty_cells() -> None:
     assert rate_columns("coverage", 0, 0) == {"coverage_pct": "", "coverage_ci": ""}
+
+
+def test_the_students_label_batch_is_its_own_not_the_requests_per_post(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    batches: list[int] = []
+    train = student_eval.train
+
+    def recording(student: Any, labelled: Any, batch_size: int) -> Any:
+        batches.append(batch_size)
+        return train(student, labelled, batch_size)
+
+    monkeypatch.setattr(student_eval, "train", recording)
+    args = student_args(tmp_path, 8, 4, "--batch-size", "3", "--student-label-batch", "5")
+    with TestClient(create_app(Settings(backend="mock"))) as client:
+        student_eval.evaluate(cast(httpx.Client, client), args)
+    assert batches == [5]
