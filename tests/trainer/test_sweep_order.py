@@ -94,13 +94,19 @@ def test_an_env_may_have_settings_of_its_own_and_a_method_overrides_them(tmp_pat
         load_runs(config)
 
 
-def test_a_finished_run_of_another_budget_is_run_again(tmp_path: Path) -> None:
-    args = TrainArgs(out=tmp_path, frames=100)
+def test_a_finished_run_of_another_budget_is_not_done_and_is_not_resumed_over(
+    tmp_path: Path,
+) -> None:
+    from rl_trainer.running.sweep import conflict
+
+    args = TrainArgs(out=tmp_path, frames=100, resume=True)
     folder = run_dir_for(args, 0)
     folder.mkdir(parents=True)
     assert pending([(args, 0)]) == [(args, 0)]
+    assert conflict(args, 0) is None  # nothing there to lose
     (folder / "summary.json").write_text(json.dumps({"frames": 200}))
     assert pending([(args, 0)]) == [(args, 0)]
+    assert "is of 200 frames, not 100" in str(conflict(args, 0))
     (folder / "summary.json").write_text(json.dumps({"frames": 100}))
     assert pending([(args, 0)]) == []
 
