@@ -192,16 +192,22 @@ def test_resumable_refuses_other_settings_and_a_short_log(tmp_path: Path) -> Non
     assert "has 1 episodes" in line
 
 
-def test_a_run_saved_before_the_student_setting_existed_resumes_without_one() -> None:
-    before = {"frames": 10_000, "algo": "ppo"}  # a config from before issue 28
+def test_a_run_saved_before_a_setting_existed_ran_at_its_default_or_as_recorded() -> None:
+    from rl_trainer.running.settings import default_settings
+
+    defaults = default_settings()
+    before = {"frames": 10_000, "algo": "ppo"}  # a config from before --student
     now = before | {"student": False, "student_min_confidence": None}
-    assert checkpoints.differences(before, now) == []
-    assert checkpoints.differences(before, now | {"student": True}) == ["student"]
-    assert checkpoints.differences(now, before | {"student_min_confidence": 0.8}) == [
+    assert checkpoints.differences(before, now, defaults) == []
+    assert checkpoints.differences(before, now | {"student": True}, defaults) == ["student"]
+    assert checkpoints.differences(now, before | {"student_min_confidence": 0.8}, defaults) == [
         "student_min_confidence"
     ]
-    for name, default in checkpoints.ADDED_SETTINGS.items():  # the defaults are TrainArgs'
-        assert getattr(TrainArgs(), name) == default
+    # The evaluation at matched frames leaves training as it is: a run without one is the
+    # same run.
+    assert checkpoints.differences(before, before | {"eval_every": 10, "eval_episodes": 4}) == []
+    # A setting that no longer exists cannot be honoured either way: it is not compared.
+    assert checkpoints.differences(before | {"withheld_episodes": 100}, before, defaults) == []
 
 
 # Round trips --------------------------------------------------------------------------------
@@ -382,7 +388,6 @@ def test_resume_without_a_checkpoint_starts_afresh_and_says_so(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from rl_trainer.running.run import run_one
-    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(
         domain="tictactoe", frames=1_024, n_envs=2, out=tmp_path, progress=False, plot=False
@@ -409,7 +414,6 @@ def test_a_run_starting_afresh_sets_the_earlier_checkpoints_aside(tmp_path: Path
 def test_resuming_a_finished_run_returns_it_untouched(tmp_path: Path) -> None:
     from rl_trainer.running.run import run_one
     from rl_trainer.running.settings import run_dir_for
-    from rl_trainer.train import TrainArgs
 
     args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
     first = run_one(args, 0, None)

@@ -80,17 +80,17 @@ RESUME_NEUTRAL = frozenset(
         "python",
         "metrics_window",
         "price_per_mtok",
+        "eval_every",
+        "eval_episodes",
+        "eval_greedy",
     }
 )
 """Settings that change how a run is run or reported, not what it learns: the one notion of
 "the same run" that ``--resume`` and a sweep's skip share (``recorded``, ``resumable``). The
 folder (``out``) and the server's address may move; ``deadline_ms`` is measured afresh by
-each local server's warm-up; ``metrics_window`` only reads the episodes."""
-ADDED_SETTINGS: dict[str, Any] = {"student": False, "student_min_confidence": None}
-"""Settings added after checkpoints existed, with their defaults: a run saved before one was
-added ran at its default, so a saved config without it is not another run's (without this,
-every run under way when the setting came would start afresh on resume). The trainer passes
-every setting's default (``defaults``), so that a setting added later needs no entry here."""
+each local server's warm-up; ``metrics_window`` only reads the episodes; the evaluation
+at matched frames plays levels of its own with an RNG of its own, so training is the same
+with or without it (a run from before it existed is the same run, without its figures)."""
 NAME = re.compile(r"frame-(\d+)\.ckpt")
 """A checkpoint's name; its number orders them (another tool's may differ: ``hint-tune``)."""
 
@@ -218,7 +218,7 @@ SUMMARY = "summary.json"
 
 
 def recorded(
-    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] | None = None
 ) -> tuple[dict[str, Any] | None, str | None]:
     """The run's ``summary.json`` when it finished with ``config``'s settings (but
     ``RESUME_NEUTRAL``'s), with a note when that is taken on trust; (None, None) when none
@@ -372,23 +372,27 @@ def saved_config(config: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def differences(
-    saved: Mapping[str, Any], now: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+    saved: Mapping[str, Any], now: Mapping[str, Any], defaults: Mapping[str, Any] | None = None
 ) -> list[str]:
     """The settings that differ between a saved run and this one, but for
-    ``RESUME_NEUTRAL``'s (a setting missing reads as its default in ``defaults``)."""
-    keys = (set(saved) | set(now)) - RESUME_NEUTRAL
+    ``RESUME_NEUTRAL``'s: this run's settings (one that no longer exists, in ``saved`` alone,
+    cannot be honoured either way), a setting missing from ``saved`` read as its default in
+    ``defaults``."""
+    keys = set(now) - RESUME_NEUTRAL
     return sorted(k for k in keys if _value(saved, k, defaults) != _value(now, k, defaults))
 
 
-def _value(config: Mapping[str, Any], key: str, defaults: Mapping[str, Any]) -> Any:
-    return config.get(key, defaults.get(key))
+def _value(config: Mapping[str, Any], key: str, defaults: Mapping[str, Any] | None) -> Any:
+    """A setting's value; one a run recorded before the setting existed ran at its default
+    (a run saved before ``--student`` ran without one)."""
+    return config[key] if key in config else (defaults or {}).get(key)
 
 
 def described(
     saved: Mapping[str, Any],
     now: Mapping[str, Any],
     keys: Sequence[str],
-    defaults: Mapping[str, Any] = ADDED_SETTINGS,
+    defaults: Mapping[str, Any] | None = None,
 ) -> str:
     """``keys`` with both values: ``frames 1024, now 2048``."""
     return "; ".join(
@@ -397,7 +401,7 @@ def described(
 
 
 def resumable(
-    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] = ADDED_SETTINGS
+    run_dir: Path, config: Mapping[str, Any], defaults: Mapping[str, Any] | None = None
 ) -> tuple[Checkpoint | None, str]:
     """The run's newest checkpoint, to be resumed with ``config``, or None; and a line that
     says which, or why it starts afresh. ``OtherSettings`` when the checkpoint is of other
