@@ -240,7 +240,7 @@ def test_half_the_answers_malformed(tmp_path: Path, recording: type[RecordingCli
     finally:
         venv.close()
         server.stop()
-    n_actions = venv.n_actions
+    n_actions = venv.core.n_actions  # the hint wrapper's core holds the count
     for hint, available in seen:
         for row, flag in zip(hint, available[:, 0], strict=True):
             # One valid action, or the neutral hint: nothing else reaches the agent.
