@@ -16,6 +16,8 @@ answer in the prompt's own forward pass: each answer's tokens follow the prompt 
 an attention mask keeps them from seeing each other's, and only the positions that score a
 token go through the output layer. On a CPU with native bfloat16 (AVX512-BF16, AMX) its
 matrix products run in bfloat16 while norms, softmax and the residual stream stay float32.
+On a CPU it splits a batch over single-threaded workers (``--embedded-workers``, default the
+torch thread count) instead of one multi-threaded pass, which stalls on shared cores.
 
 A LoRA adapter (``--adapter``, made by ``hint-tune train``) is merged into the weights at
 load, so the tuned model answers as fast as the base; the adapter's hash joins the model id,
