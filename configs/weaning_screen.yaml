@@ -3,10 +3,10 @@
 # without the mission only the hint says which door or object (an agent cannot be judged
 # with its hints withheld then). Every run is evaluated at 10 points on the same held-out
 # levels (rl_trainer.algos.evaluation): hints withheld, sampling, is the headline.
-# The oracle at f=5 against each method first; the noisy oracle (q = 0.5) and random hints,
-# the control, for the methods the oracle rows rank best (configs/weaning_controls.yaml).
+# Seed 0 of every row first, in the order below (a 2-core machine shared with other work
+# ran about six 100,000-frame runs an hour): PickupLoc's methods, then OpenDoor's.
 #   rl-trainer sweep configs/weaning_screen.yaml
-#   python -m rl_trainer.reporting.weaning_report results/weaning_screen
+#   rl-trainer report results/weaning_screen
 out: results/weaning_screen
 algo: ppo
 n_envs: 8
@@ -22,9 +22,12 @@ envs:
   BabyAI-OpenDoor-v0: {frames: 100_000}
 methods:
   - {name: baseline, hints: none}
+  - {name: oracle f=5 prior+kickstart self, hints: oracle, hint_use: prior+kickstart, kickstart_teacher: self}
+  - {name: oracle f=5 prior+kickstart, hints: oracle, hint_use: prior+kickstart}
+  - {name: random f=5 prior+kickstart self, hints: random, hint_use: prior+kickstart, kickstart_teacher: self}
+  - {name: oracle f=5 prior+kickstart llm4teach, hints: oracle, hint_use: prior+kickstart, kickstart_preset: llm4teach}
   - {name: oracle f=5 prior, hints: oracle, hint_use: prior}
   - {name: oracle f=5 prior withdraw 0.25-0.75, hints: oracle, hint_use: prior, hint_withdraw: "0.25:0.75"}
-  - {name: oracle f=5 prior dropout 0.5, hints: oracle, hint_use: prior, hint_probability: 0.5}
-  - {name: oracle f=5 prior+kickstart, hints: oracle, hint_use: prior+kickstart}
-  - {name: oracle f=5 prior+kickstart self, hints: oracle, hint_use: prior+kickstart, kickstart_teacher: self}
-  - {name: oracle f=5 prior+kickstart llm4teach, hints: oracle, hint_use: prior+kickstart, kickstart_preset: llm4teach}
+  # Not run this round (the cores ran out): dropout, and the noisy oracle.
+  # - {name: oracle f=5 prior dropout 0.5, hints: oracle, hint_use: prior, hint_probability: 0.5}
+  # - {name: noisy q=0.5 f=5 prior+kickstart self, hints: noisy, noise: 0.5, hint_use: prior+kickstart, kickstart_teacher: self}

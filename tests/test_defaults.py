@@ -118,3 +118,21 @@ def test_the_first_run_benchmark_times_the_readme_s_main_job() -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     main_job = next(line for line in readme.splitlines() if "rl-trainer train" in line)
     assert main_job.split(".venv/bin/rl-trainer ", 1)[1].split() == MAIN_JOB
+
+
+WEANING_RECORD = re.compile(r"<!-- default-weaning: (\w+) -->")
+WEANING_DEFAULTS = {
+    # what each recorded choice means for TrainArgs' defaults
+    "none": {"hint_withdraw": None, "hint_probability": 1.0, "kickstart_teacher": "hint"},
+}
+
+
+def test_the_default_weaning_is_the_recorded_choice() -> None:
+    """docs/hint-use.md records the weaning that the matched-frames screen chose (none: no
+    method beat the mission-aware baseline with the hints withheld); a TrainArgs default
+    changed without new runs and a new record fails here."""
+    choices = WEANING_RECORD.findall(HINT_USE_DOC.read_text())
+    assert len(choices) == 1, f"{HINT_USE_DOC.name} must record one default-weaning line"
+    expected = WEANING_DEFAULTS[choices[0]]
+    args = TrainArgs()
+    assert {k: getattr(args, k) for k in expected} == expected

@@ -225,8 +225,12 @@ def test_torch_acs_ppo_settings_reach_the_algorithm(tmp_path: Path) -> None:
 
 
 def test_the_thesis_window_counts_thresholds_only_after_1000_episodes() -> None:
-    episodes = [Episode((i + 1) * 10, 1.0, 5, True, None, None) for i in range(999)]
-    assert summarize(episodes, 1_000)["frames_to_success"]["90"] is None
-    assert summarize(episodes, 100)["frames_to_success"]["90"] == 1_000
-    more = [*episodes, Episode(10_000, 1.0, 5, True, None, None)]
-    assert summarize(more, 1_000)["frames_to_success"]["90"] == 10_000
+    # 500 failures, then successes: over 100 episodes 90% comes at episode 590
+    episodes = [
+        Episode((i + 1) * 10, float(i >= 500), 5, i >= 500, None, None) for i in range(1_999)
+    ]
+    assert summarize(episodes, 1_000)["frames_to_success"]["90"] == 14_000
+    assert summarize(episodes, 100)["frames_to_success"]["90"] == 5_900
+    short = episodes[:999]  # the 1,000-episode window is never full
+    assert summarize(short, 1_000)["frames_to_success"]["90"] is None
+    assert summarize(short, 1_000)["reached_by_first_window"] == []
