@@ -23,9 +23,7 @@ GENERATED = {"reference/cli.md": "docs/gen_cli_reference.py writes it at build t
 """Pages of the site that are not files in docs/, and what makes them."""
 
 NOT_YET_WITHOUT_ISSUES = {
-    "hint-use.md": "its generated results section and its notes cite issues",
-    "results.md": "rl_trainer.reporting.results_page writes issue numbers into it",
-    "student.md": "its measurements cite the issues whose runs they compare",
+    "BENCHMARKS.md": "the note after its first-run sections names the targets by their issue",
 }
 """Pages that still cite issue numbers, and why; every other page and the README must not."""
 
@@ -112,7 +110,8 @@ def test_every_page_of_docs_is_in_the_site_s_nav() -> None:
 
 def test_no_page_and_not_the_readme_cites_an_issue() -> None:
     issue = re.compile(r"\bissues? #?\d+", re.IGNORECASE)
-    pages = [README, *(p for p in DOCS.rglob("*.md") if p.name not in NOT_YET_WITHOUT_ISSUES)]
+    site = [README, ROOT / "BENCHMARKS.md", ROOT / "RELIABILITY.md", *DOCS.rglob("*.md")]
+    pages = [p for p in site if p.name not in NOT_YET_WITHOUT_ISSUES]
     citing = [str(p.relative_to(ROOT)) for p in pages if issue.search(p.read_text())]
     assert citing == []
 
