@@ -5,6 +5,7 @@ rl_trainer.algos.hint_use)."""
 from __future__ import annotations
 
 import doctest
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -172,8 +173,6 @@ def evaluated_summary(source: str, withheld: float, hinted: float | None = None)
 
 
 def test_the_matched_frames_table_sets_each_method_beside_its_baseline() -> None:
-    from pathlib import Path
-
     from rl_trainer.reporting.evaluation_report import evaluation_table
     from rl_trainer.reporting.report import Group
 
@@ -194,3 +193,25 @@ def test_the_matched_frames_table_sets_each_method_beside_its_baseline() -> None
     assert "90.0 ± 0.0 | 45.0 ± 0.0 | 100.0 ± 0.0 | 750 ± 0" in rows[1]
     assert "random (control)" in rows[2]
     assert "| -5.0 |" in rows[2]  # within the spread: no star
+
+
+def test_the_matched_curves_are_drawn_with_each_methods_views_in_one_colour(
+    tmp_path: Path,
+) -> None:
+    import matplotlib.image
+
+    from rl_trainer.reporting.evaluation_report import plot_matched_curves
+    from rl_trainer.reporting.groups import Group
+
+    def group(method: str, summaries: list[dict[str, Any]]) -> Group:
+        return Group("Env", "ppo", method, (tmp_path,) * len(summaries), tuple(summaries))
+
+    path = plot_matched_curves(
+        "Env",
+        [
+            group("baseline", [evaluated_summary("none", 0.2)]),  # one seed: no band
+            group("oracle", [evaluated_summary("oracle", 0.9, 1.0)] * 2),
+        ],
+        tmp_path / "curves.png",
+    )
+    assert matplotlib.image.imread(path).shape[:2] == (480, 840)  # 7 × 4 inches at 120 dpi

@@ -124,6 +124,7 @@ def plot_matched_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for g in sorted(groups, key=lambda g: (not _is_baseline(g), g.method)):
@@ -138,7 +139,8 @@ def plot_matched_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
             mean, sd = np.nanmean(data, axis=0)[keep], seed_sd(data, axis=0)[keep]
             label = g.method if view == "withheld" else f"{g.method}, hints shown"
             line = ax.plot(frames[keep], mean, style, label=label, color=color)[0]
-            color = str(line.get_color())  # the same method's views in one colour
+            # The same method's views in one colour; a line's colour may come back as RGB.
+            color = to_hex(line.get_color())
             if view == "withheld":
                 ax.fill_between(frames[keep], mean - sd, mean + sd, alpha=0.15, color=color)
     ax.set_xlabel("frames")
