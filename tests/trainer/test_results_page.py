@@ -288,6 +288,6 @@ def test_the_student_runs_get_their_section_beside_the_grid_s_baseline(tmp_path:
     assert methods == ["baseline", "llm f=5 prior student"]  # the grid's baseline beside it
     row = next(line for line in section.splitlines() if "| llm f=5 prior student | 1 |" in line)
     # the student's agreement weighted by its labels, and its share of the run's hints
-    assert "| 80.0 ± 0.0 |" in row
-    assert row.rstrip().endswith("| 75.0 ± 0.0 |")
+    assert "| 80.0 |" in row
+    assert row.rstrip().endswith("| 75.0 |")
     assert "--student" in text.splitlines()[2]

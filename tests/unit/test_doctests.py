@@ -17,6 +17,7 @@ import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
 import rl_trainer.domains.tictactoe
 import rl_trainer.domains.tictactoe.env
+import rl_trainer.reporting.groups
 
 
 @pytest.mark.parametrize(
@@ -32,6 +33,7 @@ import rl_trainer.domains.tictactoe.env
         rl_trainer.domains.tictactoe,
         rl_trainer.core.hint_quality,
         rl_trainer.domains.tictactoe.env,
+        rl_trainer.reporting.groups,
     ],
     ids=lambda m: m.__name__,
 )

@@ -54,9 +54,16 @@ def seed_sd(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np
 
 
 def mean_sd(values: Sequence[float | None], scale: float = 1.0, digits: int = 1) -> str:
+    """The seeds' mean ± their sample sd, the sd left out where one seed is known.
+
+    >>> mean_sd([0.2, 0.3], 100), mean_sd([0.125], 100), mean_sd([None, 0.5], 100)
+    ('25.0 ± 7.1', '12.5', '50.0 (1 never)')
+    """
     known = [v * scale for v in values if v is not None]
     if not known:
         return "–"
     missing = len(values) - len(known)
-    text = f"{np.mean(known):.{digits}f} ± {float(seed_sd(known)):.{digits}f}"
+    text = f"{np.mean(known):.{digits}f}"
+    if len(known) > 1:  # one seed has no spread to show, and "± 0" would claim one
+        text += f" ± {float(seed_sd(known)):.{digits}f}"
     return text + (f" ({missing} never)" if missing else "")
