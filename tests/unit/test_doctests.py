@@ -18,6 +18,7 @@ import rl_trainer.domains.minigrid
 import rl_trainer.domains.tictactoe
 import rl_trainer.domains.tictactoe.env
 import rl_trainer.reporting.groups
+import rl_trainer.running.runlog
 
 
 @pytest.mark.parametrize(
@@ -34,6 +35,7 @@ import rl_trainer.reporting.groups
         rl_trainer.core.hint_quality,
         rl_trainer.domains.tictactoe.env,
         rl_trainer.reporting.groups,
+        rl_trainer.running.runlog,
     ],
     ids=lambda m: m.__name__,
 )

@@ -39,7 +39,7 @@ from rl_trainer.reporting.report import (
     seed_sd,
     withheld_success,
 )
-from rl_trainer.running.runlog import frames_to_success, read_episodes
+from rl_trainer.running.runlog import frames_to_success, read_episodes, with_first_window
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 SOURCES = ("baseline", "oracle f=1", "oracle f=5", "noisy q=1.0", "random")
@@ -190,10 +190,11 @@ def table(rows: list[Row], env: str) -> str:
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in (r for r in rows if r.env == env):
+        # Seeds all at the window's floor have no figure, which is not "never".
+        to_50 = _cell(r.frames_to_50, 1, 0, frames=True) if r.frames_to_50 else ""
         lines.append(
             f"| {r.source} | {r.mode} | {len(r.group.runs)} | {_cell(r.success, 100)} "
-            f"| {_cell(r.frames_to_50, 1, 0, frames=True)}"
-            f"{f' ({r.early_50} by the first window)' if r.early_50 else ''} "
+            f"| {with_first_window(to_50, r.early_50)} "
             f"| {_cell(r.values('hint_followed'), 100)} "
             f"| {_cell(r.withheld, 100)} |"
         )

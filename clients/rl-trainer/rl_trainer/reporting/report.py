@@ -37,6 +37,7 @@ from rl_trainer.running.runlog import (
     read_episodes,
     rolling_return,
     rolling_success,
+    with_first_window,
 )
 
 Rolling = Callable[[Sequence[Episode]], tuple[np.ndarray, np.ndarray]]
@@ -116,9 +117,7 @@ def frames_table(groups: Sequence[Group]) -> str:
         for t in THRESHOLDS:
             key = f"{round(t * 100)}"
             values, early = frames_to_success(g.summaries, key)
-            cell = mean_sd(values, 1, 0) if values else ""
-            # A floor set by the window is no figure: those seeds are counted apart.
-            cells.append(f"{cell} ({early} by the first window)".strip() if early else cell)
+            cells.append(with_first_window(mean_sd(values, 1, 0) if values else "", early))
         lines.append(f"| {g.env} | {g.algo} | {g.method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

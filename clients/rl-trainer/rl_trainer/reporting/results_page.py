@@ -45,6 +45,7 @@ from rl_trainer.running.runlog import (
     read_episodes,
     rolling_success,
     summarize,
+    with_first_window,
 )
 
 BOOTSTRAP = 10_000
@@ -98,9 +99,7 @@ def _frames(value: float) -> str:
 
 def _to_threshold(runs: Sequence[dict[str, Any]], key: str) -> str:
     values, early = frames_to_success(runs, key)
-    text = _reached(values)
-    # A floor set by the 100-episode window is no figure: those seeds are counted apart.
-    return f"{text} ({early} by the first window)" if early else text
+    return with_first_window(_reached(values), early)
 
 
 def _reached(values: Sequence[int | None]) -> str:

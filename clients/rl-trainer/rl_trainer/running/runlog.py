@@ -159,6 +159,19 @@ def frames_to_success(
     return [v for v, floor in zip(values, floors, strict=True) if not floor], sum(floors)
 
 
+def with_first_window(text: str, early: int) -> str:
+    """A frames-to-threshold cell with the seeds that reached it by their first full window
+    counted apart (a floor set by the window is no figure); those alone, the count alone.
+
+    >>> with_first_window("24K", 0), with_first_window("52K", 1), with_first_window("", 3)
+    ('24K', '52K (1 by the first window)', '3 by the first window')
+    """
+    if not early:
+        return text
+    note = f"{early} by the first window"
+    return f"{text} ({note})" if text else note
+
+
 def summarize(episodes: Sequence[Episode], window: int = WINDOW) -> dict[str, Any]:
     frames, rolling = rolling_success(episodes, window)
     full = slice(window - MIN_EPISODES, None)  # from the window-th episode on
