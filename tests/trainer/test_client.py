@@ -110,6 +110,22 @@ def test_hints_are_parsed_and_the_client_id_header_is_sent() -> None:
     assert headers["x-client-id"] == "trainer-7"
     assert headers["authorization"] == "Bearer k"
     assert len(client.stats.latency_ms) == 1
+    assert "x-min-confidence" not in headers  # the server's own gate
+
+
+def test_the_trainers_confidence_gate_goes_with_every_call() -> None:
+    from rl_trainer.running.parts import provider_for
+    from rl_trainer.running.settings import method_label
+    from rl_trainer.train import TrainArgs
+
+    connection = Fake(lambda *_: json_response({"hints": [hint()]}))
+    with HintClient("http://h", transport=lambda url: connection, min_confidence=0.8) as client:
+        client.hints([minigrid_request()])
+    assert connection.requests[0][3]["x-min-confidence"] == "0.8"
+    args = TrainArgs(hints="llm", min_confidence=0.75)
+    provider = provider_for(args, 0, "http://h")
+    assert provider.client._headers["x-min-confidence"] == "0.75"  # type: ignore[union-attr]
+    assert method_label(args) == "llm f=1 conf=0.75"  # a run of its own, apart from ungated
 
 
 def test_a_server_that_misses_every_deadline_is_rested_longer_than_a_dead_one() -> None:

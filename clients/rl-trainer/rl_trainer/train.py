@@ -193,6 +193,14 @@ class TrainArgs:
     student_min_confidence: float | None = None
     """--student: the confidence (its top action's probability, 0 to 1) below which the
     student does not answer; unset: the server's default (0.6)."""
+    min_confidence: float | None = None
+    """--hints llm: a hint whose confidence (the scoring backend's probability of its
+    answer) is below this is neutral, reason unsure, counted in summary.json's
+    hint_unavailable; one without a confidence (a generative backend's) is neutral too. Sent
+    with every call (X-Min-Confidence), to the local server or one named by --server, so
+    that methods of one sweep may differ in it and still share a server and its cache (the
+    gate reads the cached answer). Unset: the server's own --min-confidence (0 by default:
+    every hint). hint-eval --states chooses it (docs/hint-eval.md)."""
     api_key: str | None = None
     """The server's API key, if it has one."""
     client_id: str | None = None

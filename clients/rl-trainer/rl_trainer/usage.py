@@ -41,6 +41,7 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         if args.adapter is not None and not args.adapter.is_dir():
             raise UsageError(f"--adapter {args.adapter}: no such folder")
         _check_student(args)
+        _check_gate(args)
     except ValueError as exc:  # resolved()'s own checks say what is known
         raise UsageError(f"{prefix}{exc}") from None
 
@@ -87,6 +88,16 @@ def _given(args: TrainArgs) -> set[str]:
         for f in dataclasses.fields(args)
         if f.default is not dataclasses.MISSING and getattr(args, f.name) != f.default
     }
+
+
+def _check_gate(args: TrainArgs) -> None:
+    """The confidence gate is the hint server's: it gates LLM hints only."""
+    if args.min_confidence is None:
+        return
+    if args.hints != "llm":
+        raise UsageError(f"--min-confidence is for --hints llm, not --hints {args.hints}")
+    if not 0 <= args.min_confidence <= 1:
+        raise UsageError(f"--min-confidence {args.min_confidence} is not in [0, 1]")
 
 
 def _check_student(args: TrainArgs) -> None:

@@ -79,6 +79,7 @@ def service_config(settings: Settings) -> ServiceConfig:
         teacher_queue=settings.student_queue,
         teacher_rate_per_s=settings.student_teacher_rate,
         teacher_per_thousand=settings.student_teacher_share,
+        min_confidence=settings.min_confidence,
     )
 
 

@@ -55,6 +55,13 @@ class Metrics:
         self.fallbacks = Counter(
             "hintrl_fallbacks", "Neutral hints answered, by reason.", ["reason"], registry=r
         )
+        self.gated = Counter(
+            "hintrl_gated",
+            "Hints made neutral (reason unsure) by the confidence gate, by the source they "
+            "came from (model, cache, student).",
+            ["source"],
+            registry=r,
+        )
         self.cache = Counter(
             "hintrl_cache_lookups",
             "Cache look-ups of distinct keys: hit or miss.",

@@ -108,9 +108,26 @@ async def get_client_id(
     return client_id
 
 
+async def get_min_confidence(
+    x_min_confidence: Annotated[
+        float | None,
+        Header(
+            description="The caller's confidence gate for these hints (0 to 1): a hint whose "
+            "probability is below it is neutral, reason unsure. Unset: the server's "
+            "--min-confidence. A header, not a request field: the gate never changes a "
+            "state's answer or its cache key, only whether the caller is shown it.",
+            ge=0,
+            le=1,
+        ),
+    ] = None,
+) -> float | None:
+    return x_min_confidence
+
+
 ServiceDep = Annotated[HintService, Depends(get_service)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 ClientDep = Annotated[str, Depends(get_client_id)]
+GateDep = Annotated[float | None, Depends(get_min_confidence)]
 
 
 # msgspec gives up on nesting deeper than it recurses (a tagged union skips every field it
@@ -147,10 +164,12 @@ router = APIRouter()
     openapi_extra=json_body("HintBatchRequest", batch=True),
     summary="Hints for a batch of states, answered in order",
 )
-async def create_hints(request: Request, service: ServiceDep, client: ClientDep) -> Response:
+async def create_hints(
+    request: Request, service: ServiceDep, client: ClientDep, gate: GateDep
+) -> Response:
     requests = decode_batch(await request.body())
     try:
-        hints, usage = await service.hints_with_usage(requests, client)
+        hints, usage = await service.hints_with_usage(requests, client, gate)
     except InvalidRequest as exc:
         raise validation_error(exc.error.errors(), prefix=("requests", exc.index)) from None
     body = HintBatchResponse.model_construct(hints=hints, usage=usage)
@@ -167,10 +186,12 @@ async def create_hints(request: Request, service: ServiceDep, client: ClientDep)
     openapi_extra=json_body("HintRequest", batch=False),
     summary="A hint for one state",
 )
-async def create_hint(request: Request, service: ServiceDep, client: ClientDep) -> Response:
+async def create_hint(
+    request: Request, service: ServiceDep, client: ClientDep, gate: GateDep
+) -> Response:
     hint_request = decode_single(await request.body())
     try:
-        (hint,) = await service.hints([hint_request], client)
+        (hint,) = await service.hints([hint_request], client, gate)
     except InvalidRequest as exc:
         raise validation_error(exc.error.errors()) from None
     return _json(_hint.dump_json(hint))

@@ -41,6 +41,7 @@ from pydantic import ValidationError
 from hint_server.backends import Backend, BackendAnswer, BackendRequest
 from hint_server.batcher import BatcherClosed, MicroBatcher
 from hint_server.cache import HintCache
+from hint_server.gate import gated
 from hint_server.hint_log import HintLog
 from hint_server.metrics import Metrics
 from hint_server.parsing import Proposal, action_distribution, parse_answer
@@ -105,6 +106,9 @@ class ServiceConfig:
     teacher_queue: int = 4096
     teacher_rate_per_s: float | None = None
     teacher_per_thousand: float | None = None
+    min_confidence: float = 0.0
+    """The gate (``hint_server.gate``) of every hint answered, unless a call names its own:
+    below it a hint is neutral, reason unsure; 0 shows every hint."""
 
 
 @dataclass(frozen=True)
@@ -359,23 +363,27 @@ class HintService:
         self,
         requests: Sequence[WireRequestBase | HintRequestBase],
         client: str = ANONYMOUS,
+        min_confidence: float | None = None,
     ) -> list[Hint]:
         """One hint per request, in order; pydantic requests are accepted for in-process use.
 
         ``client`` names the caller: its misses queue in its own lane, served in turn with
-        the other clients' and capped at ``max_queue_per_client``. Raises ``InvalidRequest``
+        the other clients' and capped at ``max_queue_per_client``. ``min_confidence`` is the
+        caller's gate (``hint_server.gate``) for these hints; None: the server's
+        (``ServiceConfig.min_confidence``). Raises ``InvalidRequest``
         when a state that missed the cache fails validation, and ``Overloaded`` when the
         queue (or the client's share of it) cannot take the misses and the batch has no hit
         to answer (with hits, the misses are answered ``overloaded``); neither leaves work
         behind.
         """
-        hints, _ = await self.hints_with_usage(requests, client)
+        hints, _ = await self.hints_with_usage(requests, client, min_confidence)
         return hints
 
     async def hints_with_usage(
         self,
         requests: Sequence[WireRequestBase | HintRequestBase],
         client: str = ANONYMOUS,
+        min_confidence: float | None = None,
     ) -> tuple[list[Hint], Usage | None]:
         """``hints``, and the model work that this call started and saw finish in time
         (None when it started none)."""
@@ -422,9 +430,22 @@ class HintService:
                 hints.append(
                     self._hint_of(futures[lookup.key], in_time[id(lookup)], latency_ms, lookup.spec)
                 )
+        hints = self._gate(hints, min_confidence)
         self._count(hints, client)
         self.answered += len(hints)
         return hints, self._usage(new.values())
+
+    def _gate(self, hints: list[Hint], min_confidence: float | None) -> list[Hint]:
+        """Every hint through the gate at the caller's threshold (the server's when None),
+        after the cache: the cached proposal stays whole, for a caller with another one."""
+        threshold = self.config.min_confidence if min_confidence is None else min_confidence
+        if threshold <= 0:
+            return hints
+        out = [gated(h, threshold) for h in hints]
+        shut = Counter(h.source for h, g in zip(hints, out, strict=True) if g is not h)
+        for source, n in shut.items():
+            self.metrics.gated.labels(source.value).inc(n)
+        return out
 
     def _usage(self, computations: Iterable[_Computation]) -> Usage | None:
         costs = [c.cost for c in computations if c.cost.done]

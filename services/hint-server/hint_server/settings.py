@@ -208,6 +208,18 @@ class Settings(BaseSettings):
         default=1.0, gt=0, description="After a Redis failure, bypass it this long, then probe."
     )
 
+    # The confidence gate
+    min_confidence: float = Field(
+        default=0.0,
+        ge=0,
+        le=1,
+        description="A hint whose confidence (a scoring backend's probability of its "
+        "answer) is below this is neutral, reason unsure, and counted (hintrl_gated); one "
+        "without a confidence passes only at 0. The gate reads the cached answer, so the "
+        "cache keeps it for any threshold. A call may send its own (X-Min-Confidence). "
+        "0: every hint.",
+    )
+
     # Prompt-level sharing and the student hinter (issue 28)
     prompt_sharing: bool = Field(
         default=True,

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from hint_server.gate import sure
 from hintrl_schemas import DomainSpec
 from hintrl_schemas.base import HintRequestBase
 from hintrl_schemas.cache_key import canonical_json
@@ -163,7 +164,7 @@ class Student:
         for row in self._probabilities(features, masks):
             best = int(row.argmax())
             confidence = float(row[best])
-            if confidence < self.config.min_confidence:
+            if not sure(confidence, self.config.min_confidence):
                 self.unsure += 1
                 answers.append(None)
                 continue

@@ -352,6 +352,7 @@ class HintClient:
         max_rest: float = 10.0,
         api_key: str | None = None,
         client_id: str | None = None,
+        min_confidence: float | None = None,
         near_cache: int = 0,
         key_refresh_s: float = 5.0,
         late_deadline_ms: int | None = None,
@@ -359,7 +360,10 @@ class HintClient:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         """``base_url``: one server's URL or several (round robin). ``near_cache``: how many
-        hints the near cache keeps (0: none, and no late calls). ``late_deadline_ms``: the
+        hints the near cache keeps (0: none, and no late calls). ``min_confidence``: the
+        server's confidence gate for this client's hints, sent with every call
+        (``X-Min-Confidence``; unset: the server's own); the near cache keeps only hints that
+        passed it, so it needs no gate of its own. ``late_deadline_ms``: the
         deadline of a late call (unset: ten HTTP timeouts, at most the wire's 60 s).
         ``transport`` makes a server's connection from its URL (tests; a late call gets a
         connection of its own from it); by default ``HTTPTransport``, with a late call's
@@ -372,6 +376,8 @@ class HintClient:
             self._headers["authorization"] = f"Bearer {api_key}"
         if client_id:
             self._headers["x-client-id"] = client_id
+        if min_confidence is not None:
+            self._headers["x-min-confidence"] = repr(float(min_confidence))
         self.timeout_s = timeout_s
         self.breaker_reset_s = breaker_reset_s
         self.slow_reset_s = max(breaker_reset_s, slow_rest * timeout_s)

@@ -70,6 +70,7 @@ def provider_for(args: TrainArgs, seed: int, server_url: ServerURLs) -> HintProv
         timeout_s=deadline_ms / 1000 + 0.5,
         api_key=args.api_key,
         client_id=args.client_id,
+        min_confidence=args.min_confidence,
         near_cache=args.near_cache,
     )
     return ServerHints(client, options=prompt_options(args), deadline_ms=deadline_ms)

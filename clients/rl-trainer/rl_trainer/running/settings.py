@@ -41,6 +41,8 @@ def method_label(args: TrainArgs) -> str:
             label += f" d={args.prior_decay:g}"
         if args.hint_use.startswith("prior") and args.prior_floor is not None:
             label += f" floor={args.prior_floor:g}"
+    if args.hints == "llm" and args.min_confidence is not None:  # fewer hints shown
+        label += f" conf={args.min_confidence:g}"
     if args.student:  # another hint source: its runs must not share a folder with the LLM's
         label += " student"
         if args.student_min_confidence is not None:
