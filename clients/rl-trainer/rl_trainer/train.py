@@ -137,6 +137,14 @@ class TrainArgs:
     """The share of episodes whose hints --hint-quality compares, for LLM and random hints
     (1: every hint, at the bot's cost at every step: about a fifth of an LLM-hinted run's
     frames/s)."""
+    save_states: int = 0
+    """Keep a sample of this many visited states in the run's folder (states.jsonl, one
+    JSON line each: the wire request a hint would be asked with, the oracle's action there,
+    the frame), a reservoir per third of --frames, to score hint sources on the learner's
+    own states (hint-eval --states). The states are those of the episodes in which the
+    oracle runs (every one for oracle hints, else --hint-quality-sample's share, drawn at
+    each reset): a baseline runs it in those only, for this. Training is the same with or
+    without it. 0: none."""
     hint_input: Literal["flat", "embedding"] = "flat"
     """Minigrid's network: flat (the hint's encoding and the availability bit, concatenated)
     or embedding (the thesis's: a learned 32-d hint and 16-d availability embedding, zeros

@@ -83,6 +83,7 @@ RESUME_NEUTRAL = frozenset(
         "eval_every",
         "eval_episodes",
         "eval_greedy",
+        "save_states",
     }
 )
 """Settings that change how a run is run or reported, not what it learns: the one notion of
@@ -90,7 +91,9 @@ RESUME_NEUTRAL = frozenset(
 folder (``out``) and the server's address may move; ``deadline_ms`` is measured afresh by
 each local server's warm-up; ``metrics_window`` only reads the episodes; the evaluation
 at matched frames plays levels of its own with an RNG of its own, so training is the same
-with or without it (a run from before it existed is the same run, without its figures)."""
+with or without it (a run from before it existed is the same run, without its figures); so
+does the sample of states (``save_states``), whose oracle and draws are the envs' and its
+own."""
 NAME = re.compile(r"frame-(\d+)\.ckpt")
 """A checkpoint's name; its number orders them (another tool's may differ: ``hint-tune``)."""
 

@@ -28,6 +28,7 @@ from rl_trainer.train import TrainArgs, domain_of, resolved
 
 if TYPE_CHECKING:
     from rl_trainer.algos.evaluation import PolicyEvaluation
+    from rl_trainer.core.state_sample import StateSample
     from rl_trainer.core.wrappers import HintObservation
 
 
@@ -51,6 +52,25 @@ def make_vec_env(args: TrainArgs, seed: int, *, oracle: bool, oracle_sample: flo
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(seed)
     return venv
+
+
+def state_sample(args: TrainArgs, venv: Any, seed: int) -> StateSample | None:
+    """``venv`` keeping a sample of ``--save-states`` visited states (None without one)."""
+    if args.save_states <= 0:
+        return None
+    from rl_trainer.core.saved_states import StateReservoirs
+    from rl_trainer.core.state_sample import StateSample
+
+    args = resolved(args)
+    return StateSample(
+        venv,
+        StateReservoirs(args.save_states, args.frames, seed),
+        domain=domain_of(args),
+        env_id=str(args.env),
+        seed=seed,
+        history=args.history,
+        options=prompt_options(args),
+    )
 
 
 def provider_for(args: TrainArgs, seed: int, server_url: ServerURLs) -> HintProvider | None:

@@ -18,9 +18,11 @@ from typing import TYPE_CHECKING, Any
 
 from rl_trainer.core.client import ClientStats
 from rl_trainer.core.hint_sources import ServerHints
+from rl_trainer.core.saved_states import STAGES, STATES_FILE, SavedState, states_jsonl
 from rl_trainer.core.schedule import HintSchedule, sb3_policy_entropy
 from rl_trainer.core.warm_up import WarmUp
 from rl_trainer.running import checkpoints, parts, threads
+from rl_trainer.running.atomic import save_atomically
 from rl_trainer.running.runlog import EpisodeLog
 from rl_trainer.running.server import HintServer, hint_server, server_per_run
 from rl_trainer.running.settings import (
@@ -97,6 +99,7 @@ class Run:
         if resume_from is None:
             # An earlier run's must not mix in; kept aside, not deleted.
             checkpoints.set_aside(run_dir)
+            (run_dir / STATES_FILE).unlink(missing_ok=True)  # this run writes its own, if any
         started = time.perf_counter()
         with self.own_server():  # before the config: its warm-up sets the deadline
             (run_dir / "config.json").write_text(json.dumps(self.config, indent=2) + "\n")
@@ -145,9 +148,14 @@ class Run:
         args, seed, run_dir = self.args, self.seed, self.run_dir
         provider = parts.provider_for(args, seed, None if self.server is None else self.server.urls)
         oracle = provider is not None and (provider.needs_oracle or args.hint_quality)
-        # Only the count needs it: a sample of the episodes (rl_trainer.core.hint_quality).
-        sample = 1.0 if provider is None or provider.needs_oracle else args.hint_quality_sample
+        oracle = oracle or args.save_states > 0
+        # Only the count and the saved states need it: a sample of the episodes
+        # (rl_trainer.core.hint_quality).
+        all_episodes = provider is not None and provider.needs_oracle
+        sample = 1.0 if all_episodes else args.hint_quality_sample
         venv = parts.make_vec_env(args, seed, oracle=oracle, oracle_sample=sample)
+        sampler = parts.state_sample(args, venv, seed)
+        venv = venv if sampler is None else sampler
         schedule = parts.schedule_for(args, seed)
         hinted = None if provider is None else parts.hinted(args, venv, provider, schedule)
         venv = VecMonitor(venv if hinted is None else hinted)
@@ -167,6 +175,7 @@ class Run:
                     "hints": hinted,
                     "provider": provider,
                     "evaluation": evaluation,
+                    "states": sampler,
                 }.items()
                 if isinstance(v, checkpoints.Stateful)
             }
@@ -176,6 +185,8 @@ class Run:
             )
             if resume_from is not None:
                 run.restore(resume_from, venv, seed)
+                if sampler is not None:
+                    sampler.start_at(resume_from.frames)
             callbacks = self._callbacks(evaluation, hinted, schedule)
             learn(
                 model, args, episodes, run_dir, callbacks, run, None if hinted is None else schedule
@@ -184,6 +195,8 @@ class Run:
 
             if isinstance(model, MaskedDQN):  # its greedy policy: a reference for hint-eval
                 model.save(run_dir / POLICY_FILE)
+            if sampler is not None:
+                write_states(run_dir / STATES_FILE, sampler.states())
         finally:
             episodes.close()
             venv.close()
@@ -200,6 +213,12 @@ class Run:
             schedule=schedule,
             provider=provider,
         )
+        if sampler is not None:
+            summary["saved_states"] = {
+                "file": STATES_FILE,
+                "saved": len(sampler.states()),
+                "offered": dict(zip(STAGES, sampler.reservoirs.seen, strict=True)),
+            }
         return summary, client
 
     def _callbacks(
@@ -212,6 +231,13 @@ class Run:
 
             callbacks.append(HintProgress(schedule, self.args.frames))
         return callbacks
+
+
+def write_states(path: Path, states: list[SavedState]) -> None:
+    """The saved states as JSON Lines, in one step (a run killed while writing leaves the
+    earlier file or none, never part of one)."""
+    lines = states_jsonl(states)
+    save_atomically(path, lambda tmp: tmp.write_text(lines))
 
 
 def run_one(args: TrainArgs, seed: int, server: HintServer | ServerURLs = None) -> RunResult:
