@@ -7,7 +7,8 @@ Minigrid the BabyAI bot's states (``rl_trainer.domains.minigrid.evaluate``), Tic
 against minimax and a trained DQN (``rl_trainer.domains.tictactoe.evaluate``), DoND the
 expert on its curated dataset (``rl_trainer.domains.dond.evaluate``). Writes its tables and
 CSV files under ``--out`` and prints the tables. Without ``--server`` it starts a local hint
-server.
+server. With ``--states`` it scores the states a learning agent visited instead
+(``rl_trainer.evaluation.states``).
 """
 
 from __future__ import annotations
@@ -63,6 +64,19 @@ class EvalArgs:
     embedded model."""
     adapter: Path | None = None
     """The local server's LoRA adapter (``hint-tune train``'s folder), served merged."""
+    states: tuple[Path, ...] = ()
+    """Score the hints on states a learning agent visited instead of the reference
+    policy's: ``rl-trainer train --save-states`` files (states.jsonl, or the run folders
+    holding them), against the oracle's action saved with each, by level and by stage of
+    the run, beside always the commonest oracle action, with the model's confidence and the
+    coverage–precision curve of the confidence gate (docs/hint-eval.md). The prompt options
+    are each request's own unless --encodings, --promptings or --abstractions are given."""
+    calibrate_states: tuple[Path, ...] = ()
+    """With --states: saved states of other runs (selection seeds) on which the gate's
+    threshold (the server's and the trainer's --min-confidence) is chosen, the least that
+    reaches --target-precision there; --states, held out, confirms it."""
+    target_precision: float = 0.95
+    """With --calibrate-states: the agreement the answered hints must reach."""
     out: Path = Path("runs/hint-eval")
     domain: str = DEFAULT_DOMAIN
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
@@ -95,6 +109,12 @@ if not TYPE_CHECKING:  # each registered domain's eval_options, as fields of the
 
 def run(args: EvalArgs) -> str:
     """The domain's evaluation (``TrainerDomain.evaluator``), at the server."""
+    if args.states:  # any domain's saved states: their requests name it
+        from rl_trainer.evaluation import states
+
+        return _at_server(args, states.run)
+    if args.calibrate_states:
+        raise SystemExit("hint-eval: --calibrate-states is for --states")
     try:
         domain = get_domain(args.domain)
     except ValueError as error:
