@@ -140,6 +140,13 @@ def test_a_student_confidence_without_a_student_or_out_of_range(cli: Cli) -> Non
     assert "--student-min-confidence 1.5 is not in [0, 1]" in line
 
 
+def test_a_confidence_gate_for_hints_that_are_not_the_llms_or_out_of_range(cli: Cli) -> None:
+    line = cli("train", "--hints", "oracle", "--min-confidence", "0.8")
+    assert "--min-confidence is for --hints llm, not --hints oracle" in line
+    line = cli("train", "--hints", "llm", "--min-confidence", "1.5")
+    assert "--min-confidence 1.5 is not in [0, 1]" in line
+
+
 def test_a_sweep_with_a_student_and_a_server_of_its_own(cli: Cli, tmp_path: Path) -> None:
     config = tmp_path / "sweep.yaml"
     config.write_text(

@@ -27,16 +27,32 @@ import statistics
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from pathlib import Path
+from typing import Any, Protocol
 
 import httpx
 
 from hint_server.gate import sure
+from hintrl_schemas import Prompting
 from rl_trainer.core.saved_states import STAGES, SavedState, read_states
 from rl_trainer.evaluation.core import ask, rate_columns, wilson_interval, write_csv
 
-if TYPE_CHECKING:
-    from rl_trainer.evaluation.cli import EvalArgs
+
+class StatesArgs(Protocol):
+    """What this reads of ``hint-eval``'s ``EvalArgs`` (a protocol: ``evaluation.cli``
+    imports this module, so this one may not import it)."""
+
+    states: tuple[Path, ...]
+    calibrate_states: tuple[Path, ...]
+    target_precision: float
+    encodings: tuple[str, ...] | None
+    promptings: tuple[Prompting, ...] | None
+    abstractions: tuple[str, ...] | None
+    batch_size: int
+    deadline_ms: int
+    timeout_retries: int
+    out: Path
+
 
 THRESHOLDS = (0.0, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
 """The gate's thresholds on the coverage–precision curve, and the calibration's choices (a
@@ -106,7 +122,7 @@ def choose_threshold(points: Sequence[CurvePoint], target: float) -> CurvePoint 
     return None
 
 
-def variants(args: EvalArgs) -> list[Variant]:
+def variants(args: StatesArgs) -> list[Variant]:
     """The prompt options to score: each of the given encodings × promptings × abstractions;
     unset ones (by default all three) keep what each saved request asked for."""
     encodings: list[str | None] = list(args.encodings) if args.encodings else [None]
@@ -131,7 +147,7 @@ def request_for(state: SavedState, variant: Variant, deadline_ms: int) -> dict[s
 
 
 def score(
-    client: httpx.Client, args: EvalArgs, states: Sequence[SavedState], variant: Variant
+    client: httpx.Client, args: StatesArgs, states: Sequence[SavedState], variant: Variant
 ) -> list[Scored]:
     out = []
     for start in range(0, len(states), args.batch_size):
@@ -294,7 +310,7 @@ def with_oracle(states: Sequence[SavedState]) -> list[SavedState]:
     return [s for s in states if s.oracle is not None]
 
 
-def run(client: httpx.Client, args: EvalArgs) -> str:
+def run(client: httpx.Client, args: StatesArgs) -> str:
     """``hint-eval --states``: the tables returned, the files written under ``--out``."""
     # Every answer with its confidence, whatever gate the server has: the curve is drawn here.
     client.headers["x-min-confidence"] = "0"
