@@ -8,7 +8,9 @@ import csv
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import cast
 
+import httpx
 from fastapi.testclient import TestClient
 
 from hint_server.app import create_app
@@ -89,7 +91,7 @@ def test_saved_states_are_scored_by_level_and_stage_and_the_gate_is_calibrated(
         # A server whose own gate would hide the unsure answers: hint-eval opens it.
         service = client.app.state.service  # type: ignore[attr-defined]
         service.config = replace(service.config, min_confidence=0.99)
-        table = run(client, args)
+        table = run(cast("httpx.Client", client), args)  # a TestClient is one
     assert "24 saved states with an oracle action (1 without)" in table
     with (args.out / "states_eval.csv").open() as f:
         rows = {(r["env"], r["stage"]): r for r in csv.DictReader(f)}

@@ -4,6 +4,7 @@ training the same with or without them."""
 
 from __future__ import annotations
 
+import functools
 import json
 from collections import Counter
 from collections.abc import Sequence
@@ -90,7 +91,7 @@ def test_the_sample_is_spread_over_the_thirds_of_the_run() -> None:
     frames = 3_000
     reservoirs = StateReservoirs(30, frames, seed=0)
     for frame in range(frames):
-        reservoirs.offer(frame, lambda f=frame: state(f, frames))
+        reservoirs.offer(frame, functools.partial(state, frame, frames))
     kept = reservoirs.states()
     assert len(kept) == 30
     by_stage = Counter(s.stage for s in kept)
@@ -108,13 +109,13 @@ def test_a_resumed_sample_draws_on_as_if_never_stopped() -> None:
     whole = StateReservoirs(9, 300, seed=1)
     first = StateReservoirs(9, 300, seed=1)
     for frame in range(300):
-        whole.offer(frame, lambda f=frame: state(f, 300))
+        whole.offer(frame, functools.partial(state, frame, 300))
         if frame < 150:
-            first.offer(frame, lambda f=frame: state(f, 300))
+            first.offer(frame, functools.partial(state, frame, 300))
     resumed = StateReservoirs(9, 300, seed=1)
     resumed.load_state_dict(json.loads(json.dumps(first.state_dict())))
     for frame in range(150, 300):
-        resumed.offer(frame, lambda f=frame: state(f, 300))
+        resumed.offer(frame, functools.partial(state, frame, 300))
     assert resumed.states() == whole.states()
 
 

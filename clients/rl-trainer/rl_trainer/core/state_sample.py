@@ -8,6 +8,7 @@ observations and the infos pass through untouched.
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -70,7 +71,7 @@ class StateSample(VecEnvWrapper):
         obs = self.venv.reset()
         for h in self._history:
             h.clear()
-        self._offer(obs, self.venv.unwrapped.reset_infos)  # type: ignore[attr-defined]
+        self._offer(obs, self.venv.unwrapped.reset_infos)
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -80,7 +81,7 @@ class StateSample(VecEnvWrapper):
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
         assert self._actions is not None
-        reset_infos = self.venv.unwrapped.reset_infos  # type: ignore[attr-defined]
+        reset_infos = self.venv.unwrapped.reset_infos
         contexts = []
         for i, info in enumerate(infos):
             if dones[i]:  # the observation is the next episode's first: its reset info
@@ -99,7 +100,7 @@ class StateSample(VecEnvWrapper):
         for i, context in enumerate(contexts):
             if "oracle_action" not in context:  # an episode without the oracle
                 continue
-            self.reservoirs.offer(self.frame, lambda i=i, c=context: self._saved(obs, i, c))
+            self.reservoirs.offer(self.frame, functools.partial(self._saved, obs, i, context))
 
     def _saved(
         self, obs: Mapping[str, np.ndarray], i: int, context: Mapping[str, Any]
