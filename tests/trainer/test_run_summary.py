@@ -131,6 +131,17 @@ def test_a_student_still_unsure_is_named_as_the_cause_before_a_few_late_hints(
     )
 
 
+def test_hints_held_back_by_the_confidence_gate_are_named_as_asked_for(tmp_path: Path) -> None:
+    result = run_result(tmp_path, {"unsure": 300, "timeout": 2}, ClientStats())
+    config = json.loads((tmp_path / "config.json").read_text())
+    (tmp_path / "config.json").write_text(json.dumps({**config, "min_confidence": 0.8}))
+    assert availability_sentence(result) == (
+        "119 of 421 hints were shown: 300 hints were held back as unsure (their confidence "
+        "below --min-confidence 0.8, or the student's own), as asked; a lower "
+        "--min-confidence shows more (hint-eval --states draws what each threshold keeps)."
+    )
+
+
 def test_the_table_has_the_students_answers_and_agreement(tmp_path: Path) -> None:
     result = run_result(tmp_path, {}, ClientStats(sent=120))
     answers = result.summary["ledger"]["answers"]

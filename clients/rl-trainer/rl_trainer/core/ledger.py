@@ -7,8 +7,9 @@
   ``student`` (the server's student network answered a miss at once, issue 28: no model time
   spent on the call, though the model may label the state later, in the background, on the
   server's own account), ``local`` (the oracle, noisy or random sources), ``neutral`` (not
-  shown, by reason in ``neutral_by_reason``: ``unsure`` where the student was below its
-  confidence threshold); they add up to ``hints``;
+  shown, by reason in ``neutral_by_reason``: ``unsure`` where the student, or the server's
+  confidence gate (``--min-confidence``), was below its threshold); they add up to
+  ``hints``;
 - ``prompt_tokens``, ``completion_tokens``, ``model_seconds``: as the servers reported them
   (their ``usage``; tokens are 0 for the mock, which has no tokenizer);
 - ``estimated_cost``: the tokens at ``price_per_mtok`` (per million tokens, for a hosted
