@@ -137,6 +137,14 @@ class TrainArgs:
     """The share of episodes whose hints --hint-quality compares, for LLM and random hints
     (1: every hint, at the bot's cost at every step: about a fifth of an LLM-hinted run's
     frames/s)."""
+    save_states: int = 0
+    """Keep a sample of this many visited states in the run's folder (states.jsonl, one
+    JSON line each: the wire request a hint would be asked with, the oracle's action there,
+    the frame), a reservoir per third of --frames, to score hint sources on the learner's
+    own states (hint-eval --states). The states are those of the episodes in which the
+    oracle runs (every one for oracle hints, else --hint-quality-sample's share, drawn at
+    each reset): a baseline runs it in those only, for this. Training is the same with or
+    without it. 0: none."""
     hint_input: Literal["flat", "embedding"] = "flat"
     """Minigrid's network: flat (the hint's encoding and the availability bit, concatenated)
     or embedding (the thesis's: a learned 32-d hint and 16-d availability embedding, zeros
@@ -193,6 +201,14 @@ class TrainArgs:
     student_min_confidence: float | None = None
     """--student: the confidence (its top action's probability, 0 to 1) below which the
     student does not answer; unset: the server's default (0.6)."""
+    min_confidence: float | None = None
+    """--hints llm: a hint whose confidence (the scoring backend's probability of its
+    answer) is below this is neutral, reason unsure, counted in summary.json's
+    hint_unavailable; one without a confidence (a generative backend's) is neutral too. Sent
+    with every call (X-Min-Confidence), to the local server or one named by --server, so
+    that methods of one sweep may differ in it and still share a server and its cache (the
+    gate reads the cached answer). Unset: the server's own --min-confidence (0 by default:
+    every hint). hint-eval --states chooses it (docs/hint-eval.md)."""
     api_key: str | None = None
     """The server's API key, if it has one."""
     client_id: str | None = None
