@@ -107,3 +107,22 @@ def test_a_sweep_does_not_count_an_edited_method_as_done(tmp_path: Path) -> None
     with pytest.raises(SweepFailed, match=r"ent_coef 0\.01, now 0\.05"):
         sweep(grid)
     assert contents(run) == before
+
+
+@pytest.mark.usefixtures("one_torch_thread")
+def test_a_finished_run_without_its_states_is_kept_and_says_it_has_none(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rl_trainer.running.settings import finished_run
+
+    run = run_one(tiny(tmp_path), 0, None).run_dir
+    before = contents(run)
+    asked = replace(tiny(tmp_path), save_states=10)
+    summary, note = finished_run(run, run_config(asked, 0))
+    assert summary is not None  # the same run: the sample changes nothing it learnt
+    assert "no states.jsonl: it finished before --save-states" in note
+    assert finished_run(run, run_config(tiny(tmp_path), 0))[1] == ""  # none asked: no word
+    again = run_one(replace(asked, resume=True), 0, None)
+    assert "no states.jsonl" in capsys.readouterr().err
+    assert again.summary == json.loads(before["summary.json"])
+    assert contents(run) == before

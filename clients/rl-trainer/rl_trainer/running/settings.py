@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from hintrl_schemas import Prompting
+from rl_trainer.core.saved_states import STATES_FILE
 from rl_trainer.running import checkpoints
 from rl_trainer.train import TrainArgs, domain_of, resolved
 
@@ -128,4 +129,9 @@ def finished_run(run_dir: Path, config: dict[str, Any]) -> tuple[dict[str, Any] 
     a note to print after it; ``checkpoints.OtherSettings`` (a usage error) when the
     folder's results are of other settings: nothing is touched."""
     summary, note = checkpoints.recorded(run_dir, config, default_settings())
+    if summary is not None and config.get("save_states") and not (run_dir / STATES_FILE).exists():
+        # The sample is a by-product, so the run stands; but the user asked for a file that
+        # this folder will never get, and must hear so.
+        missing = f"no {STATES_FILE}: it finished before --save-states; another --out runs it"
+        note = f"{note}; {missing}" if note else missing
     return summary, f" ({note})" if note else ""

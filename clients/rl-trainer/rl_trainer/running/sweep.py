@@ -29,6 +29,7 @@ from typing import Any
 
 import yaml
 
+from rl_trainer.core.saved_states import STATES_FILE
 from rl_trainer.running import checkpoints, threads
 from rl_trainer.running.run import Run
 from rl_trainer.running.server import HintServer, hint_server, server_per_run
@@ -214,6 +215,13 @@ def sweep(
     )
     for why in refused.values():
         print(f"refused: {why}", flush=True)
+    pending_dirs = {run_dir_for(a, s) for a, s in todo} | set(refused)
+    for args, seed in runs:
+        where = run_dir_for(args, seed)
+        if not args.save_states or where in pending_dirs:
+            continue
+        if STATES_FILE in (note := finished_run(where, run_config(args, seed))[1]):
+            print(f"{where}: done already{note}", flush=True)
     if ray:
         from rl_trainer.running.ray_sweep import run_on_ray
 
