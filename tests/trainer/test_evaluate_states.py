@@ -54,10 +54,13 @@ def test_coverage_and_precision_at_each_threshold_of_a_hand_made_set() -> None:
     assert [(p.answered, p.agreed) for p in points] == [(6, 4), (4, 3), (2, 2), (1, 1), (0, 0)]
     assert [round(p.coverage, 3) for p in points] == [0.857, 0.571, 0.286, 0.143, 0.0]
     assert [p.precision for p in points] == [4 / 6, 0.75, 1.0, 1.0, None]
-    assert choose_threshold(points, 0.95) == points[2]  # the least that reaches it
-    assert choose_threshold(points, 0.7) == points[1]
-    assert choose_threshold(points, 0.5) == points[0]
-    assert choose_threshold(points, 1.01) is None
+    assert choose_threshold(points, 0.95, min_answered=1) == points[2]  # the least reaching it
+    assert choose_threshold(points, 0.7, min_answered=1) == points[1]
+    assert choose_threshold(points, 0.5, min_answered=1) == points[0]
+    assert choose_threshold(points, 1.01, min_answered=1) is None
+    # Two right answers are no evidence of 95%: too few states, no threshold.
+    assert choose_threshold(points, 0.95, min_answered=3) is None
+    assert choose_threshold(points, 0.7, min_answered=3) == points[1]
 
 
 def write(path: Path, states: Sequence[SavedState]) -> Path:
@@ -85,6 +88,7 @@ def test_saved_states_are_scored_by_level_and_stage_and_the_gate_is_calibrated(
     args = EvalArgs(
         states=(write(tmp_path / "held.jsonl", heldout),),
         calibrate_states=(write(tmp_path / "sel.jsonl", selection),),
+        min_answered=2,  # the sure quarter of 8
         out=tmp_path / "out",
     )
     with TestClient(create_app(Settings(), backend=ScoringBackend())) as client:

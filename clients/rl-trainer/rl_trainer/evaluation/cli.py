@@ -77,6 +77,9 @@ class EvalArgs:
     reaches --target-precision there; --states, held out, confirms it."""
     target_precision: float = 0.95
     """With --calibrate-states: the agreement the answered hints must reach."""
+    min_answered: int = 20
+    """With --calibrate-states: the fewest selection states a threshold must answer for its
+    precision to count (one right answer is 100%)."""
     out: Path = Path("runs/hint-eval")
     domain: str = DEFAULT_DOMAIN
     """minigrid (against the BabyAI bot on --envs), tictactoe (against minimax and a
@@ -115,6 +118,8 @@ def run(args: EvalArgs) -> str:
         return _at_server(args, states.run)
     if args.calibrate_states:
         raise SystemExit("hint-eval: --calibrate-states is for --states")
+    if not 0 <= args.target_precision <= 1 or args.min_answered < 1:
+        raise SystemExit("hint-eval: --target-precision is in [0, 1], --min-answered at least 1")
     try:
         domain = get_domain(args.domain)
     except ValueError as error:

@@ -34,7 +34,7 @@ import httpx
 
 from hint_server.gate import sure
 from hintrl_schemas import Prompting
-from rl_trainer.core.saved_states import STAGES, SavedState, read_states
+from rl_trainer.core.saved_states import STAGES, STATES_FILE, SavedState, read_states
 from rl_trainer.evaluation.core import ask, rate_columns, wilson_interval, write_csv
 
 
@@ -45,6 +45,7 @@ class StatesArgs(Protocol):
     states: tuple[Path, ...]
     calibrate_states: tuple[Path, ...]
     target_precision: float
+    min_answered: int
     encodings: tuple[str, ...] | None
     promptings: tuple[Prompting, ...] | None
     abstractions: tuple[str, ...] | None
@@ -113,10 +114,14 @@ def coverage_precision(
     return points
 
 
-def choose_threshold(points: Sequence[CurvePoint], target: float) -> CurvePoint | None:
-    """The least threshold whose precision reaches ``target`` (the most states answered at
-    that precision); None when none does."""
+def choose_threshold(
+    points: Sequence[CurvePoint], target: float, min_answered: int
+) -> CurvePoint | None:
+    """The least threshold whose precision reaches ``target`` on at least ``min_answered``
+    states (the most states answered at that precision); None when none does."""
     for point in sorted(points, key=lambda p: p.threshold):
+        if point.answered < min_answered:
+            continue
         if point.precision is not None and point.precision >= target:
             return point
     return None
@@ -278,18 +283,26 @@ CURVE_COLUMNS = (
 
 
 def calibration_lines(
-    name: str, selection: Sequence[Scored], heldout: Sequence[Scored], target: float
+    name: str,
+    selection: Sequence[Scored],
+    heldout: Sequence[Scored],
+    target: float,
+    min_answered: int,
 ) -> list[str]:
     """The threshold chosen on the selection states, and what it gives on the held-out."""
-    chosen = choose_threshold(coverage_precision(selection), target)
+    chosen = choose_threshold(coverage_precision(selection), target, min_answered)
     if chosen is None:
         best = max(
-            (p for p in coverage_precision(selection) if p.precision is not None),
+            (
+                p
+                for p in coverage_precision(selection)
+                if p.precision is not None and p.answered >= min_answered
+            ),
             key=lambda p: (p.precision or 0.0, p.coverage),
             default=None,
         )
         if best is None:
-            return [f"{name}: no threshold answers any selection state."]
+            return [f"{name}: no threshold answers {min_answered} or more selection states."]
         return [
             f"{name}: no threshold reaches {target:.0%} precision on the {len(selection)} "
             f"selection states; the best is {best.threshold:g}, "
@@ -314,12 +327,20 @@ def run(client: httpx.Client, args: StatesArgs) -> str:
     """``hint-eval --states``: the tables returned, the files written under ``--out``."""
     # Every answer with its confidence, whatever gate the server has: the curve is drawn here.
     client.headers["x-min-confidence"] = "0"
+    for path in [*args.states, *(args.calibrate_states or ())]:
+        if not (path / STATES_FILE if path.is_dir() else path).is_file():
+            raise SystemExit(
+                f"hint-eval: {path} is no {STATES_FILE} and holds none (rl-trainer train "
+                "--save-states N writes one into its run folder)"
+            )
     saved = read_states(args.states)
     states = with_oracle(saved)
     if not states:
         raise SystemExit(f"hint-eval: no saved state with an oracle action in {list(args.states)}")
     selection = with_oracle(read_states(args.calibrate_states)) if args.calibrate_states else []
-    model_id = client.post("/v1/prompt", json=states[0].request).json().get("model_id", "?")
+    prompt = client.post("/v1/prompt", json=states[0].request)
+    prompt.raise_for_status()
+    model_id = prompt.json().get("model_id", "?")
     groups: list[dict[str, Any]] = []
     curves: list[dict[str, Any]] = []
     per_state: list[dict[str, Any]] = []
@@ -344,7 +365,10 @@ def run(client: httpx.Client, args: StatesArgs) -> str:
         lines += _table(curve_rows(name, points), CURVE_COLUMNS)
         if selection:
             chosen = score(client, args, selection, variant)
-            lines += ["", *calibration_lines(name, chosen, scored, args.target_precision)]
+            lines += [
+                "",
+                *calibration_lines(name, chosen, scored, args.target_precision, args.min_answered),
+            ]
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(args.out / "states_eval.csv", groups)
     write_csv(args.out / "coverage_precision.csv", curves)
