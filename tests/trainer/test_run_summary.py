@@ -123,6 +123,8 @@ def test_a_student_still_unsure_is_named_as_the_cause_before_a_few_late_hints(
     tmp_path: Path,
 ) -> None:
     result = run_result(tmp_path, {"unsure": 300, "timeout": 2}, ClientStats())
+    config = json.loads((tmp_path / "config.json").read_text())
+    (tmp_path / "config.json").write_text(json.dumps({**config, "student": True}))
     assert availability_sentence(result) == (
         "119 of 421 hints were shown: the server's student was unsure 300 times (its "
         "confidence below the server's --student-min-confidence); the model labels those "
@@ -139,6 +141,20 @@ def test_hints_held_back_by_the_confidence_gate_are_named_as_asked_for(tmp_path:
         "119 of 421 hints were shown: 300 hints were held back as unsure (their confidence "
         "below --min-confidence 0.8, or the student's own), as asked; a lower "
         "--min-confidence shows more (hint-eval --states draws what each threshold keeps)."
+    )
+
+
+@pytest.mark.parametrize("gate", [None, 0.0])
+def test_hints_held_back_by_a_gate_the_trainer_did_not_ask_for_are_the_servers(
+    tmp_path: Path, gate: float | None
+) -> None:
+    result = run_result(tmp_path, {"unsure": 300, "timeout": 2}, ClientStats())
+    config = json.loads((tmp_path / "config.json").read_text())
+    (tmp_path / "config.json").write_text(json.dumps({**config, "min_confidence": gate}))
+    assert availability_sentence(result) == (
+        "119 of 421 hints were shown: 300 hints were held back as unsure by the server (its "
+        "own confidence gate, HINT_MIN_CONFIDENCE, or its student's); this trainer asked for "
+        "no gate."
     )
 
 

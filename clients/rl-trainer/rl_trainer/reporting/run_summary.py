@@ -124,12 +124,18 @@ _NOT_REFUSALS = ("timeout", "breaker_open", "late_call", "bad_body")
 def _server_cause(result: RunResult, stats: ClientStats, reasons: Mapping[str, int]) -> str:
     # The most common reason is the cause: a student still learning answers few.
     unsure = reasons.get("unsure", 0)
-    gate = _config(result).get("min_confidence")
-    if unsure and unsure == max(reasons.values()) and gate is not None:
+    config = _config(result)
+    gate = config.get("min_confidence")
+    if unsure and unsure == max(reasons.values()) and gate:
         return (
             f"{unsure:,} hints were held back as unsure (their confidence below "
             f"--min-confidence {gate}, or the student's own), as asked; a lower "
             "--min-confidence shows more (hint-eval --states draws what each threshold keeps)."
+        )
+    if unsure and unsure == max(reasons.values()) and not config.get("student"):
+        return (
+            f"{unsure:,} hints were held back as unsure by the server (its own confidence "
+            "gate, HINT_MIN_CONFIDENCE, or its student's); this trainer asked for no gate."
         )
     if unsure and unsure == max(reasons.values()):
         return (
