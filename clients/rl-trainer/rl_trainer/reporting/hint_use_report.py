@@ -179,7 +179,9 @@ def _cell(values: list[Any], scale: float = 1.0, digits: int = 1, *, frames: boo
     missing = len(values) - len(known)
     if not known:
         return "never" if frames else "–"
-    text = f"{np.mean(known):,.{digits}f} ± {spread(known):,.{digits}f}"
+    text = f"{np.mean(known):,.{digits}f}"
+    if len(known) > 1:  # one seed has no spread to show
+        text += f" ± {spread(known):,.{digits}f}"
     return text + (f" ({missing} never)" if missing and frames else "")
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from rl_trainer.domains import domain_for_env
-from rl_trainer.reporting.report import seed_sd
+from rl_trainer.reporting.groups import mean_sd, seed_sd
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
@@ -101,7 +101,7 @@ def table(methods: list[Method]) -> str:
         lines.append(
             f"| {short_env(m.env)} | {m.source} | {m.schedule} "
             f"| {len(m.hints)} | {np.mean(m.hints):,.0f} | {share:.2f} "
-            f"| {np.mean(m.success):.2f} ± {float(seed_sd(m.success)):.2f} | {verdict(m, f1)} |"
+            f"| {mean_sd(m.success, digits=2)} | {verdict(m, f1)} |"
         )
     return "\n".join(lines)
 
