@@ -147,6 +147,11 @@ def test_a_confidence_gate_for_hints_that_are_not_the_llms_or_out_of_range(cli: 
     assert "--min-confidence 1.5 is not in [0, 1]" in line
 
 
+def test_a_negative_number_of_states_to_save(cli: Cli) -> None:
+    line = cli("train", "--save-states", "-5")
+    assert "--save-states -5: a number of states, 0 for none" in line
+
+
 def test_a_sweep_with_a_student_and_a_server_of_its_own(cli: Cli, tmp_path: Path) -> None:
     config = tmp_path / "sweep.yaml"
     config.write_text(

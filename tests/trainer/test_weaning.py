@@ -195,7 +195,7 @@ def test_the_matched_frames_table_sets_each_method_beside_its_baseline() -> None
     assert "| -5.0 |" in rows[2]  # within the spread: no star
 
 
-def test_the_matched_curves_are_drawn_with_each_methods_views_in_one_colour(
+def test_the_matched_curves_are_drawn_for_one_seed_and_for_several(
     tmp_path: Path,
 ) -> None:
     import matplotlib.image

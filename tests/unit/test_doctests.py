@@ -10,9 +10,11 @@ import pytest
 import hint_server.backends.openai
 import hint_server.domains.minigrid
 import hint_server.domains.tictactoe
+import hint_server.gate
 import hintrl_schemas.domains.minigrid
 import hintrl_schemas.domains.tictactoe
 import rl_trainer.core.hint_quality
+import rl_trainer.core.saved_states
 import rl_trainer.domains.base
 import rl_trainer.domains.minigrid
 import rl_trainer.domains.tictactoe
@@ -29,6 +31,8 @@ import rl_trainer.running.runlog
         hint_server.domains.tictactoe,
         hintrl_schemas.domains.tictactoe,
         hint_server.backends.openai,
+        hint_server.gate,
+        rl_trainer.core.saved_states,
         rl_trainer.domains.base,
         rl_trainer.domains.minigrid,
         rl_trainer.domains.tictactoe,

@@ -127,7 +127,10 @@ async def test_a_hint_without_a_confidence_passes_only_an_open_gate() -> None:
         await service.stop(1)
 
 
-@pytest.mark.parametrize(("header", "status"), [("0.95", 200), ("1.5", 422), ("x", 422)])
+@pytest.mark.parametrize(
+    ("header", "status"),
+    [("0.95", 200), ("1.5", 422), ("-0.1", 422), ("nan", 422), ("x", 422)],
+)
 async def test_the_gate_header_is_read_and_checked(
     make_client: Any, header: str, status: int
 ) -> None:
@@ -135,6 +138,10 @@ async def test_the_gate_header_is_read_and_checked(
         body = {"requests": distinct_requests(1)}
         response = await client.post("/v1/hints", json=body, headers={"x-min-confidence": header})
         assert response.status_code == status
+        if status == 422:  # the one error envelope, naming the header
+            error = response.json()["error"]
+            assert error["type"] == "invalid_request"
+            assert "x-min-confidence" in str(error["param"]).lower()
         if status == 200:
             (hint,) = response.json()["hints"]
             assert hint["available"] is False

@@ -36,6 +36,8 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         _check_server_urls(server_urls(args))
         if args.checkpoint_every is not None and args.checkpoint_every < 0:
             raise UsageError(f"--checkpoint-every {args.checkpoint_every} is below 0")
+        if args.save_states < 0:
+            raise UsageError(f"--save-states {args.save_states}: a number of states, 0 for none")
         if not 0 <= args.hint_quality_sample <= 1:
             raise UsageError(f"--hint-quality-sample {args.hint_quality_sample} is not in [0, 1]")
         if args.adapter is not None and not args.adapter.is_dir():

@@ -133,7 +133,12 @@ class StateReservoirs:
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        self._kept = [[SavedState.from_json(row) for row in kept] for kept in state["kept"]]
+        # --save-states may change at resume (it leaves training as it is): each third keeps
+        # at most its size now, so the file never holds more than asked.
+        self._kept = [
+            [SavedState.from_json(row) for row in kept][:size]
+            for kept, size in zip(state["kept"], self.sizes, strict=True)
+        ]
         self._seen = [int(n) for n in state["seen"]]
         self._rng.bit_generator.state = dict(state["rng"])
 

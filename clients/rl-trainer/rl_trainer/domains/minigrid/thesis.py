@@ -94,7 +94,7 @@ ours for orientation. Where they differ, these are the known reasons:
 - **Its two bugs are not reproduced.** An unparsable answer is the neutral hint (counted
   `invalid_output`), not an available `done`; a failed call is the neutral hint (counted),
   never a silent switch to the oracle.
-- **Not in the thesis.** Noisy and random hints and the robustness sweep are ours (issue 15):
+- **Not in the thesis.** Noisy and random hints and the robustness sweep are ours:
   they have no thesis figure.
 - **How much the agents use the hint** (the tables' last column: the share of hinted steps
   whose action was the hint's; chance is 1/7 ≈ 14%). Where it is near chance, the policy
