@@ -117,6 +117,39 @@ class FullGrid(gym.ObservationWrapper[Any, Any, Any], gym.utils.RecordConstructo
 
 Observation = Literal["view", "full"]
 """What a Minigrid state shows: the agent's 7×7 view, or the full grid."""
+HintView = Literal["agent", "full"]
+"""What the hinter reads: what the agent observes, or the full grid whatever it observes."""
+HINT_GRID = "hint_grid"
+"""The observation key that carries the full grid for the hint request alone
+(``--hint-view full`` with the agent's view): no policy reads it."""
+
+
+class HintGrid(gym.ObservationWrapper[Any, Any, Any], gym.utils.RecordConstructorArgs):
+    """Adds ``hint_grid``, the full grid (``FullyObsWrapper``'s image), beside the agent's
+    own observation, which stays as it is: the hinter may know more than the agent.
+
+    Its space is int64, not uint8, so that SB3 does not take it for an image (which it would
+    transpose and scale): it is the wire's exact integers, as Deal-or-No-Deal's ``wire``.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        from minigrid.wrappers import FullyObsWrapper
+
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+        self._full = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
+        inner = env.observation_space
+        assert isinstance(inner, spaces.Dict)
+        shape = self._full.observation_space["image"].shape
+        self.observation_space = spaces.Dict(
+            {**inner.spaces, HINT_GRID: spaces.Box(0, 255, shape, dtype=np.int64)}
+        )
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        # FullyObsWrapper reads the grid, the agent's cell and direction from the unwrapped
+        # env, so the observation it is given does not matter.
+        grid = self._full.observation({})["image"]  # type: ignore[no-untyped-call]
+        return {**observation, HINT_GRID: grid.astype(np.int64)}
 
 
 @dataclass(frozen=True)
@@ -128,6 +161,11 @@ class MinigridOptions:
     observation: Observation = "view"
     """view: Minigrid's 7×7 egocentric view; full: the whole grid (``FullyObsWrapper``, raw
     integers, the agent's cell [10, colour, direction]), the thesis's observation."""
+    hint_view: HintView = "agent"
+    """What the hint requests show the hinter: agent, what the agent observes
+    (--observation); full, the whole grid (the thesis's LLM input) while the agent keeps
+    its own observation. The state on the wire is then the grid, so the hints, and their
+    cache keys, are another run's."""
 
 
 @dataclass(frozen=True)
@@ -185,6 +223,9 @@ def env_factory(settings: EnvSettings) -> gym.Env[Any, Any]:
     if options.observation == "full":
         env = FullGrid(env)
     env = MissionObservation(env, mission=options.mission_tokens)
+    if options.hint_view == "full" and options.observation != "full":
+        # With --observation full the image is the grid already: nothing to add.
+        env = HintGrid(env)
     return OracleInfo(env, BotOracle, settings.oracle_sample) if settings.oracle else env
 
 
@@ -205,8 +246,10 @@ def mission_of(env: gym.Env[Any, Any]) -> str:
 
 def state_of(obs: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
     """Env ``i``'s wire state: Minigrid's own ``image`` (indexed [x][y]) and ``direction``;
-    the view or, with ``--observation full``, the full grid (the schema tells them apart)."""
-    return {"image": obs["image"][i].tolist(), "direction": int(obs["direction"][i])}
+    the view or, with ``--observation full`` or ``--hint-view full``, the full grid (the
+    schema tells them apart)."""
+    image = obs[HINT_GRID] if HINT_GRID in obs else obs["image"]
+    return {"image": image[i].tolist(), "direction": int(obs["direction"][i])}
 
 
 def goal_of(info: Mapping[str, Any]) -> str:
@@ -222,7 +265,7 @@ def hint_request(
     deadline_ms: int | None = None,
 ) -> dict[str, Any]:
     """The wire request for one env's observation (``hintrl_schemas`` validates it)."""
-    batch = {"image": obs["image"][None], "direction": np.asarray([obs["direction"]])}
+    batch = {k: np.asarray(obs[k])[None] for k in ("image", "direction", HINT_GRID) if k in obs}
     return wire_request(
         DOMAIN.name,
         state_of(batch, 0),
@@ -337,9 +380,10 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
             with torch.no_grad():
                 cnn_dim = int(cnn(torch.zeros(1, channels, width, height)).shape[1])
             embedded = hint_input == "embedding" and "hint" in observation_space.spaces
-            own = (
-                ("image", "mission", "hint", "hint_available") if embedded else ("image", "mission")
-            )
+            # hint_grid is for the hint request alone: the agent keeps its own observation.
+            own = ("image", "mission", HINT_GRID)
+            if embedded:
+                own += ("hint", "hint_available")
             others = [k for k in observation_space.spaces if k not in own]
             other_dim = sum(get_flattened_obs_dim(observation_space[k]) for k in others)
             has_mission = "mission" in observation_space.spaces
@@ -407,4 +451,5 @@ DOMAIN = TrainerDomain(
     thesis="rl_trainer.domains.minigrid.thesis:COMPARISON",
     short_env=lambda env_id: env_id.removeprefix("BabyAI-").removesuffix("-v0"),
     eval_options=MinigridEvalOptions,
+    wire_only_keys=(HINT_GRID,),
 )
