@@ -191,3 +191,30 @@ def test_hints_that_timed_out_are_asked_for_again() -> None:
         assert [h["latency_ms"] for h in hints] == [105.0, 105.0]
         assert ask(client, [{"goal": "c"}], retries=0)[0]["reason"] == "timeout"
     assert asked == {"a": 2, "b": 2, "c": 1}
+
+
+def test_hint_eval_compares_the_view_and_the_full_grid_on_the_same_states(
+    tmp_path: Path,
+) -> None:
+    args = tyro.cli(
+        EvalArgs,
+        args=[
+            *("--envs", GOTO, "--seeds", "1", "--max-states", "3"),
+            *("--encodings", "relative", "--promptings", "zero_shot"),
+            *("--abstractions", "instruction", "--observation", "view", "full"),
+            *("--out", str(tmp_path)),
+        ],
+    )
+    visits = bot_visits(GOTO, args.env_seeds(), args.max_states, args.history)
+    with TestClient(create_app(Settings(backend="mock"))) as client:
+        table = evaluate_and_write(cast(httpx.Client, client), args, visits)
+    assert "the 7×7 view or the full grid" in table
+    with (tmp_path / "hint_eval_states.csv").open() as f:
+        states = list(csv.DictReader(f))
+    by_view = {o: [s for s in states if s["observation"] == o] for o in ("view", "full")}
+    assert len(by_view["view"]) == len(by_view["full"]) == len(visits)
+    assert [s["reference"] for s in by_view["view"]] == [s["reference"] for s in by_view["full"]]
+    # Seed 1 starts with the target (a yellow key) behind the agent: the mock's rule
+    # explores on the view, and turns toward the key on the grid.
+    assert by_view["view"][0]["hint"] == "forward"
+    assert by_view["full"][0]["hint"] in ("left", "right")

@@ -172,9 +172,11 @@ class MinigridOptions:
 class MinigridEvalOptions:
     """hint-eval's options for Minigrid (``EvalArgs`` fields of the same names)."""
 
-    observation: Observation = "view"
+    observation: tuple[Observation, ...] = ("view",)
     """The state each prompt shows, the agent's 7×7 view or the full grid (what the
-    thesis's LLM saw); the bot, and so the states and its actions, are the same."""
+    thesis's LLM saw, and ``rl-trainer --hint-view full``'s); the bot, and so the states
+    and its actions, are the same. Give both (``--observation view full``) to compare them
+    as one more prompt option, on the same states."""
     student_labels: int = 0
     """Evaluate the student hinter alone instead of the variants: a fresh student learns
     the model's hints on this many bot states of seeds 0, 1, ... (a neutral hint teaches

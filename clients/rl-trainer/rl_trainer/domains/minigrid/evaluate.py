@@ -1,8 +1,9 @@
 """``hint-eval`` on Minigrid: how good are the server's hints? (the thesis's RQ1)
 
 Rolls out the BabyAI bot on each env with fixed seeds, asks the server for a hint in every
-visited state in each (encoding × prompting × abstraction) variant, and compares the hint
-with the bot's action. Beside every variant it reports what a hint must beat on the same
+visited state in each (observation × encoding × prompting × abstraction) variant, and
+compares the hint with the bot's action. The observation is what the prompt shows of the
+same state: the agent's view, or the full grid. Beside every variant it reports what a hint must beat on the same
 states: always the most common bot action, and a uniform choice among the allowed answers.
 Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 ``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
@@ -11,9 +12,10 @@ Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 
 from __future__ import annotations
 
+import itertools
 import statistics
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -23,6 +25,7 @@ from hintrl_schemas.domains.minigrid import ACTIONS
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import (
     DOMAIN,
+    HINT_GRID,
     MinigridEvalOptions,
     MinigridOptions,
     Observation,
@@ -56,6 +59,11 @@ class Visit:
     request: dict[str, Any]
     reference: str
     """The reference policy's action (the BabyAI bot's), by name."""
+    shown: Mapping[Observation, dict[str, Any]] = field(default_factory=dict)
+    """The same state's request as each observation shows it (``request`` is one of them)."""
+
+    def request_as(self, observation: Observation) -> dict[str, Any]:
+        return self.shown.get(observation, self.request)
 
 
 @dataclass(frozen=True)
@@ -80,10 +88,11 @@ class VariantResult:
     prompting: str
     abstraction: str
     answers: list[Answer] = field(default_factory=list)
+    observation: Observation = "view"
 
     @property
     def name(self) -> str:
-        return f"{self.encoding}/{self.prompting}/{self.abstraction}"
+        return f"{self.observation}/{self.encoding}/{self.prompting}/{self.abstraction}"
 
 
 @dataclass(frozen=True)
@@ -133,7 +142,8 @@ def bot_visits(
     history: int,
     observation: Observation = "view",
 ) -> list[Visit]:
-    options = MinigridOptions(observation=observation)
+    # The view and, beside it, the full grid of the same state (--hint-view full's env).
+    options = MinigridOptions(hint_view="full")
     env = env_factory(EnvSettings(env_id, oracle=True, options=options))
     visits = []
     for seed in seeds:
@@ -146,8 +156,12 @@ def bot_visits(
             # From max(0, ...): a negative start would keep too few ([-1:] of 3 for 4), and
             # [-0:] would keep all of it.
             recent = past[max(0, len(past) - history) :]
-            request = hint_request(obs, info["mission"], history=recent)
-            visits.append(Visit(env_id, seed, step, request, ACTIONS[action]))
+            view = {key: value for key, value in obs.items() if key != HINT_GRID}
+            shown: dict[Observation, dict[str, Any]] = {
+                "view": hint_request(view, info["mission"], history=recent),
+                "full": hint_request(obs, info["mission"], history=recent),
+            }
+            visits.append(Visit(env_id, seed, step, shown[observation], ACTIONS[action], shown))
             past.append(ACTIONS[action])
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
@@ -174,14 +188,23 @@ def uniform_agreement(client: httpx.Client, visits: Sequence[Visit]) -> dict[Vis
 
 
 def hints_in_batches(
-    client: httpx.Client, args: EvalArgs, visits: Sequence[Visit], options: dict[str, str]
+    client: httpx.Client,
+    args: EvalArgs,
+    visits: Sequence[Visit],
+    options: dict[str, str],
+    observation: Observation | None = None,
 ) -> Iterator[tuple[Visit, dict[str, Any], dict[str, Any]]]:
-    """Each visit, its request in ``options`` and the server's hint for it, asked
-    ``--batch-size`` at a time."""
+    """Each visit, its request in ``options`` (as ``observation`` shows it; None: the
+    visit's own request) and the server's hint for it, asked ``--batch-size`` at a time."""
     for start in range(0, len(visits), args.batch_size):
         chunk = visits[start : start + args.batch_size]
         requests = [
-            {**v.request, "options": options, "deadline_ms": args.deadline_ms} for v in chunk
+            {
+                **(v.request if observation is None else v.request_as(observation)),
+                "options": options,
+                "deadline_ms": args.deadline_ms,
+            }
+            for v in chunk
         ]
         hints = ask(client, requests, retries=args.timeout_retries)
         yield from zip(chunk, requests, hints, strict=True)
@@ -190,11 +213,13 @@ def hints_in_batches(
 def evaluate(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> list[VariantResult]:
     results = []
     domain = visits[0].request["domain"]
-    for encoding, prompting, abstraction in args.variants(domain):
-        result = VariantResult(encoding, prompting, abstraction)
+    variants = itertools.product(observations_of(args), args.variants(domain))
+    for observation, (encoding, prompting, abstraction) in variants:
+        result = VariantResult(encoding, prompting, abstraction, observation=observation)
         results.append(result)
         options = {"encoding": encoding, "prompting": prompting, "abstraction": abstraction}
-        for visit, request, hint in hints_in_batches(client, args, visits, options):
+        batches = hints_in_batches(client, args, visits, options, observation)
+        for visit, request, hint in batches:
             prompt = client.post("/v1/prompt", json=request).json()
             result.answers.append(
                 Answer(
@@ -227,6 +252,7 @@ def summary_row(
     reasons = Counter(a.reason for a in answers if not a.available)
     tokens = [a.prompt_tokens for a in answers if a.prompt_tokens is not None]
     return {
+        "observation": result.observation,
         "encoding": result.encoding,
         "prompting": result.prompting,
         "abstraction": result.abstraction,
@@ -273,6 +299,7 @@ def state_rows(
 ) -> list[dict[str, Any]]:
     return [
         {
+            "observation": r.observation,
             "encoding": r.encoding,
             "prompting": r.prompting,
             "abstraction": r.abstraction,
@@ -298,13 +325,14 @@ def _ci(row: dict[str, Any], key: str) -> str:
 
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
     """The variants over all states, best agreement first, then each env."""
-    head = ["encoding", "prompting", "abstraction", "states", "agree %", "95% CI"]
+    head = ["observation", "encoding", "prompting", "abstraction", "states", "agree %", "95% CI"]
     head += ["best baseline", "margin", "margin 95% CI", "top actions", "valid %"]
     head += ["latency p50 ms", "prompt tokens"]
     overall = sorted((r for r in rows if r["env"] == "all"), key=lambda r: -r["agree_pct"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in overall:
-        cells = [r["encoding"], r["prompting"], r["abstraction"], r["states"], r["agree_pct"]]
+        cells = [r["observation"], r["encoding"], r["prompting"], r["abstraction"], r["states"]]
+        cells += [r["agree_pct"]]
         cells += [_ci(r, "agree"), _baseline_cell(r), f"{r['margin_pct']:+}", _ci(r, "margin")]
         cells += [r["top_actions"], r["valid_pct"], r["latency_ms_p50"], r["prompt_tokens"]]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
@@ -317,16 +345,20 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
         ]
     per_env = [r for r in rows if r["env"] != "all"]
     if per_env:
-        head = ["env", "encoding", "prompting", "abstraction", "states", "agree %", "95% CI"]
-        head += ["majority", "uniform %", "margin"]
+        head = ["env", "observation", "encoding", "prompting", "abstraction", "states"]
+        head += ["agree %", "95% CI", "majority", "uniform %", "margin"]
         lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in per_env:
-            cells = [r["env"], r["encoding"], r["prompting"], r["abstraction"], r["states"]]
+            cells = [r["env"], r["observation"], r["encoding"], r["prompting"], r["abstraction"]]
+            cells += [r["states"]]
             cells += [r["agree_pct"], _ci(r, "agree")]
             cells += [f"{r['majority_action']} {r['majority_pct']}%", r["uniform_pct"]]
             cells += [f"{r['margin_pct']:+}"]
             lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+_SHOWS: dict[Observation, str] = {"view": "the 7×7 view", "full": "the full grid"}
 
 
 def _baseline_cell(row: dict[str, Any]) -> str:
@@ -349,9 +381,15 @@ def envs_of(args: EvalArgs) -> tuple[str, ...]:
     return args.envs or DEFAULT_ENVS
 
 
-def observation_of(args: EvalArgs) -> Observation:
+def observations_of(args: EvalArgs) -> tuple[Observation, ...]:
+    """``--observation``'s values, each once, in order."""
     options: MinigridEvalOptions = DOMAIN.options_from(args, MinigridEvalOptions)
-    return options.observation
+    return tuple(dict.fromkeys(options.observation)) or ("view",)
+
+
+def observation_of(args: EvalArgs) -> Observation:
+    """The first ``--observation``: the one a visit's own request shows."""
+    return observations_of(args)[0]
 
 
 def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Visit]) -> str:
@@ -364,11 +402,12 @@ def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Vi
     write_csv(args.out / "hint_eval.csv", rows)
     write_csv(args.out / "hint_eval_states.csv", state_rows(results, uniform_p))
     envs = ", ".join(envs_of(args))
+    shows = " or ".join(_SHOWS[o] for o in observations_of(args))
     seeds = ", ".join(map(str, args.env_seeds()))
     table = (
         f"Model `{model_id}`; {len(visits)} bot states from {envs} "
         f"(seeds {seeds}, at most {args.max_states} states each, history {args.history}; "
-        f"the prompt shows the {'full grid' if observation_of(args) == 'full' else '7×7 view'}). "
+        f"the prompt shows {shows}). "
         "agree: the hint is the bot's action (of all states), with a 95% Wilson interval; "
         "margin: agree less the best trivial baseline, with a 95% paired bootstrap interval.\n\n"
         + markdown(rows)

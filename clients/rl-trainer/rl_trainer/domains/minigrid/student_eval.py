@@ -39,6 +39,7 @@ from rl_trainer.domains.minigrid.evaluate import (
     envs_of,
     hints_in_batches,
     observation_of,
+    observations_of,
     uniform_agreement,
 )
 from rl_trainer.domains.minigrid.evaluate import run as evaluate_variants
@@ -74,6 +75,8 @@ def one_variant(args: EvalArgs) -> dict[str, str]:
     One variant, not the grid: the student learns the answers of one prompt.
     """
     args.variants(DOMAIN)  # an option the domain lacks fails here
+    if len(observations_of(args)) != 1:
+        raise SystemExit("hint-eval --student-labels uses one variant: one --observation")
     promptings = [p.value for p in args.promptings] if args.promptings else None
     given = {
         "encoding": args.encodings,
