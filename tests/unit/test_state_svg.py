@@ -125,6 +125,25 @@ def test_minigrid_shows_what_the_agent_carries() -> None:
     assert cells(empty_handed)[(3, 6)].find("svg:g[@class='carried']", NS) is None
 
 
+def test_minigrid_draws_a_full_grid_whole_north_up_the_arrow_pointing_its_way() -> None:
+    # A 9×6 room (--hint-view full's state), the agent at (2, 3) facing east.
+    wall, floor = [2, 5, 0], [1, 0, 0]
+    image = [[wall if x in (0, 8) or y in (0, 5) else floor for y in range(6)] for x in range(9)]
+    image[2][3] = [10, 0, 0]
+    image[6][3] = [6, 0, 0]
+    root = parse(minigrid_svg(MinigridState.model_validate({"image": image, "direction": 0})))
+    drawn = cells(root)
+    assert set(drawn) == {(x, y) for x in range(9) for y in range(6)}
+    assert drawn[(2, 3)].attrib.get("data-agent") == "true"
+    assert drawn[(6, 3)].attrib["data-object"] == "ball"
+    arrow = root.find(".//svg:polygon[@class='agent']", NS)
+    assert arrow is not None
+    assert arrow.attrib["transform"] == f"rotate(90 {2.5 * 36:g} {3.5 * 36:g})"  # east
+    assert root.findtext("svg:text[@class='caption']", namespaces=NS) == (
+        "facing east · carrying not shown"
+    )
+
+
 def tictactoe(board: str, to_move: str = "X") -> TicTacToeState:
     """A board written row by row, ``.`` for an empty cell: ``"XO..X...."``."""
     marks = ["" if c == "." else c for c in board]

@@ -12,6 +12,7 @@ from hintrl_schemas.domains.minigrid import (
     OBJECTS,
     MinigridState,
     agent_cell,
+    is_full_grid,
 )
 
 # The prompt lab's picture ----------------------------------------------------------------
@@ -151,8 +152,9 @@ def _minigrid_object(
         )
 
 
-def _minigrid_agent(cell: ET.Element, x0: float, y0: float) -> None:
-    """The agent as an arrow pointing up: the egocentric view always faces the top row."""
+def _minigrid_agent(cell: ET.Element, x0: float, y0: float, turn: int = 0) -> None:
+    """The agent as an arrow pointing up (the egocentric view always faces the top row),
+    turned ``turn`` degrees clockwise (a full grid is drawn north up)."""
     s = _CELL
     points = (
         (x0 + s / 2, y0 + s * 0.12),
@@ -169,6 +171,7 @@ def _minigrid_agent(cell: ET.Element, x0: float, y0: float) -> None:
             "stroke": "#fff",
             "stroke-width": "1.5",
             "class": "agent",
+            **({"transform": f"rotate({turn} {x0 + s / 2:g} {y0 + s / 2:g})"} if turn else {}),
         },
     )
 
@@ -177,17 +180,24 @@ def draw(state: MinigridState) -> str:
     """The egocentric view: row 0 is the farthest, the agent at the bottom middle, facing up.
 
     The agent's own cell shows what it carries (Minigrid puts the carried object there), drawn
-    small beside the arrow.
+    small beside the arrow. A full grid (``--hint-view full``'s state) is drawn as it is,
+    north up, the arrow pointing where the agent faces; it does not show what is carried.
     """
-    size = len(state.image)
+    full = is_full_grid(state)
+    columns, rows = len(state.image), len(state.image[0])
     ax, ay = agent_cell(state)
     facing = DIRECTIONS[state.direction]
-    width, height = size * _CELL, size * _CELL + svg.CAPTION
-    root = svg.document(width, height, f"Minigrid view {size}×{size}, the agent facing {facing}")
+    # The arrow points up; east is a quarter turn clockwise from north, and so on.
+    turn = (state.direction + 1) % 4 * 90 if full else 0
+    width, height = columns * _CELL, rows * _CELL + svg.CAPTION
+    what = "full grid" if full else "view"
+    root = svg.document(
+        width, height, f"Minigrid {what} {columns}×{rows}, the agent facing {facing}"
+    )
     grid = ET.SubElement(root, "g", {"class": "grid"})
-    carrying = "nothing"
-    for y in range(size):
-        for x in range(size):
+    carrying = "not shown" if full else "nothing"
+    for y in range(rows):
+        for x in range(columns):
             obj, color, door_index = state.image[x][y]
             kind, colour = OBJECTS[obj], COLORS[color]
             door = DOOR_STATES[door_index] if kind == "door" else ""
@@ -223,7 +233,7 @@ def draw(state: MinigridState) -> str:
             )
             described = f"{door + ' ' if door else ''}{colour} {kind}"
             if is_agent:
-                _minigrid_agent(cell, x0, y0)
+                _minigrid_agent(cell, x0, y0, turn)
                 if kind not in ("unseen", "empty", "agent"):
                     carrying = f"{colour} {kind}"
                     # Half size in the cell's bottom-right corner, beside the arrow.
@@ -243,5 +253,5 @@ def draw(state: MinigridState) -> str:
             elif kind in ("wall", "unseen", "empty"):
                 described = kind
             ET.SubElement(cell, "title").text = f"({x}, {y}): {described}"
-    svg.caption(root, width / 2, size * _CELL + 16, f"facing {facing} · carrying {carrying}")
+    svg.caption(root, width / 2, rows * _CELL + 16, f"facing {facing} · carrying {carrying}")
     return svg.to_text(root)
