@@ -3,8 +3,9 @@
 Rolls out the BabyAI bot on each env with fixed seeds, asks the server for a hint in every
 visited state in each (observation × encoding × prompting × abstraction) variant, and
 compares the hint with the bot's action. The observation is what the prompt shows of the
-same state: the agent's view, or the full grid. Beside every variant it reports what a hint must beat on the same
-states: always the most common bot action, and a uniform choice among the allowed answers.
+same state: the agent's view, or the full grid. Beside every variant it reports what a
+hint must beat on the same states: always the most common bot action, and a uniform choice
+among the allowed answers.
 Writes ``hint_eval.md``, ``hint_eval.csv`` (one row per variant and env) and
 ``hint_eval_states.csv`` (one row per variant and state, to recompute any figure) under
 ``--out`` and returns the tables.
