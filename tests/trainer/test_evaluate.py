@@ -209,6 +209,10 @@ def test_hint_eval_compares_the_view_and_the_full_grid_on_the_same_states(
     with TestClient(create_app(Settings(backend="mock"))) as client:
         table = evaluate_and_write(cast(httpx.Client, client), args, visits)
     assert "the 7×7 view or the full grid" in table
+    paired = table.split("The same states in each observation, paired:", 1)[1]
+    overall = next(line for line in paired.splitlines() if line.startswith("| all |"))
+    cells = [c.strip() for c in overall.strip("|").split("|")]
+    assert cells[2:4] == ["view → full", str(len(visits))]
     with (tmp_path / "hint_eval_states.csv").open() as f:
         states = list(csv.DictReader(f))
     by_view = {o: [s for s in states if s["observation"] == o] for o in ("view", "full")}

@@ -362,6 +362,40 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
 _SHOWS: dict[Observation, str] = {"view": "the 7×7 view", "full": "the full grid"}
 
 
+def contrasts(results: Sequence[VariantResult]) -> str:
+    """Each prompt variant asked in more than one observation: the agreement of each later
+    observation less the first's, per env and over all, with a 95% paired bootstrap
+    interval over states (both saw the same states: the evidence a choice rests on)."""
+    by_variant: dict[tuple[str, str, str], list[VariantResult]] = {}
+    for r in results:
+        by_variant.setdefault((r.encoding, r.prompting, r.abstraction), []).append(r)
+    head = ["env", "encoding/prompting/abstraction", "observations", "states"]
+    head += ["agree %", "difference", "95% CI", "only the later right", "only the first"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for variant, shown in by_variant.items():
+        first = shown[0]
+        for later in shown[1:]:
+            pairs = list(zip(first.answers, later.answers, strict=True))
+            envs = [*dict.fromkeys(a.visit.env_id for a, _ in pairs), "all"]
+            for env in envs:
+                mine = [(a, b) for a, b in pairs if env in ("all", a.visit.env_id)]
+                differences = [float(b.agrees) - float(a.agrees) for a, b in mine]
+                low, high = bootstrap_interval(differences)
+                agree = (
+                    f"{_pct(statistics.fmean(a.agrees for a, _ in mine))} → "
+                    f"{_pct(statistics.fmean(b.agrees for _, b in mine))}"
+                )
+                cells = [env, "/".join(variant), f"{first.observation} → {later.observation}"]
+                cells += [str(len(mine)), agree, f"{_pct(statistics.fmean(differences)):+}"]
+                cells += [f"{_pct(low)}–{_pct(high)}"]
+                cells += [
+                    str(sum(d > 0 for d in differences)),
+                    str(sum(d < 0 for d in differences)),
+                ]
+                lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def _baseline_cell(row: dict[str, Any]) -> str:
     best = max(row["majority_pct"], row["uniform_pct"])
     return f"{row['best_baseline']} {best}%"
@@ -413,5 +447,8 @@ def evaluate_and_write(client: httpx.Client, args: EvalArgs, visits: Sequence[Vi
         "margin: agree less the best trivial baseline, with a 95% paired bootstrap interval.\n\n"
         + markdown(rows)
     )
+    paired = contrasts(results)
+    if paired:
+        table += "\n\nThe same states in each observation, paired:\n\n" + paired
     (args.out / "hint_eval.md").write_text(table + "\n")
     return table
