@@ -56,6 +56,10 @@ CONTEXT: dict[str, Any] = {"model_id": "mock-rules-v1", "template_version": "v1"
 single = TypeAdapter(HintRequest)
 
 
+def minigrid(request: dict[str, Any]) -> MinigridHintRequest:
+    return MinigridHintRequest.model_validate(request)
+
+
 def first_request(hint_view: str) -> tuple[dict[str, Any], dict[str, Any], Any]:
     """The wire request of GoToObj's seed 1 at reset, the agent's observation, and the env."""
     options = MinigridOptions(hint_view=hint_view)  # type: ignore[arg-type]
@@ -83,7 +87,7 @@ def test_the_full_grid_setting_changes_the_cache_key() -> None:
     full, obs, env = first_request("full")
     assert obs["image"].shape == (7, 7, 3)  # the agent keeps its view
     assert key(full) != key(view)
-    state = single.validate_python(full).state
+    state = minigrid(full).state
     assert is_full_grid(state)
     assert agent_cell(state) == tuple(int(c) for c in env.unwrapped.agent_pos)
     # The rest of the request is the same: only the state shows more.
@@ -147,10 +151,10 @@ def queries(hint_view: str) -> tuple[list[HintQuery], dict[str, np.ndarray]]:
 def test_the_trainer_sends_the_full_grid_only_when_asked() -> None:
     asked, obs = queries("agent")
     assert all(len(q.state["image"]) == 7 for q in asked)
-    assert not any(is_full_grid(single.validate_python(_request(q)).state) for q in asked)
+    assert not any(is_full_grid(minigrid(_request(q)).state) for q in asked)
     asked, full_obs = queries("full")
     assert all(len(q.state["image"]) == 8 for q in asked)  # GoToObj's room is 8×8
-    assert all(is_full_grid(single.validate_python(_request(q)).state) for q in asked)
+    assert all(is_full_grid(minigrid(_request(q)).state) for q in asked)
     assert full_obs["image"].shape == obs["image"].shape == (2, 7, 7, 3)
 
 
@@ -175,7 +179,7 @@ def test_the_policy_does_not_read_the_hinters_grid() -> None:
     raw = {k: torch.as_tensor(np.asarray(v)[None]) for k, v in space.sample().items()}
     other = dict(raw, **{HINT_GRID: torch.zeros_like(raw[HINT_GRID])})
     with torch.no_grad():  # as SB3 feeds it: the direction one-hot
-        one, two = (extractor(preprocess_obs(o, space)) for o in (raw, other))  # type: ignore[arg-type]
+        one, two = (extractor(preprocess_obs(o, space)) for o in (raw, other))
     assert torch.equal(one, two)
 
 

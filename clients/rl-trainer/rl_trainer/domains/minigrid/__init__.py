@@ -138,9 +138,10 @@ class HintGrid(gym.ObservationWrapper[Any, Any, Any], gym.utils.RecordConstructo
         gym.utils.RecordConstructorArgs.__init__(self)
         super().__init__(env)
         self._full = FullyObsWrapper(env)  # type: ignore[no-untyped-call]
-        inner = env.observation_space
+        inner, full = env.observation_space, self._full.observation_space
         assert isinstance(inner, spaces.Dict)
-        shape = self._full.observation_space["image"].shape
+        assert isinstance(full, spaces.Dict)
+        shape = full["image"].shape
         self.observation_space = spaces.Dict(
             {**inner.spaces, HINT_GRID: spaces.Box(0, 255, shape, dtype=np.int64)}
         )
@@ -383,7 +384,7 @@ def features_extractor() -> type[BaseFeaturesExtractor]:
                 cnn_dim = int(cnn(torch.zeros(1, channels, width, height)).shape[1])
             embedded = hint_input == "embedding" and "hint" in observation_space.spaces
             # hint_grid is for the hint request alone: the agent keeps its own observation.
-            own = ("image", "mission", HINT_GRID)
+            own: tuple[str, ...] = ("image", "mission", HINT_GRID)
             if embedded:
                 own += ("hint", "hint_available")
             others = [k for k in observation_space.spaces if k not in own]
