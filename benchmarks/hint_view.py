@@ -34,6 +34,7 @@ ADAPTER = ROOT / "models" / "minigrid-relative"
 ENVS = ("BabyAI-PickupLoc-v0", "BabyAI-GoToObj-v0")
 VIEWS: tuple[Observation, ...] = ("view", "full")
 BATCH = 8
+DEADLINE_MS = 600_000
 
 
 def pools(n: int, options: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
@@ -44,7 +45,9 @@ def pools(n: int, options: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
         visits = bot_visits(env_id, range(300, 300 + per_env), max_states=8, history=4)
         for visit in visits[:per_env]:
             for view in VIEWS:
-                out[view].append({**visit.request_as(view), "options": options})
+                request = {**visit.request_as(view), "options": options}
+                # Generous: the time is measured here, a timeout would only lose a hint.
+                out[view].append({**request, "deadline_ms": DEADLINE_MS})
     return out
 
 
