@@ -34,7 +34,8 @@ ADAPTER = ROOT / "models" / "minigrid-relative"
 ENVS = ("BabyAI-PickupLoc-v0", "BabyAI-GoToObj-v0")
 VIEWS: tuple[Observation, ...] = ("view", "full")
 BATCH = 8
-DEADLINE_MS = 600_000
+DEADLINE_MS = 60_000
+"""hint-eval's own: generous, as the wire allows (a timeout would only lose a hint)."""
 
 
 def pools(n: int, options: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
@@ -46,7 +47,6 @@ def pools(n: int, options: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
         for visit in visits[:per_env]:
             for view in VIEWS:
                 request = {**visit.request_as(view), "options": options}
-                # Generous: the time is measured here, a timeout would only lose a hint.
                 out[view].append({**request, "deadline_ms": DEADLINE_MS})
     return out
 
@@ -69,7 +69,9 @@ def main() -> None:
         local_hint_server(local_server_args(args.backend, args.threads, adapter)) as url,
         httpx.Client(base_url=url, timeout=600) as client,
     ):
-        model_id = client.post("/v1/prompt", json=requests["view"][0]).json()["model_id"]
+        first = client.post("/v1/prompt", json=requests["view"][0])
+        first.raise_for_status()
+        model_id = first.json()["model_id"]
         for view in VIEWS:
             for request in requests[view]:
                 tokens[view].append(client.post("/v1/prompt", json=request).json()["prompt_tokens"])
