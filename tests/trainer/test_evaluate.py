@@ -222,3 +222,8 @@ def test_hint_eval_compares_the_view_and_the_full_grid_on_the_same_states(
     # explores on the view, and turns toward the key on the grid.
     assert by_view["view"][0]["hint"] == "forward"
     assert by_view["full"][0]["hint"] in ("left", "right")
+    # The first state's target (a yellow key behind the agent) is out of the view.
+    assert by_view["view"][0]["target_in_view"] == "0"
+    hidden = sum(s["target_in_view"] == "0" for s in by_view["view"])
+    row = f"| {GOTO}, target out of view | relative/zero_shot/instruction | view → full | "
+    assert row + f"{hidden} |" in paired

@@ -22,7 +22,13 @@ from typing import TYPE_CHECKING, Any
 
 import httpx
 
-from hintrl_schemas.domains.minigrid import ACTIONS
+from hintrl_schemas.domains.minigrid import (
+    ACTIONS,
+    MinigridHintRequest,
+    is_full_grid,
+    parse_mission,
+    visible_objects,
+)
 from rl_trainer.domains.base import EnvSettings
 from rl_trainer.domains.minigrid import (
     DOMAIN,
@@ -308,6 +314,7 @@ def state_rows(
             "seed": a.visit.seed,
             "step": a.visit.step,
             "reference": a.visit.reference,
+            "target_in_view": _flag(target_in_view(a.visit)),
             "hint": a.action or "",
             "available": int(a.available),
             "reason": a.reason or "",
@@ -318,6 +325,10 @@ def state_rows(
         for r in results
         for a in r.answers
     ]
+
+
+def _flag(value: bool | None) -> int | str:
+    return "" if value is None else int(value)
 
 
 def _ci(row: dict[str, Any], key: str) -> str:
@@ -362,38 +373,71 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
 _SHOWS: dict[Observation, str] = {"view": "the 7×7 view", "full": "the full grid"}
 
 
+def target_in_view(visit: Visit) -> bool | None:
+    """Whether the mission's target is in the agent's 7×7 view of this state; None where the
+    mission names no target or the visit has no view. Where it is not, only a hinter that
+    reads more than the view can know where to go."""
+    request = visit.shown.get("view") if visit.shown else visit.request
+    if not request or "state" not in request:
+        return None
+    parsed = MinigridHintRequest.model_validate(request)
+    target = parse_mission(parsed.goal)
+    if target is None or is_full_grid(parsed.state):
+        return None
+    return any(
+        o.kind == target.kind and target.color in (None, o.color)
+        for o in visible_objects(parsed.state)
+    )
+
+
 def contrasts(results: Sequence[VariantResult]) -> str:
     """Each prompt variant asked in more than one observation: the agreement of each later
-    observation less the first's, per env and over all, with a 95% paired bootstrap
-    interval over states (both saw the same states: the evidence a choice rests on)."""
+    observation less the first's, per env and over all, and on the states whose target the
+    view hides, with a 95% paired bootstrap interval over states (both saw the same states:
+    the evidence a choice rests on)."""
     by_variant: dict[tuple[str, str, str], list[VariantResult]] = {}
     for r in results:
         by_variant.setdefault((r.encoding, r.prompting, r.abstraction), []).append(r)
-    head = ["env", "encoding/prompting/abstraction", "observations", "states"]
+    head = ["states of", "encoding/prompting/abstraction", "observations", "states"]
     head += ["agree %", "difference", "95% CI", "only the later right", "only the first"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for variant, shown in by_variant.items():
         first = shown[0]
+        hidden = {id(a.visit) for a in first.answers if target_in_view(a.visit) is False}
         for later in shown[1:]:
             pairs = list(zip(first.answers, later.answers, strict=True))
-            envs = [*dict.fromkeys(a.visit.env_id for a, _ in pairs), "all"]
-            for env in envs:
-                mine = [(a, b) for a, b in pairs if env in ("all", a.visit.env_id)]
-                differences = [float(b.agrees) - float(a.agrees) for a, b in mine]
-                low, high = bootstrap_interval(differences)
-                agree = (
-                    f"{_pct(statistics.fmean(a.agrees for a, _ in mine))} → "
-                    f"{_pct(statistics.fmean(b.agrees for _, b in mine))}"
-                )
-                cells = [env, "/".join(variant), f"{first.observation} → {later.observation}"]
-                cells += [str(len(mine)), agree, f"{_pct(statistics.fmean(differences)):+}"]
-                cells += [f"{_pct(low)}–{_pct(high)}"]
-                cells += [
-                    str(sum(d > 0 for d in differences)),
-                    str(sum(d < 0 for d in differences)),
-                ]
-                lines.append("| " + " | ".join(cells) + " |")
+            for label, mine in _paired_groups(pairs, hidden):
+                cells = [label, "/".join(variant), f"{first.observation} → {later.observation}"]
+                lines.append("| " + " | ".join(cells + _paired_cells(mine)) + " |")
     return "\n".join(lines) if len(lines) > 2 else ""
+
+
+def _paired_groups(
+    pairs: Sequence[tuple[Answer, Answer]], hidden: set[int]
+) -> Iterator[tuple[str, list[tuple[Answer, Answer]]]]:
+    """Each env and all states, each followed by its states whose target is out of view."""
+    for env in [*dict.fromkeys(a.visit.env_id for a, _ in pairs), "all"]:
+        mine = [(a, b) for a, b in pairs if env in ("all", a.visit.env_id)]
+        yield env, mine
+        out_of_view = [(a, b) for a, b in mine if id(a.visit) in hidden]
+        if out_of_view:
+            yield f"{env}, target out of view", out_of_view
+
+
+def _paired_cells(pairs: Sequence[tuple[Answer, Answer]]) -> list[str]:
+    differences = [float(b.agrees) - float(a.agrees) for a, b in pairs]
+    low, high = bootstrap_interval(differences)
+    before = _pct(statistics.fmean(a.agrees for a, _ in pairs))
+    after = _pct(statistics.fmean(b.agrees for _, b in pairs))
+    gained, lost = sum(d > 0 for d in differences), sum(d < 0 for d in differences)
+    return [
+        str(len(pairs)),
+        f"{before} → {after}",
+        f"{_pct(statistics.fmean(differences)):+}",
+        f"{_pct(low)}–{_pct(high)}",
+        str(gained),
+        str(lost),
+    ]
 
 
 def _baseline_cell(row: dict[str, Any]) -> str:
