@@ -33,6 +33,8 @@ def envs() -> Iterator[Any]:
         yield pytest.param("minigrid", env_id, MinigridOptions(), id=f"{env_id}-view")
         full = MinigridOptions(mission_tokens=True, observation="full")
         yield pytest.param("minigrid", env_id, full, id=f"{env_id}-full-mission")
+        hinter = MinigridOptions(hint_view="full")  # the view, and the grid for the hinter
+        yield pytest.param("minigrid", env_id, hinter, id=f"{env_id}-hint-view-full")
     for opponent in ("random", "heuristic", "minimax", "self"):
         options = TicTacToeOptions(opponent)
         yield pytest.param("tictactoe", "tictactoe_v3", options, id=f"tictactoe-{opponent}")
