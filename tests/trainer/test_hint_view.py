@@ -185,8 +185,12 @@ def test_the_policy_does_not_read_the_hinters_grid() -> None:
 
 def test_the_setting_is_a_train_flag_that_changes_the_run() -> None:
     from rl_trainer.running.checkpoints import RESUME_NEUTRAL
+    from rl_trainer.running.settings import method_label, run_dir_for
 
     assert "hint_view" not in RESUME_NEUTRAL  # it changes the hints, so the run
+    view, full = (train_args(hints="llm", hint_view=v) for v in ("agent", "full"))
+    assert method_label(full) == method_label(view) + " full-grid hints"
+    assert run_dir_for(view, 0) != run_dir_for(full, 0)  # never one folder for both
     assert train_args(hint_view="full").hint_view == "full"  # type: ignore[attr-defined]
     with pytest.raises(SystemExit):
         tyro.cli(type(train_args()), args=["--hint-view", "grid"])

@@ -193,8 +193,10 @@ class MinigridEvalOptions:
 
 
 def method_label(options: MinigridOptions) -> str:
-    """Runs with the mission as word ids are the thesis's "+Text" methods."""
-    return " +text" if options.mission_tokens else ""
+    """Runs with the mission as word ids are the thesis's "+Text" methods; runs whose hinter
+    reads the full grid are other methods too (and so have their own run folders)."""
+    label = " +text" if options.mission_tokens else ""
+    return label + (" full-grid hints" if options.hint_view == "full" else "")
 
 
 class SuccessInfo(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
