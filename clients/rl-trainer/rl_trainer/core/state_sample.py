@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from rl_trainer.core.saved_states import SavedState, StateReservoirs
+from rl_trainer.core.wrappers import step_contexts
 from rl_trainer.domains.base import TrainerDomain, wire_request
 
 
@@ -81,18 +82,14 @@ class StateSample(VecEnvWrapper):
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
         assert self._actions is not None
-        reset_infos = self.venv.unwrapped.reset_infos
-        contexts = []
         for i, info in enumerate(infos):
-            if dones[i]:  # the observation is the next episode's first: its reset info
+            if dones[i]:  # the observation is the next episode's first
                 self._history[i].clear()
-                contexts.append(reset_infos[i])
             else:
                 action = int(self._actions[i])
                 self._history[i].append(str(info.get("action_text") or self.domain.actions[action]))
-                contexts.append(info)
         self.frame += self.num_envs
-        self._offer(obs, contexts)
+        self._offer(obs, step_contexts(self.venv, list(dones), infos))
         return obs, rewards, dones, infos
 
     def _offer(self, obs: VecEnvObs, contexts: Sequence[Mapping[str, Any]]) -> None:

@@ -52,7 +52,7 @@ class HintObservation(HintedVectors, VecEnvWrapper):
         obs = self.venv.reset()
         assert isinstance(obs, dict)
         self.core.restart()
-        return self.core.observe(obs, self._contexts([False] * self.num_envs, []))
+        return self.core.observe(obs, step_contexts(self.venv, [False] * self.num_envs, []))
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -66,15 +66,25 @@ class HintObservation(HintedVectors, VecEnvWrapper):
             info.update(self.core.record(i, int(self._actions[i]), info, bool(dones[i])))
             if dones[i] and "terminal_observation" in info:
                 info["terminal_observation"] = self.core.terminal(info["terminal_observation"], i)
-        return self.core.observe(obs, self._contexts(list(dones), infos)), rewards, dones, infos
-
-    def _contexts(
-        self, dones: Sequence[bool], infos: Sequence[dict[str, Any]]
-    ) -> list[dict[str, Any]]:
-        # After an auto-reset the observation is the new episode's first: its info is the
-        # reset info, which SB3 keeps on the base VecEnv.
-        reset_infos = self.venv.unwrapped.reset_infos
-        return [reset_infos[i] if not infos or dones[i] else infos[i] for i in range(self.num_envs)]
+        contexts = step_contexts(self.venv, list(dones), infos)
+        return self.core.observe(obs, contexts), rewards, dones, infos
 
 
-__all__ = ["HintMode", "HintObservation", "HintOptions", "hinted_space", "with_neutral_hints"]
+def step_contexts(
+    venv: VecEnv, dones: Sequence[bool], infos: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """Each env's info for the observation a step returned (``infos`` empty: at reset)."""
+    # After an auto-reset the observation is the new episode's first: its info is the reset
+    # info, which SB3 keeps on the base VecEnv.
+    reset_infos = venv.unwrapped.reset_infos
+    return [reset_infos[i] if not infos or dones[i] else infos[i] for i in range(venv.num_envs)]
+
+
+__all__ = [
+    "HintMode",
+    "HintObservation",
+    "HintOptions",
+    "hinted_space",
+    "step_contexts",
+    "with_neutral_hints",
+]
