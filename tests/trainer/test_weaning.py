@@ -215,3 +215,22 @@ def test_the_matched_curves_are_drawn_for_one_seed_and_for_several(
         tmp_path / "curves.png",
     )
     assert matplotlib.image.imread(path).shape[:2] == (480, 840)  # 7 × 4 inches at 120 dpi
+
+
+def test_a_seed_past_the_threshold_at_the_first_point_is_counted_apart_not_never() -> None:
+    from rl_trainer.reporting.evaluation_report import evaluation_table
+    from rl_trainer.reporting.groups import Group
+
+    early = evaluated_summary("oracle", 0.9)
+    early["evaluation"]["withheld"]["frames_to"] = {"50": None}
+    early["evaluation"]["withheld"]["reached_by_first_point"] = ["50"]
+    later = evaluated_summary("oracle", 0.9)
+    groups = [
+        Group("Env", "ppo", "baseline", (Path("x"),), (evaluated_summary("none", 0.2),)),
+        Group("Env", "ppo", "oracle", (Path("x"),) * 2, (early, later)),
+        Group("Env", "ppo", "oracle early", (Path("x"),) * 2, (early, early)),
+    ]
+    rows = evaluation_table(groups).splitlines()[2:]
+    assert "| 750 (1 by the first point) |" in rows[1]  # not "(1 never)"
+    assert "| 2 by the first point |" in rows[2]
+    assert "| never |" in rows[0]  # the baseline's 20% never got there

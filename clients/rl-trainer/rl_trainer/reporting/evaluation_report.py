@@ -67,9 +67,25 @@ def gap_to_baseline(group: Group, baseline: Group | None) -> str:
     return f"{gap:+.1f}{beyond}"
 
 
-def _frames_cell(values: list[float | None]) -> str:
-    """Frames to a threshold over seeds; a None is a seed that never reached it."""
-    return "never" if all(v is None for v in values) else mean_sd(values, 1, 0)
+def _frames_cell(summaries: Sequence[dict[str, Any]], view: str, threshold: str) -> str:
+    """Frames to a threshold over seeds; a None is a seed that never reached it. A seed
+    past it at the first point has no figure (its frame is the first point's, a floor) and
+    is counted apart, never as 'never'."""
+    floors = [
+        threshold in ((s["evaluation"].get(view) or {}).get("reached_by_first_point") or ())
+        for s in summaries
+    ]
+    values = [
+        frames_to(s, view, threshold)
+        for s, floor in zip(summaries, floors, strict=True)
+        if not floor
+    ]
+    text = (
+        "" if not values else "never" if all(v is None for v in values) else mean_sd(values, 1, 0)
+    )
+    early = sum(floors)
+    note = f"{early} by the first point" if early else ""
+    return f"{text} ({note})" if text and note else text or note
 
 
 def evaluation_table(groups: Sequence[Group]) -> str:
@@ -95,7 +111,7 @@ def evaluation_table(groups: Sequence[Group]) -> str:
             f"| {mean_sd([final(x, *HEADLINE) for x in s], 100)} "
             f"| {mean_sd([final(x, 'withheld', 'greedy') for x in s], 100)} "
             f"| {mean_sd(hinted, 100) if any(v is not None for v in hinted) else '–'} "
-            f"| {_frames_cell([frames_to(x, 'withheld', '50') for x in s])} "
+            f"| {_frames_cell(s, 'withheld', '50')} "
             f"| {gap_to_baseline(g, baselines.get(g.env))} |"
         )
     return "\n".join(lines)
@@ -107,7 +123,8 @@ EVALUATION_NOTE = (
     "`hint_available = 0` at every step), sampling its actions as in training (the "
     "headline) and greedily; and with the hints shown, for the cheap sources. Mean ± the "
     "seeds' sample sd. Frames to 50% are interpolated between evaluation points ('never' "
-    "counts seeds that did not get there). \\* marks a gap to the baseline larger than the "
+    "counts seeds that did not get there; a seed past 50% at the first point is counted "
+    "apart, its frame a floor). \\* marks a gap to the baseline larger than the "
     "two spreads together. Random hints are the control for a hint's mere presence."
 )
 
