@@ -5,6 +5,9 @@
 # levels (rl_trainer.algos.evaluation): hints withheld, sampling, is the headline.
 # Seed 0 of every row first, in the order below (a 2-core machine shared with other work
 # ran about six 100,000-frame runs an hour): PickupLoc's methods, then OpenDoor's.
+# Ran 2026-12-24/25: seed 0 of PickupLoc's rows and OpenDoor's baseline at commit ff9afc0,
+# the other 20 runs at 78b48e7 (the same training code; the run builder between them), two
+# processes beside other work.
 #   rl-trainer sweep configs/weaning_screen.yaml
 #   rl-trainer report results/weaning_screen
 out: results/weaning_screen
