@@ -21,6 +21,7 @@ import httpx
 import pytest
 import yaml
 
+from tests.e2e.test_compose_without_docker import SHORT_CONFIG
 from tests.helpers import free_port
 from tests.processes import wait_until
 
@@ -28,18 +29,6 @@ ROOT = Path(__file__).resolve().parents[2]
 PODMAN_DIR = ROOT / "docker" / "podman"
 IMAGES = ("localhost/hintrl-base:bookworm", "localhost/hintrl-redis:bookworm")
 BUILD_TIMEOUT_S = 3600  # a first build installs every dependency; later ones reuse layers
-
-SHORT_SWEEP = {
-    "algo": "ppo",
-    "frames": 512,
-    "n_envs": 4,
-    "processes": 1,
-    "seeds": [0],
-    "envs": ["BabyAI-GoToObj-v0"],
-    "deadline_ms": 2000,
-    "plot": False,
-    "methods": [{"name": "llm f=1", "hints": "llm", "hint_every": 1}],
-}
 
 
 def missing() -> str | None:
@@ -92,7 +81,7 @@ def compose(tmp_path: Path) -> Iterator[tuple[Compose, int]]:
     sweep = tmp_path / "sweep"
     sweep.mkdir()
     sweep.chmod(0o755)  # the trainer's image runs as uid 10001
-    (sweep / "short.yaml").write_text(yaml.safe_dump(SHORT_SWEEP))
+    (sweep / "short.yaml").write_text(yaml.safe_dump(SHORT_CONFIG))
     (sweep / "short.yaml").chmod(0o644)
     override = tmp_path / "compose.test.yml"
     override.write_text(
