@@ -1,4 +1,4 @@
-"""``rl-trainer train | sweep | report``: one CLI for every algorithm and hint source."""
+"""``rl-trainer train | sweep | report | compress``: one CLI for every algorithm and hint source."""
 
 from __future__ import annotations
 
@@ -71,6 +71,16 @@ class ReportArgs:
     baseline side by side."""
 
 
+@dataclass
+class CompressArgs:
+    """Compress finished runs' episodes.csv into episodes.csv.gz (reports, resumes and sweeps
+    read either), so that long runs' logs stay light where results are committed."""
+
+    runs_dir: tyro.conf.Positional[Path]
+    over_mb: float = 1.0
+    """Only logs larger than this many MB (a 100,000-frame run's is about 0.1 MB)."""
+
+
 LOCAL_RAY = "local"
 
 
@@ -92,7 +102,8 @@ def main() -> None:
         command = tyro.cli(
             Annotated[TrainArgs, tyro.conf.subcommand("train")]
             | Annotated[SweepArgs, tyro.conf.subcommand("sweep")]
-            | Annotated[ReportArgs, tyro.conf.subcommand("report")],
+            | Annotated[ReportArgs, tyro.conf.subcommand("report")]
+            | Annotated[CompressArgs, tyro.conf.subcommand("compress")],
             args=argv,
         )
         run(command)
@@ -105,7 +116,7 @@ def main() -> None:
         raise SystemExit(1) from None
 
 
-def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
+def run(command: TrainArgs | SweepArgs | ReportArgs | CompressArgs) -> None:
     if isinstance(command, TrainArgs):
         check_train_args(command)
         check_nothing_ignored(command)
@@ -124,6 +135,15 @@ def run(command: TrainArgs | SweepArgs | ReportArgs) -> None:
             **command.overrides(),
         )
         print(report(runs[0].parents[2]) if runs else "no runs")
+    elif isinstance(command, CompressArgs):
+        from rl_trainer.running.runlog import compress_logs
+
+        if not command.runs_dir.is_dir():
+            raise UsageError(f"{command.runs_dir}: no such folder of runs")
+        if command.over_mb < 0:
+            raise UsageError(f"--over-mb {command.over_mb}: a size is at least 0")
+        for packed in compress_logs(command.runs_dir, int(command.over_mb * 1_000_000)):
+            print(f"compressed: {packed}")
     else:
         from rl_trainer.reporting.report import report
 

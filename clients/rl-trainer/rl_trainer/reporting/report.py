@@ -34,6 +34,7 @@ from rl_trainer.running.runlog import (
     WINDOW,
     Episode,
     frames_to_success,
+    log_bytes,
     read_episodes,
     rolling_return,
     rolling_success,
@@ -62,7 +63,7 @@ def withheld_success(summary: dict[str, Any]) -> float | None:
 def _fingerprint(group: Group) -> tuple[tuple[str, str], ...]:
     """Each run's folder name (the seed) and its episodes' digest."""
     return tuple(
-        (run.name, hashlib.sha256((run / "episodes.csv").read_bytes()).hexdigest())
+        (run.name, hashlib.sha256(log_bytes(run / "episodes.csv")).hexdigest())
         for run in sorted(group.runs, key=lambda r: r.name)
     )
 

@@ -7,11 +7,16 @@ least ``MIN_EPISODES``), and the frames at which the full window's success first
 few episodes luck alone crosses them (the thesis's rule too). Success is the env's
 ``is_success``; for Minigrid that is the thesis's "return > 0", since BabyAI rewards only a
 success, and with a positive reward.
+
+A finished run's log may be kept compressed (``episodes.csv.gz``, :func:`compress_logs`), so that
+long runs' records stay light in a clone; every reader here takes either.
 """
 
 from __future__ import annotations
 
 import csv
+import gzip
+import io
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -101,11 +106,27 @@ def truncate(path: Path, keep: int) -> list[Episode]:
     return read_episodes(path)
 
 
+def stored_log(path: Path) -> Path:
+    """``path`` (an ``episodes.csv``), or its compressed ``.gz`` beside it where only that is
+    kept."""
+    packed = path.with_name(path.name + ".gz")
+    return packed if not path.exists() and packed.exists() else path
+
+
+def log_bytes(path: Path) -> bytes:
+    """The log's own bytes, whether it is kept plain or compressed."""
+    path = stored_log(path)
+    return gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+
+
 def read_episodes(path: Path) -> list[Episode]:
+    """The episodes of an ``episodes.csv``, read from ``episodes.csv.gz`` where it was
+    compressed."""
+
     def opt(value: str) -> float | None:
         return float(value) if value not in ("", "None") else None
 
-    with path.open() as f:
+    with io.StringIO(log_bytes(path).decode(), newline="") as f:
         return [
             Episode(
                 frames=int(r["frames"]),
@@ -201,3 +222,23 @@ def summarize(episodes: Sequence[Episode], window: int = WINDOW) -> dict[str, An
         "hint_available": round(float(np.mean(available)), 4) if available else None,
         "hint_followed": round(float(np.mean(followed)), 4) if followed else None,
     }
+
+
+def compress_logs(runs_dir: Path, over_bytes: int) -> list[Path]:
+    """Compresses each finished run's ``episodes.csv`` (one beside a ``summary.json``) larger
+    than ``over_bytes`` into ``episodes.csv.gz``, and removes the plain one once the packed one
+    reads back to the same bytes. The gzip header carries no time or name, so compressing the
+    same log twice gives the same file. Returns the logs compressed."""
+    done = []
+    for log in sorted(runs_dir.rglob("episodes.csv")):
+        if not (log.parent / "summary.json").exists() or log.stat().st_size <= over_bytes:
+            continue
+        plain = log.read_bytes()
+        packed = log.with_name(log.name + ".gz")
+        packed.write_bytes(gzip.compress(plain, compresslevel=9, mtime=0))
+        if gzip.decompress(packed.read_bytes()) != plain:
+            packed.unlink()
+            raise OSError(f"{packed}: did not read back as {log}; the plain log is kept")
+        log.unlink()
+        done.append(packed)
+    return done
