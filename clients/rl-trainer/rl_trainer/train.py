@@ -14,6 +14,7 @@ from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer.algos.hint_use import Gate, HintUse, check_hint_use
 from rl_trainer.config import with_domain_options
 from rl_trainer.core.hint_quality import SAMPLE as quality_sample
+from rl_trainer.core.hint_source_options import HintSourceOptions
 from rl_trainer.core.schedule import Cadence, ScheduleKind
 from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 
@@ -22,7 +23,7 @@ Hints = Literal["none", "oracle", "random", "noisy", "llm"]
 
 
 @dataclass
-class TrainArgs:
+class TrainArgs(HintSourceOptions):
     """Train agents on a domain's env (Minigrid/BabyAI by default), with hints as soft
     observations."""
 
@@ -67,8 +68,6 @@ class TrainArgs:
     """Withdrawal, A:B (shares of --frames, e.g. 0.25:0.75): the chance that a due hint is
     given falls linearly from 1 at A to 0 at B, and after B the agent trains without hints;
     with every hint-use. Unset: hints to the end."""
-    history: int = 4
-    """p: the last p actions go into each hint request."""
     hint_encoding: str = "onehot"
     """How the hint enters the observation (thesis Figure 5.7): onehot or index, or one of
     the domain's own (dond: structured, the act, proposal and confidence); checked against
@@ -185,11 +184,6 @@ class TrainArgs:
     a state seen before costs no round trip."""
     price_per_mtok: float = 0.0
     """A hosted endpoint's price per million tokens, for the ledger's estimated cost."""
-    backend: str | None = None
-    """The local server's backend (unset: the embedded model)."""
-    adapter: Path | None = None
-    """The local server's LoRA adapter (``hint-tune train``'s folder, served merged); ask
-    with the options it was trained for (--encoding, --prompting, --abstraction)."""
     student: bool = False
     """Serve LLM hints through the local server's student: a small network the
     server trains online on the model's answers answers its cache misses at once, while the

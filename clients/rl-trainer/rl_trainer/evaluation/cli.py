@@ -24,14 +24,16 @@ import tyro
 
 from hintrl_schemas import DOMAINS, Prompting
 from rl_trainer.config import foreign_options, with_domain_options
+from rl_trainer.core.hint_source_options import HintSourceOptions
 from rl_trainer.core.local_server import local_hint_server, local_server_args
 from rl_trainer.domains import DEFAULT_DOMAIN, all_domains, get_domain
 
 
 @dataclass
-class EvalArgs:
+class EvalArgs(HintSourceOptions):
     """Hint quality against a reference policy (for minigrid: the BabyAI bot), per prompt
-    variant."""
+    variant. --history, --backend and --adapter are train's (HintSourceOptions); the
+    deadline, the server and the output folder differ from train's on purpose (see there)."""
 
     envs: tuple[str, ...] = ()
     """Env ids of the domain; unset: the domain's own (minigrid: BabyAI's GoToObj, OpenDoor
@@ -43,8 +45,6 @@ class EvalArgs:
     it on others."""
     max_states: int = 8
     """States per episode at most (the first ones the bot visits)."""
-    history: int = 4
-    """Recent actions in each request (the p of the thesis)."""
     encodings: tuple[str, ...] | None = None
     """State encodings to try; unset: every one the domain supports."""
     promptings: tuple[Prompting, ...] | None = None
@@ -59,11 +59,6 @@ class EvalArgs:
     """Times a hint that timed out is asked for again (its computation fills the cache)."""
     server: str | None = None
     """Base URL of a hint server; unset starts a local one."""
-    backend: str | None = None
-    """The local server's backend (mock, transformers, ...); unset: its default, the
-    embedded model."""
-    adapter: Path | None = None
-    """The local server's LoRA adapter (``hint-tune train``'s folder), served merged."""
     states: tuple[Path, ...] = ()
     """Score the hints on states a learning agent visited instead of the reference
     policy's: ``rl-trainer train --save-states`` files (states.jsonl, or the run folders
