@@ -15,6 +15,8 @@ history: 4
 plot: false
 hint_quality: false
 hint_use: prior
+# --prior-decay counted hinted steps when these runs were made (frames is the default now)
+prior_decay_unit: hinted
 envs:
   BabyAI-GoToObj-v0: {frames: 50_000, eval_every: 0}
   BabyAI-PickupLoc-v0: {frames: 100_000, eval_every: 0}

@@ -13,6 +13,8 @@ history: 4
 plot: false
 hint_quality: false
 hint_use: prior
+# --prior-decay counted hinted steps when these runs were made (frames is the default now)
+prior_decay_unit: hinted
 prior_decay: 0.1
 prior_floor: 0
 envs:

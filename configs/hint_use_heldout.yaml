@@ -12,6 +12,8 @@ n_envs: 8
 processes: 2
 seeds: [2]
 history: 4
+# --prior-decay counted hinted steps when these runs were made (frames is the default now)
+prior_decay_unit: hinted
 plot: false
 hint_quality: false
 envs:

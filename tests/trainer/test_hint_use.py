@@ -6,7 +6,7 @@ from __future__ import annotations
 import doctest
 import functools
 import math
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -137,12 +137,20 @@ def test_prior_trust_is_learnt_and_can_fall_below_its_start() -> None:
     assert model.policy.hint_trust(batch(hint=2)).mean().item() < trust0
 
 
-@pytest.mark.parametrize(("hint", "expected"), [(2, [1.0, 0.5, 0.0, 0.0]), (None, [1.0] * 4)])
-def test_the_head_start_falls_with_the_hinted_steps_and_leaves_the_earned_trust(
-    hint: int | None, expected: list[float]
+@pytest.mark.parametrize(
+    ("unit", "hint", "expected"),
+    [
+        ("hinted", 2, [1.0, 0.5, 0.0, 0.0]),
+        ("hinted", None, [1.0] * 4),  # no hint shown: the hinted steps' clock stands still
+        ("frames", 2, [1.0, 0.5, 0.0, 0.0]),
+        ("frames", None, [1.0, 0.5, 0.0, 0.0]),  # frames go by, hints or not
+    ],
+)
+def test_the_head_start_falls_with_its_unit_and_leaves_the_earned_trust(
+    unit: Literal["frames", "hinted"], hint: int | None, expected: list[float]
 ) -> None:
-    """--prior-decay: the head start g0 falls over hinted steps only, set at each rollout's
-    start; the learnt part speed·w is untouched."""
+    """--prior-decay: the head start g0 falls over frames, or over hinted steps only, set
+    at each rollout's start; the learnt part speed·w is untouched."""
     from rl_trainer.algos.callbacks import PriorHeadStart
 
     model = prior_ppo(env=HintedToy(hint=hint))
@@ -155,7 +163,7 @@ def test_the_head_start_falls_with_the_hinted_steps_and_leaves_the_earned_trust(
             super()._on_rollout_start()
             seen.append(head.head_start.item())
 
-    model.learn(128, callback=Record(over=64))  # rollouts start at 0, 32, 64 and 96 frames
+    model.learn(128, callback=Record(over=64, unit=unit))  # rollouts at 0, 32, 64, 96 frames
     assert seen == pytest.approx(expected)
     assert head.hinted_steps.item() == (128 if hint is not None else 0)
     if hint is not None:

@@ -89,11 +89,16 @@ class TrainArgs(HintSourceOptions):
     """prior: scalar (one trust for every state) or state (plus a linear gate on the actor's
     latent)."""
     prior_decay: float = 0.0
-    """prior: the trust's head start g0 falls linearly to 0 over this share of --frames
-    counted in hinted steps (where a hint was shown), leaving the trust the source earned
-    (speed·w); 0: the head start stays. 0 by default, since the prior is for a source whose
-    hints were measured: with such a source a decay never did better, and on UnlockPickup
-    0.1 lost the oracle; 0.1 cuts a bad source's cost (docs/hint-use.md, "The default")."""
+    """prior: the trust's head start g0 falls linearly to 0 over this share of --frames (as
+    --kickstart-decay's weight does), leaving the trust the source earned (speed·w); 0: the
+    head start stays. 0 by default, since the prior is for a source whose hints were
+    measured: with such a source a decay never did better, and on UnlockPickup 0.1 lost the
+    oracle; 0.1 cuts a bad source's cost (docs/hint-use.md, "The default")."""
+    prior_decay_unit: Literal["frames", "hinted"] = "frames"
+    """prior: what --prior-decay's share of --frames counts: frames, or hinted steps (where
+    a hint was shown, so that a sparse source keeps its head start as many hints; at f=k a
+    decay above 1/k then never ends, and the run warns of it). The committed prior runs with a decay
+    (configs/hint_use_*.yaml) counted hinted steps; a run saved before this setting did."""
     prior_floor: float | None = None
     """prior: the least the trust may be (0: a source learnt to be useless is ignored, never
     followed against); unset: none, the trust may go below 0."""

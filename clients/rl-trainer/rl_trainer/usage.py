@@ -48,7 +48,14 @@ def check_train_args(args: TrainArgs, where: str = "") -> None:
         raise UsageError(f"{prefix}{exc}") from None
 
 
-PRIOR_SETTINGS = ("prior_follow", "prior_speed", "prior_gate", "prior_decay", "prior_floor")
+PRIOR_SETTINGS = (
+    "prior_follow",
+    "prior_speed",
+    "prior_gate",
+    "prior_decay",
+    "prior_decay_unit",
+    "prior_floor",
+)
 KICKSTART_SETTINGS = (
     "kickstart_weight",
     "kickstart_decay",

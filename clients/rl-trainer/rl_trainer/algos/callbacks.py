@@ -3,7 +3,7 @@ checkpoints, the hint schedule's progress and the prior's head start."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -64,9 +64,10 @@ class HintProgress(BaseCallback):
 
 
 class PriorHeadStart(BaseCallback):
-    """Lets the prior's head start ``g0`` fall linearly to 0 over ``over`` hinted steps
-    (``--prior-decay``), counting the steps where a hint was shown and setting it at each
-    rollout's start (so that a rollout and its update see one policy). A source must earn
+    """Lets the prior's head start ``g0`` fall linearly to 0 over ``over`` frames
+    (``--prior-decay``, a share of ``--frames`` as ``--kickstart-decay`` is), or over ``over``
+    hinted steps (``--prior-decay-unit hinted``: the steps where a hint was shown), setting it
+    at each rollout's start (so that a rollout and its update see one policy). A source must earn
     its trust (the learnt ``speed·w``) before the head start is gone, or the policy is left
     to read the hint as an observation only.
 
@@ -74,10 +75,12 @@ class PriorHeadStart(BaseCallback):
     the time keeps them near 0 (GoToObj, always-wrong hints: 5% success after 5,000 frames
     against the baseline's 20%, the hint still followed 48% of the time; docs/hint-use.md),
     while a good source's returns come at once (the oracle on PickupLoc: 50% success after
-    1,700 frames). Hinted steps, not frames: the evidence about a source comes only where it
+    1,700 frames). Counted in hinted steps, the evidence about a source comes only where it
     was shown, so a hint every fifth step keeps its head start five times as many frames
     (the oracle at f=5 on PickupLoc, seed 0, d = 0.1: 50% success after 40,280 frames
-    counted in frames, 11,832 counted in hinted steps, 10,968 without the decay).
+    counted in frames, 11,832 counted in hinted steps, 10,968 without the decay); but then a
+    share of --frames is not a share of the run (at f=5 a decay above 0.2 never ends), so
+    frames are the default unit and hinted steps the setting's other value.
 
     Not on every level do a good source's returns come at once: on UnlockPickup, where a win
     needs most of about 20 steps followed, a decay of 0.1 lost the oracle after 4,504 frames
@@ -85,11 +88,11 @@ class PriorHeadStart(BaseCallback):
     absent, unless asked for.
     """
 
-    def __init__(self, over: float) -> None:
+    def __init__(self, over: float, unit: Literal["frames", "hinted"] = "frames") -> None:
         super().__init__()
         if over <= 0:
             raise ValueError(f"the head start falls over a positive number of steps, not {over}")
-        self.over = over
+        self.over, self.unit = over, unit
         self._shown = 0
 
     def _head(self) -> Any:
@@ -97,7 +100,10 @@ class PriorHeadStart(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         head = self._head()
-        head.head_start.fill_(max(0.0, 1.0 - head.hinted_steps.item() / self.over))
+        # A resumed model's num_timesteps and the head's buffer both come back from the
+        # checkpoint, so the fall goes on where it was in either unit.
+        gone = self.num_timesteps if self.unit == "frames" else head.hinted_steps.item()
+        head.head_start.fill_(max(0.0, 1.0 - gone / self.over))
 
     def _on_step(self) -> bool:
         # Counted in Python on the per-step path; the buffer is written once per rollout.

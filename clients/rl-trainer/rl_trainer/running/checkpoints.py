@@ -374,6 +374,11 @@ def saved_config(config: Mapping[str, Any]) -> dict[str, Any]:
     return plain
 
 
+QUALIFIES = {"prior_decay_unit": "prior_decay"}
+"""A setting that changes nothing while the one it qualifies is 0 or unset: the two runs
+differ in it only where either has the other one set."""
+
+
 def differences(
     saved: Mapping[str, Any], now: Mapping[str, Any], defaults: Mapping[str, Any] | None = None
 ) -> list[str]:
@@ -382,7 +387,12 @@ def differences(
     cannot be honoured either way), a setting missing from ``saved`` read as its default in
     ``defaults``."""
     keys = set(now) - RESUME_NEUTRAL
-    return sorted(k for k in keys if _value(saved, k, defaults) != _value(now, k, defaults))
+    moot = {
+        k
+        for k, qualified in QUALIFIES.items()
+        if not _value(saved, qualified, defaults) and not _value(now, qualified, defaults)
+    }
+    return sorted(k for k in keys - moot if _value(saved, k, defaults) != _value(now, k, defaults))
 
 
 def _value(config: Mapping[str, Any], key: str, defaults: Mapping[str, Any] | None) -> Any:

@@ -4,6 +4,7 @@ and self-play refresh."""
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +13,8 @@ from rl_trainer.running import checkpoints
 from rl_trainer.running.runlog import EpisodeLog
 from rl_trainer.running.settings import opponent_of
 from rl_trainer.train import TrainArgs
+
+logger = logging.getLogger(__name__)
 
 
 def learn(
@@ -72,7 +75,15 @@ def learn(
     if args.hints != "none" and args.hint_use.startswith("prior") and args.prior_decay > 0:
         from rl_trainer.algos.callbacks import PriorHeadStart
 
-        callbacks.append(PriorHeadStart(args.prior_decay * args.frames))
+        if args.prior_decay_unit == "hinted" and args.prior_decay * args.hint_every > 1:
+            logger.warning(
+                "--prior-decay %g counted in hinted steps never ends at --hint-every %d "
+                "(at most 1/%d of --frames are hinted): part of the head start stays",
+                args.prior_decay,
+                args.hint_every,
+                args.hint_every,
+            )
+        callbacks.append(PriorHeadStart(args.prior_decay * args.frames, args.prior_decay_unit))
     if self_play:
         callbacks.append(SelfPlayCallback(args.self_play_every))
     if run is not None:

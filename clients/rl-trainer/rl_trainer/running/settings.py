@@ -117,10 +117,15 @@ def run_config(args: TrainArgs, seed: int) -> dict[str, Any]:
     return plain
 
 
+BEFORE_A_SETTING = {"prior_decay_unit": "hinted"}
+"""What a run saved before a setting existed ran at, where that is not today's default:
+--prior-decay counted hinted steps until --prior-decay-unit came, with frames its default."""
+
+
 def default_settings() -> dict[str, Any]:
     """Every setting's default, as a run's config keeps it: what a run saved before a
-    setting existed ran at."""
-    return run_config(TrainArgs(), 0)
+    setting existed ran at (``BEFORE_A_SETTING`` where that differs)."""
+    return run_config(TrainArgs(), 0) | BEFORE_A_SETTING
 
 
 def finished_run(run_dir: Path, config: dict[str, Any]) -> tuple[dict[str, Any] | None, str]:
