@@ -53,7 +53,8 @@ def test_a_slow_server_gets_a_longer_deadline_and_the_run_says_why(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("HINT_MOCK_LATENCY_MS", "1200")  # the local server inherits it
-    [result] = train(short(tmp_path))
+    # One short rollout with few calls: every call after the warm-up waits 1.2 s too.
+    [result] = train(short(tmp_path, frames=64, ppo_steps=16, hint_every=8))
     warm = result.warm_up
     assert warm is not None
     assert not warm.given
