@@ -119,10 +119,12 @@ class TrainArgs(HintSourceOptions):
     """Frames between two evaluations of the policy on held-out levels (the same for every
     run): hints withheld, sampling (the headline) and greedy, and hints shown for oracle,
     noisy and random sources (summary.json's evaluation; rl_trainer.algos.evaluation). Unset: a
-    tenth of --frames; 0: none. ppo, a2c and dqn (MaskablePPO too). At the defaults it cost
-    10% of a 100,000-frame PickupLoc baseline's wall time on a 2-core machine, and about 14%
-    of an oracle-hinted run's (its hinted view, which runs the bot at every step, at every
-    second point); less for longer runs, since its cost is per point."""
+    tenth of --frames, at least 10,000 frames apart (a point costs about as much as 1,000
+    frames of training; a run shorter than that is measured at its end only, and pays more
+    than 15% under about 8,000 frames); 0: none. ppo, a2c and dqn (MaskablePPO too). At the
+    defaults it cost 10% of a 100,000-frame PickupLoc baseline's wall time on a 2-core
+    machine, and about 14% of an oracle-hinted run's (its hinted view, which runs the bot at
+    every step, at every second point); less for longer runs, since its cost is per point."""
     eval_episodes: int = 32
     """Episodes per evaluation and view (0: no evaluation)."""
     eval_greedy: Literal["final", "every", "never"] = "final"

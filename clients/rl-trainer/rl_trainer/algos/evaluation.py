@@ -22,6 +22,8 @@ run, the baseline included, has one curve at the same frames.
 
 >>> eval_seeds(5, n_envs=2)
 [[1000000000, 1000000002, 1000000004], [1000000001, 1000000003]]
+>>> default_every(100_000), default_every(12_000)
+(10000, 10000)
 """
 
 from __future__ import annotations
@@ -49,10 +51,21 @@ EVAL_TORCH_SEED = 12_345
 """The torch seed of an evaluation's sampling (in a forked RNG: training's is untouched)."""
 POINTS = 10
 """Evaluation points in a run by default (``--eval-every`` unset)."""
+MIN_EVERY = 10_000
+"""The fewest frames between two default points: a point (32 episodes, a view or two) costs
+about as much wall time as 1,000-1,400 frames of training, so closer points would cost a
+short run more than the 15% the default promises (a 12,000-frame oracle run took twice its
+training's time at ten points)."""
 THRESHOLDS = (0.25, 0.5, 0.75, 0.9)
 
 View = Literal["withheld", "hinted"]
 Mode = Literal["sampling", "greedy"]
+
+
+def default_every(frames: int) -> int:
+    """Frames between two evaluation points when ``--eval-every`` is unset: a tenth of the
+    run, and at least ``MIN_EVERY`` (a run shorter than that is measured at its end only)."""
+    return max(frames // POINTS, MIN_EVERY)
 
 
 def eval_seeds(episodes: int, n_envs: int = EVAL_ENVS) -> list[list[int]]:

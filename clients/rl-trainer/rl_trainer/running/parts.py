@@ -138,16 +138,16 @@ def evaluation_for(args: TrainArgs, model: Any) -> PolicyEvaluation | None:
 
     from rl_trainer.algos.evaluation import (
         EVAL_TORCH_SEED,
-        POINTS,
         PolicyEvaluation,
         View,
         WithheldHints,
+        default_every,
         seeded_factories,
     )
     from rl_trainer.algos.masked_dqn import MaskedDQN
     from rl_trainer.algos.reinforce import Reinforce
 
-    every = args.frames // POINTS if args.eval_every is None else args.eval_every
+    every = default_every(args.frames) if args.eval_every is None else args.eval_every
     if isinstance(model, Reinforce | MaskedDQN) or args.eval_episodes <= 0 or every <= 0:
         return None
     domain = domain_of(args)
