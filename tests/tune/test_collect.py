@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from hint_server.hint_log import HintLog
 from hint_tune.collect import CollectArgs, collect, from_logs
 from hint_tune.data import Example, read_examples, split_by_seed
 from hint_tune.train import TuneArgs, answer_for, request_with_options
-from tests.helpers import minigrid_request
+from rl_trainer.core.saved_states import STATES_FILE, SavedState, states_jsonl
+from tests.helpers import distinct_requests, minigrid_request
 
 GOTO = ("BabyAI-GoToObj-v0",)
 
@@ -110,3 +113,56 @@ def test_the_ceilings_inputs_are_the_view_direction_mission_and_history() -> Non
     ]
     assert x["mission"][0, : len(request["goal"].split())].all()
     assert x["history"][0].reshape(4, 7).argmax(1)[:2].tolist() == [0, 2]  # left, forward
+
+
+def saved_states_file(tmp_path: Path) -> tuple[Path, list[SavedState]]:
+    """A learner's states.jsonl: states the bot's own path never holds (balls at cells of
+    its choosing), one where the bot gave up."""
+    states = [
+        SavedState(
+            env=GOTO[0],
+            seed=7,
+            frame=100 * i,
+            frames=900,
+            oracle=None if i == 2 else ("left", "forward", "toggle")[i % 3],
+            request={**request, "history": ["right"] * i},
+        )
+        for i, request in enumerate(distinct_requests(4))
+    ]
+    path = tmp_path / "run" / STATES_FILE
+    path.parent.mkdir()
+    path.write_text(states_jsonl(states))
+    return path.parent, states
+
+
+def test_a_dagger_round_labels_the_agents_states_with_the_oracles_action(tmp_path: Path) -> None:
+    run, states = saved_states_file(tmp_path)
+    args = CollectArgs(out=tmp_path / "d.jsonl", teacher="states", states=(run,))
+    path, n = collect(args)
+    examples = list(read_examples([path]))
+    labelled = [s for s in states if s.oracle is not None]
+    assert n == len(examples) == len(labelled) == 3  # the state without a label is left out
+    for example, state in zip(examples, labelled, strict=True):
+        # The request as the server would get it, less the run's options and any deadline.
+        dropped = ("options", "deadline_ms")
+        assert example.request == {k: v for k, v in state.request.items() if k not in dropped}
+        assert example.action == state.oracle
+        assert (example.behaviour, example.env_id, example.seed) == ("agent", GOTO[0], 7)
+
+
+def test_the_oracles_paths_and_the_agents_states_mix(tmp_path: Path) -> None:
+    run, _ = saved_states_file(tmp_path)
+    args = CollectArgs(out=tmp_path / "d.jsonl", envs=GOTO, seeds=(3,), states=(run,))
+    path, _ = collect(args)
+    behaviours = [e.behaviour for e in read_examples([path])]
+    assert behaviours.count("agent") == 3
+    assert "teacher" in behaviours
+
+
+def test_states_are_refused_where_they_would_be_ignored_or_missing(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="teacher=states needs --states"):
+        collect(CollectArgs(out=tmp_path / "d.jsonl", teacher="states"))
+    with pytest.raises(SystemExit, match="--states is for teacher=states or oracle"):
+        collect(CollectArgs(out=tmp_path / "d.jsonl", teacher="log", states=(tmp_path,)))
+    with pytest.raises(SystemExit, match="no such file or folder"):
+        collect(CollectArgs(out=tmp_path / "d.jsonl", teacher="states", states=(tmp_path / "x",)))

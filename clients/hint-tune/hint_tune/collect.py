@@ -8,11 +8,16 @@ states an RL agent wanders into are covered too. Teachers:
   action really taken, so it replans after a random step;
 - ``server``: any hint server (a larger model behind the openai or vllm backend): its
   hint is the label, and the teacher's policy;
-- ``log``: a server's hint log (``HINT_LOG_PATH``), its valid answers as they are.
+- ``log``: a server's hint log (``HINT_LOG_PATH``), its valid answers as they are;
+- ``states``: the states a learning agent visited (``rl-trainer train --save-states``), each
+  labelled with the oracle's action saved with it: a DAgger round's data, the learner's own
+  states with the bot's answer there. ``--states`` with ``--teacher oracle`` mixes them with
+  the bot's own paths.
 """
 
 from __future__ import annotations
 
+import itertools
 import random
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -28,7 +33,7 @@ from hint_tune.data import Example, deduplicated, write_examples
 from rl_trainer.domains import domain_for_env
 from rl_trainer.domains.base import TrainerDomain, wire_request
 
-Teacher = Literal["oracle", "server", "log"]
+Teacher = Literal["oracle", "server", "log", "states"]
 
 
 @dataclass
@@ -55,6 +60,11 @@ class CollectArgs:
     """teacher=server: its bearer key, if it needs one (never written to the set)."""
     logs: tuple[Path, ...] = ()
     """teacher=log: hint log files (rotated ones too: hints.jsonl.1, ...)."""
+    states: tuple[Path, ...] = ()
+    """teacher=states, or oracle (then mixed with its paths): ``rl-trainer train
+    --save-states`` files (states.jsonl, or the run folders holding them); each state is
+    labelled with the oracle's action saved with it (states where it had none are left
+    out). Their seed is the run's, so a held-out split keeps whole runs apart."""
     rng_seed: int = 0
     """Seeds the ε draws."""
     dedupe: bool = True
@@ -152,14 +162,37 @@ def from_logs(paths: Sequence[Path]) -> Iterator[Example]:
                 )
 
 
+def from_states(paths: Sequence[Path]) -> Iterator[Example]:
+    """The learner's saved states, each with the oracle's action there as its label (behaviour
+    ``agent``: the agent, not the teacher, chose the actions that led there)."""
+    from rl_trainer.core.saved_states import read_states
+
+    for state in read_states(paths):
+        if state.oracle is None:
+            continue  # the bot gave up there: no label
+        request = dict(state.request)
+        request.pop("options", None)  # the run's prompt options: tuning renders its own
+        request.pop("deadline_ms", None)
+        yield Example(request, state.oracle, "oracle", state.env, state.seed, state.frame, "agent")
+
+
 def _rotation(path: Path) -> int:
     suffix = path.suffix.lstrip(".")
     return int(suffix) if suffix.isdigit() else 0
 
 
 def collect(args: CollectArgs) -> tuple[Path, int]:
-    if args.teacher == "oracle":
-        examples: Iterator[Example] = from_oracle(args)
+    if args.teacher == "states" and not args.states:
+        raise SystemExit("teacher=states needs --states FILE ...")
+    if args.states and args.teacher not in ("states", "oracle"):
+        raise SystemExit(f"--states is for teacher=states or oracle, not {args.teacher}")
+    missing = [str(p) for p in args.states if not p.exists()]
+    if missing:
+        raise SystemExit(f"--states: no such file or folder: {', '.join(missing)}")
+    if args.teacher == "states":
+        examples: Iterator[Example] = from_states(args.states)
+    elif args.teacher == "oracle":
+        examples = itertools.chain(from_oracle(args), from_states(args.states))
     elif args.teacher == "log":
         if not args.logs:
             raise SystemExit("teacher=log needs --logs FILE ...")
