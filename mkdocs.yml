@@ -76,7 +76,9 @@ nav:
   - Benchmarks:
       - Benchmarks: benchmarks.md
       - Reliability: reliability.md
-  - Results: results.md
+  - Results:
+      - Results: results.md
+      - Rerunning them: reruns.md
   - Deployment: deployment.md
   - Reference:
       - CLI: reference/cli.md
