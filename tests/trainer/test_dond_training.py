@@ -24,10 +24,11 @@ from rl_trainer.core.hint_sources import HintQuery, OracleHints
 from rl_trainer.core.wrappers import HintObservation
 from rl_trainer.domains import get_domain
 from rl_trainer.reporting.report import report
+from rl_trainer.resolution import resolved
 from rl_trainer.running.parts import make_vec_env
 from rl_trainer.running.runlog import FIELDS
 from rl_trainer.running.sweep import load_runs
-from rl_trainer.train import TrainArgs, resolved
+from rl_trainer.train import TrainArgs
 
 
 def test_structured_hint_encoding_is_accepted_on_the_cli_for_dond() -> None:

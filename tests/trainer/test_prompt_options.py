@@ -6,9 +6,10 @@ import pytest
 import tyro
 
 from hintrl_schemas import DOMAINS
+from rl_trainer.resolution import resolved
 from rl_trainer.running.run import train
 from rl_trainer.running.settings import prompt_options
-from rl_trainer.train import TrainArgs, resolved
+from rl_trainer.train import TrainArgs
 
 
 def cli(*flags: str) -> TrainArgs:

@@ -179,7 +179,7 @@ def model_and_obs(args: TrainArgs, tmp_path: Path) -> tuple[Any, dict[str, Any]]
 
     from rl_trainer.core.hint_sources import OracleHints
     from rl_trainer.core.wrappers import HintObservation
-    from rl_trainer.train import domain_of
+    from rl_trainer.resolution import domain_of
 
     venv = HintObservation(
         make_vec_env(args, 0, oracle=True),

@@ -1,22 +1,22 @@
-"""``rl-trainer train``'s settings (``TrainArgs``) and their resolution (the domain and env
-filled in, choices checked). A run is built from them by ``rl_trainer.running.run``; this
-module imports neither that nor the reporting, which build on it."""
+"""``rl-trainer train``'s settings (``TrainArgs``); their resolution (the domain and env filled
+in, choices checked) is ``rl_trainer.resolution``. A run is built from them by
+``rl_trainer.running.run``; this module imports neither that nor the reporting, which build
+on it."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import tyro
 
-from hintrl_schemas import DOMAINS, Prompting
-from rl_trainer.algos.hint_use import Gate, HintUse, check_hint_use
+from hintrl_schemas import Prompting
+from rl_trainer.algos.hint_use import Gate, HintUse
 from rl_trainer.config import with_domain_options
 from rl_trainer.core.hint_quality import SAMPLE as quality_sample
 from rl_trainer.core.hint_source_options import HintSourceOptions
 from rl_trainer.core.schedule import Cadence, ScheduleKind
-from rl_trainer.domains import DEFAULT_DOMAIN, TrainerDomain, domain_for_env, get_domain
 
 Algo = Literal["ppo", "a2c", "dqn", "reinforce"]
 Hints = Literal["none", "oracle", "random", "noisy", "llm"]
@@ -269,48 +269,3 @@ def train_args(**settings: Any) -> TrainArgs:
     """``TrainArgs`` with any of the registered domains' options among ``settings``
     (``rl_trainer.config``), which its static type does not list."""
     return TrainArgs(**settings)
-
-
-def resolved(args: TrainArgs) -> TrainArgs:
-    """``args`` with the domain and the env filled in."""
-    if args.domain is not None:
-        domain = get_domain(args.domain)
-    elif args.env is not None:
-        domain = domain_for_env(args.env)
-    else:
-        domain = get_domain(DEFAULT_DOMAIN)
-    if args.hint_encoding not in domain.hint_encoders:
-        known = ", ".join(domain.hint_encoders)
-        raise ValueError(
-            f"domain {domain.name} has no hint encoding {args.hint_encoding!r} (known: {known})"
-        )
-    check_prompt_options(args, domain.name)
-    check_hint_use(
-        args.hint_use,
-        args.algo,
-        args.hint_encoding,
-        args.hints,
-        follow=args.prior_follow,
-        kickstart_weight=args.kickstart_weight,
-        kickstart_decay=args.kickstart_decay,
-        prior_decay=args.prior_decay,
-    )
-    return replace(args, domain=domain.name, env=args.env or domain.default_env)
-
-
-def check_prompt_options(args: TrainArgs, domain: str) -> None:
-    """Refuse, before a run starts, an encoding or abstraction the domain's server would
-    answer with a 422 on every hint."""
-    spec = DOMAINS[domain]
-    for option, value, known in (
-        ("encoding", args.encoding, spec.encodings),
-        ("abstraction", args.abstraction, spec.abstractions),
-    ):
-        if value is not None and value not in known:
-            raise ValueError(
-                f"domain {domain} has no {option} {value!r} (known: {', '.join(known)})"
-            )
-
-
-def domain_of(args: TrainArgs) -> TrainerDomain:
-    return get_domain(resolved(args).domain or DEFAULT_DOMAIN)

@@ -17,8 +17,9 @@ from functools import cache
 from typing import Any, Literal
 
 from rl_trainer.config import foreign_options
+from rl_trainer.resolution import domain_of, resolved
 from rl_trainer.running.settings import server_urls
-from rl_trainer.train import TrainArgs, domain_of, resolved
+from rl_trainer.train import TrainArgs
 
 
 class UsageError(ValueError):

@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from rl_trainer.algos.hint_use import LLM4TEACH, KickstartSchedule
-from rl_trainer.train import TrainArgs, domain_of
+from rl_trainer.resolution import domain_of
+from rl_trainer.train import TrainArgs
 
 
 def build_model(args: TrainArgs, venv: Any, seed: int, tb_dir: Path) -> Any:

@@ -13,10 +13,11 @@ from rl_trainer.core.client import ClientStats
 from rl_trainer.core.hint_sources import HintProvider, ServerHints
 from rl_trainer.core.ledger import ledger
 from rl_trainer.core.schedule import HintSchedule
+from rl_trainer.resolution import domain_of
 from rl_trainer.running import threads
 from rl_trainer.running.runlog import EpisodeLog, summarize
 from rl_trainer.running.settings import has_opponent, opponent_of
-from rl_trainer.train import TrainArgs, domain_of
+from rl_trainer.train import TrainArgs
 
 if TYPE_CHECKING:
     from rl_trainer.algos.evaluation import PolicyEvaluation

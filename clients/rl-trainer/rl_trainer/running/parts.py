@@ -23,8 +23,9 @@ from rl_trainer.core.schedule import (
 )
 from rl_trainer.core.warm_up import DEFAULT_DEADLINE_MS
 from rl_trainer.domains import get_domain
+from rl_trainer.resolution import domain_of, resolved
 from rl_trainer.running.settings import CHEAP_SOURCES, ServerURLs, prompt_options
-from rl_trainer.train import TrainArgs, domain_of, resolved
+from rl_trainer.train import TrainArgs
 
 if TYPE_CHECKING:
     from rl_trainer.algos.evaluation import PolicyEvaluation

@@ -21,6 +21,7 @@ from rl_trainer.core.hint_sources import ServerHints
 from rl_trainer.core.saved_states import STAGES, STATES_FILE, SavedState, states_jsonl
 from rl_trainer.core.schedule import HintSchedule, sb3_policy_entropy
 from rl_trainer.core.warm_up import WarmUp
+from rl_trainer.resolution import resolved
 from rl_trainer.running import checkpoints, parts, threads
 from rl_trainer.running.atomic import save_atomically
 from rl_trainer.running.runlog import EpisodeLog
@@ -34,7 +35,7 @@ from rl_trainer.running.settings import (
     run_dir_for,
     starts_local_server,
 )
-from rl_trainer.train import TrainArgs, resolved
+from rl_trainer.train import TrainArgs
 
 if TYPE_CHECKING:
     from rl_trainer.core.wrappers import HintObservation

@@ -16,6 +16,7 @@ from hintrl_schemas.base import MAX_DEADLINE_MS
 from rl_trainer.core.local_server import local_hint_server, local_server_args
 from rl_trainer.core.warm_up import WarmUp, choose_deadline_ms, warm_up
 from rl_trainer.domains.base import wire_request
+from rl_trainer.resolution import domain_of
 from rl_trainer.running.parts import make_vec_env
 from rl_trainer.running.settings import (
     ServerURLs,
@@ -23,7 +24,7 @@ from rl_trainer.running.settings import (
     server_urls,
     starts_local_server,
 )
-from rl_trainer.train import TrainArgs, domain_of
+from rl_trainer.train import TrainArgs
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,9 @@ from typing import Any
 
 from hintrl_schemas import Prompting
 from rl_trainer.core.saved_states import STATES_FILE
+from rl_trainer.resolution import domain_of, resolved
 from rl_trainer.running import checkpoints
-from rl_trainer.train import TrainArgs, domain_of, resolved
+from rl_trainer.train import TrainArgs
 
 ServerURLs = str | tuple[str, ...] | None
 """One hint server's URL, several (round robin), or none."""
