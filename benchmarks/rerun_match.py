@@ -12,16 +12,17 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 from pathlib import Path
 
-from rl_trainer.running.runlog import read_episodes, summarize
+from rl_trainer.running.runlog import log_bytes, read_episodes, summarize
 
 Episode = dict[str, str]
 
 
 def read(log: Path) -> list[Episode]:
-    with log.open(newline="") as f:
-        return list(csv.DictReader(f))
+    """A run's episodes as its log's rows (plain or compressed: ``runlog.log_bytes``)."""
+    return list(csv.DictReader(io.StringIO(log_bytes(log).decode(), newline="")))
 
 
 def first_difference(new: list[Episode], old: list[Episode]) -> int | None:
@@ -64,10 +65,10 @@ def main() -> None:
     to_half: dict[tuple[str, str], tuple[list[int | None], list[int | None]]] = {}
     print("| run | episodes new/old | first difference (episode, frames) | final new/old |")
     print("|---|---:|---|---:|")
-    for log in sorted(args.rerun.rglob("episodes.csv")):
-        run = log.parent.relative_to(args.rerun)
-        old_log = args.reference / run / "episodes.csv"
-        if not (log.parent / "summary.json").exists() or not old_log.exists():
+    for summary in sorted(args.rerun.rglob("summary.json")):
+        run = summary.parent.relative_to(args.rerun)
+        log, old_log = summary.parent / "episodes.csv", args.reference / run / "episodes.csv"
+        if not (args.reference / run / "summary.json").exists():
             continue
         new, old = read(log), read(old_log)
         at = first_difference(new, old)

@@ -4,6 +4,7 @@
 # by episode with the committed episodes.csv (benchmarks/rerun_match.py). A run that no longer
 # matches is bisected on one seed.
 #   rl-trainer sweep configs/observation_rerun.yaml
+#   rl-trainer compress results/observation_rerun --over-mb 0   # as committed
 #   python benchmarks/rerun_match.py results/observation_rerun results/minigrid
 out: results/observation_rerun
 algo: ppo

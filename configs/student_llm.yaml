@@ -10,8 +10,8 @@
 #     --adapter models/minigrid-relative --encoding relative --prompting zero_shot \
 #     --abstraction primitive --withheld-eval-every 20000 --no-plot --out results/student_llm \
 #     --seeds $s; done
-# PickupLoc (stop 34): the same command with --env BabyAI-PickupLoc-v0 --prior-decay 0.1 (the
-# mode issue 26's grid ran), its 3 seeds side by side; its baseline and oracle are issue 26's
+# PickupLoc (stop 34): the same command with --env BabyAI-PickupLoc-v0 --prior-decay 0.1
+# --prior-decay-unit hinted (the mode issue 26's grid ran, in the unit it then had), its 3 seeds side by side; its baseline and oracle are issue 26's
 # (results/hint_use_grid: the baseline, and the oracle at f=5 with the same prior), the same
 # PPO settings at 100,000 frames. Then the issue's 500,000 frames, 3 seeds side by side:
 # --frames 500000 --withheld-eval-every 100000 --name "llm f=5 prior d=0.1 student 500K".

@@ -12,6 +12,8 @@ history: 0
 plot: false
 hint_use: prior
 prior_decay: 0.1
+# counted in hinted steps when these runs were made (frames is the default now)
+prior_decay_unit: hinted
 envs:
   BabyAI-PickupLoc-v0: {frames: 500_000, eval_every: 100_000}
 methods:

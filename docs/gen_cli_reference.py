@@ -86,7 +86,7 @@ def settings_flags() -> list[str]:
 
 
 def render() -> str:
-    from rl_trainer.cli import ReportArgs, SweepArgs
+    from rl_trainer.cli import CompressArgs, ReportArgs, SweepArgs
     from rl_trainer.evaluation.cli import EvalArgs
     from rl_trainer.train import TrainArgs
 
@@ -94,6 +94,7 @@ def render() -> str:
         ("rl-trainer train", TrainArgs),
         ("rl-trainer sweep", SweepArgs),
         ("rl-trainer report", ReportArgs),
+        ("rl-trainer compress", CompressArgs),
         ("hint-eval", EvalArgs),
     ]
     parts = [HEADER]

@@ -212,25 +212,24 @@ def test_a_run_saved_before_a_setting_existed_ran_at_its_default_or_as_recorded(
 
 def test_a_prior_decay_saved_before_its_unit_existed_counted_hinted_steps() -> None:
     """--prior-decay-unit came with frames as its default; the runs before it counted hinted
-    steps, so only a config that says so is their run, and only where a decay was set."""
+    steps, so only a config that says so is their run, and only where the prior decays."""
     from rl_trainer.running.settings import default_settings
 
     defaults = default_settings()
-    decayed = {"frames": 10_000, "prior_decay": 0.1}  # a committed hint_use_grid run's
-    assert checkpoints.differences(decayed, decayed | {"prior_decay_unit": "frames"}, defaults) == [
-        "prior_decay_unit"
-    ]
-    assert (
-        checkpoints.differences(decayed, decayed | {"prior_decay_unit": "hinted"}, defaults) == []
-    )
-    plain = {"frames": 10_000, "prior_decay": 0.0}  # no decay: the unit changes nothing
-    assert checkpoints.differences(plain, plain | {"prior_decay_unit": "frames"}, defaults) == []
-    assert (
-        checkpoints.differences(
-            plain | {"prior_decay_unit": "hinted"}, plain | {"prior_decay_unit": "frames"}, defaults
-        )
-        == []
-    )
+    # A committed hint_use_grid run's settings, saved before the unit existed.
+    decayed = {"frames": 10_000, "hints": "oracle", "hint_use": "prior", "prior_decay": 0.1}
+    frames, hinted = {"prior_decay_unit": "frames"}, {"prior_decay_unit": "hinted"}
+    assert checkpoints.differences(decayed, decayed | frames, defaults) == ["prior_decay_unit"]
+    assert checkpoints.differences(decayed, decayed | hinted, defaults) == []
+    # Where the prior does not decay the unit changes nothing: no decay, no hints (a
+    # config's shared decay reaches its baseline too), or another hint use.
+    for plain in (
+        decayed | {"prior_decay": 0.0},
+        decayed | {"hints": "none"},
+        decayed | {"hint_use": "kickstart"},
+    ):
+        assert checkpoints.differences(plain, plain | frames, defaults) == []
+        assert checkpoints.differences(plain | hinted, plain | frames, defaults) == []
 
 
 # Round trips --------------------------------------------------------------------------------

@@ -178,6 +178,11 @@ def test_prior_settings_for_a_mode_without_the_prior(cli: Cli) -> None:
     assert "--prior-speed: for --hint-use prior, not kickstart" in line
 
 
+def test_a_decay_unit_without_a_decay(cli: Cli) -> None:
+    line = cli("train", "--hints", "oracle", "--hint-use", "prior", "--prior-decay-unit", "hinted")
+    assert "--prior-decay-unit: for a --prior-decay above 0" in line
+
+
 def test_kickstart_settings_for_a_mode_without_the_kickstart(cli: Cli) -> None:
     line = cli("train", "--hints", "oracle", "--hint-use", "prior", "--kickstart-weight", "2")
     assert "--kickstart-weight: for --hint-use kickstart, not prior" in line

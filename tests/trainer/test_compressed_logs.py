@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
+
+import pytest
 
 from rl_trainer.reporting.report import report
 from rl_trainer.reporting.results_page import results_page
+from rl_trainer.running.run import train
 from rl_trainer.running.runlog import compress_logs, read_episodes
+from rl_trainer.train import TrainArgs
 from tests.trainer.test_results_page import ENV, fake_run
 
 
@@ -71,3 +76,24 @@ def test_a_negative_size_is_a_usage_error(tmp_path: Path) -> None:
     done = subprocess.run(cli, capture_output=True, text=True)
     assert done.returncode == 2
     assert "a size is at least 0" in done.stderr
+
+
+@pytest.mark.slow
+def test_a_compressed_finished_run_resumes_as_finished_and_a_new_run_replaces_its_log(
+    tmp_path: Path,
+) -> None:
+    args = TrainArgs(frames=256, n_envs=2, out=tmp_path, progress=False, plot=False)
+    args = replace(args, eval_every=0)
+    [first] = train(args)
+    log = first.run_dir / "episodes.csv"
+    rows = read_episodes(log)
+    [packed] = compress_logs(tmp_path, over_bytes=0)
+
+    [again] = train(replace(args, resume=True))  # finished already: nothing is trained
+    assert again.summary == first.summary
+    assert packed.exists()
+    assert not log.exists()
+
+    [fresh] = train(args)  # without --resume, as asked, a new run replaces the old
+    assert not packed.exists()  # else the stale log would sit beside the new one
+    assert read_episodes(fresh.run_dir / "episodes.csv") == rows  # the same seed, here

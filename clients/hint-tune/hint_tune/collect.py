@@ -64,7 +64,8 @@ class CollectArgs:
     """teacher=states, or oracle (then mixed with its paths): ``rl-trainer train
     --save-states`` files (states.jsonl, or the run folders holding them); each state is
     labelled with the oracle's action saved with it (states where it had none are left
-    out). Their seed is the run's, so a held-out split keeps whole runs apart."""
+    out). Their seed is the run's and their step its frame, so a held-out split keeps whole
+    runs apart (with one run's states alone, none is held out)."""
     rng_seed: int = 0
     """Seeds the ε draws."""
     dedupe: bool = True

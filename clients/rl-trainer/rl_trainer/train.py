@@ -96,9 +96,11 @@ class TrainArgs(HintSourceOptions):
     oracle; 0.1 cuts a bad source's cost (docs/hint-use.md, "The default")."""
     prior_decay_unit: Literal["frames", "hinted"] = "frames"
     """prior: what --prior-decay's share of --frames counts: frames, or hinted steps (where
-    a hint was shown, so that a sparse source keeps its head start as many hints; at f=k a
-    decay above 1/k then never ends, and the run warns of it). The committed prior runs with a decay
-    (configs/hint_use_*.yaml) counted hinted steps; a run saved before this setting did."""
+    a hint was shown, so that a sparse source keeps its head start as many hints; at f=k
+    about 1/k of the frames are hinted, a little more with short episodes, so a decay above
+    1/k may never end, and the run warns of it). The committed prior runs with a decay
+    (configs/hint_use_*.yaml, student_llm_pickup.yaml) counted hinted steps; a run saved
+    before this setting did."""
     prior_floor: float | None = None
     """prior: the least the trust may be (0: a source learnt to be useless is ignored, never
     followed against); unset: none, the trust may go below 0."""

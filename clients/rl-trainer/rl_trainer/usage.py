@@ -81,6 +81,8 @@ def check_nothing_ignored(args: TrainArgs) -> None:
         if unused and (args.hints == "none" or mode not in args.hint_use):
             flags = ", ".join(f"--{_flag(n)}" for n in unused)
             raise UsageError(f"{flags}: for --hint-use {mode}, not {args.hint_use}")
+    if "prior_decay_unit" in given and args.prior_decay == 0:
+        raise UsageError("--prior-decay-unit: for a --prior-decay above 0 (the head start stays)")
     domain = domain_of(args)
     foreign = foreign_options(args, domain)
     if foreign:

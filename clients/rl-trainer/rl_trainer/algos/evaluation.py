@@ -50,7 +50,8 @@ EVAL_ENVS = 8
 EVAL_TORCH_SEED = 12_345
 """The torch seed of an evaluation's sampling (in a forked RNG: training's is untouched)."""
 POINTS = 10
-"""Evaluation points in a run by default (``--eval-every`` unset)."""
+"""Evaluation points in a run by default (``--eval-every`` unset), at most: fewer for a run
+under ``POINTS × MIN_EVERY`` frames."""
 MIN_EVERY = 10_000
 """The fewest frames between two default points: a point (32 episodes, a view or two) costs
 about as much wall time as 1,000-1,400 frames of training, so closer points would cost a

@@ -143,7 +143,7 @@ def _prior_modules() -> tuple[type[Any], type[Any]]:
         """``logits = W·latent + g(s)·hint`` with ``g(s) = h·g0 + speed·(w + gate(latent)/d)``
         (``d`` the latent's width), at least ``floor`` when one is given,
         ``h`` the head start's share left (1 unless ``--prior-decay``: ``PriorHeadStart``
-        lowers it as hinted steps go by, counted in ``hinted_steps``)."""
+        lowers it as frames go by, or hinted steps, counted in ``hinted_steps``)."""
 
         def __init__(
             self,

@@ -35,7 +35,7 @@ import random
 import re
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -374,9 +374,17 @@ def saved_config(config: Mapping[str, Any]) -> dict[str, Any]:
     return plain
 
 
-QUALIFIES = {"prior_decay_unit": "prior_decay"}
-"""A setting that changes nothing while the one it qualifies is 0 or unset: the two runs
-differ in it only where either has the other one set."""
+def _decays_the_prior(config: Mapping[str, Any], defaults: Mapping[str, Any] | None) -> bool:
+    hints = _value(config, "hints", defaults)
+    hint_use = str(_value(config, "hint_use", defaults) or "")
+    return hints != "none" and "prior" in hint_use and bool(_value(config, "prior_decay", defaults))
+
+
+QUALIFIES: dict[str, Callable[[Mapping[str, Any], Mapping[str, Any] | None], bool]] = {
+    "prior_decay_unit": _decays_the_prior
+}
+"""A setting that changes nothing unless its condition holds (the prior decays: hints, a
+prior hint use, a decay): two runs differ in it only where either meets the condition."""
 
 
 def differences(
@@ -389,8 +397,8 @@ def differences(
     keys = set(now) - RESUME_NEUTRAL
     moot = {
         k
-        for k, qualified in QUALIFIES.items()
-        if not _value(saved, qualified, defaults) and not _value(now, qualified, defaults)
+        for k, matters in QUALIFIES.items()
+        if not matters(saved, defaults) and not matters(now, defaults)
     }
     return sorted(k for k in keys - moot if _value(saved, k, defaults) != _value(now, k, defaults))
 

@@ -77,8 +77,8 @@ def learn(
 
         if args.prior_decay_unit == "hinted" and args.prior_decay * args.hint_every > 1:
             logger.warning(
-                "--prior-decay %g counted in hinted steps never ends at --hint-every %d "
-                "(at most 1/%d of --frames are hinted): part of the head start stays",
+                "--prior-decay %g counted in hinted steps may never end at --hint-every %d "
+                "(about 1/%d of --frames are hinted): part of the head start may stay",
                 args.prior_decay,
                 args.hint_every,
                 args.hint_every,

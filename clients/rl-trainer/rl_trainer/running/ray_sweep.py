@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from rl_trainer.running.run import Run
+from rl_trainer.running.runlog import packed_log
 from rl_trainer.running.server import HintServer, hint_server, server_per_run
 from rl_trainer.running.settings import run_dir_for
 from rl_trainer.train import TrainArgs
@@ -60,6 +61,7 @@ def gather(args: TrainArgs, seed: int, files: dict[str, bytes]) -> Path:
     """Writes a finished task's files where the local sweep would have put the run;
     ``summary.json`` last, so an interrupted write is not mistaken for a finished run."""
     run_dir = run_dir_for(args, seed)
+    packed_log(run_dir / "episodes.csv").unlink(missing_ok=True)  # an earlier run's
     ordered = sorted(files, key=lambda name: name == "summary.json")
     for name in ordered:
         target = run_dir / name

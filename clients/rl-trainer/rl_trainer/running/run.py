@@ -24,7 +24,7 @@ from rl_trainer.core.warm_up import WarmUp
 from rl_trainer.resolution import resolved
 from rl_trainer.running import checkpoints, parts, threads
 from rl_trainer.running.atomic import save_atomically
-from rl_trainer.running.runlog import EpisodeLog
+from rl_trainer.running.runlog import EpisodeLog, packed_log
 from rl_trainer.running.server import HintServer, hint_server, server_per_run
 from rl_trainer.running.settings import (
     POLICY_FILE,
@@ -95,8 +95,10 @@ class Run:
                 return RunResult(run_dir, finished, 0.0, None, self.warm_up)
             resume_from, how = checkpoints.resumable(run_dir, self.config, default_settings())
             print(f"{run_dir}: {how}", file=sys.stderr)
-        # A summary means a finished run: without --resume, as asked, this run replaces it.
+        # A summary (and a compressed log) means a finished run: without --resume, as asked,
+        # this run replaces it, and a stale log left beside the new one would be read first.
         (run_dir / "summary.json").unlink(missing_ok=True)
+        packed_log(run_dir / "episodes.csv").unlink(missing_ok=True)
         if resume_from is None:
             # An earlier run's must not mix in; kept aside, not deleted.
             checkpoints.set_aside(run_dir)

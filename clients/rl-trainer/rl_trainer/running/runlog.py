@@ -106,10 +106,15 @@ def truncate(path: Path, keep: int) -> list[Episode]:
     return read_episodes(path)
 
 
+def packed_log(path: Path) -> Path:
+    """Where ``path`` (an ``episodes.csv``) is kept compressed."""
+    return path.with_name(path.name + ".gz")
+
+
 def stored_log(path: Path) -> Path:
     """``path`` (an ``episodes.csv``), or its compressed ``.gz`` beside it where only that is
     kept."""
-    packed = path.with_name(path.name + ".gz")
+    packed = packed_log(path)
     return packed if not path.exists() and packed.exists() else path
 
 
@@ -234,7 +239,7 @@ def compress_logs(runs_dir: Path, over_bytes: int) -> list[Path]:
         if not (log.parent / "summary.json").exists() or log.stat().st_size <= over_bytes:
             continue
         plain = log.read_bytes()
-        packed = log.with_name(log.name + ".gz")
+        packed = packed_log(log)
         packed.write_bytes(gzip.compress(plain, compresslevel=9, mtime=0))
         if gzip.decompress(packed.read_bytes()) != plain:
             packed.unlink()
