@@ -8,6 +8,8 @@
 # Ran 2026-12-24/25: seed 0 of PickupLoc's rows and OpenDoor's baseline at commit ff9afc0,
 # the other 20 runs at 78b48e7 (the same training code; the run builder between them), two
 # processes beside other work.
+# Seed 2 of OpenDoor's baseline and best two methods, and a random control in LLM4Teach's
+# mode, came after, from configs/weaning_grid.yaml into the same folder.
 #   rl-trainer sweep configs/weaning_screen.yaml
 #   rl-trainer report results/weaning_screen
 out: results/weaning_screen
