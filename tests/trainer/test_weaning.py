@@ -195,6 +195,24 @@ def test_the_matched_frames_table_sets_each_method_beside_its_baseline() -> None
     assert "| -5.0 |" in rows[2]  # within the spread: no star
 
 
+def test_the_gap_to_the_baseline_is_on_the_seeds_both_ran() -> None:
+    from rl_trainer.reporting.evaluation_report import evaluation_table
+    from rl_trainer.reporting.groups import Group
+
+    def seeded(summary: dict[str, Any], seed: int) -> dict[str, Any]:
+        return summary | {"seed": seed}
+
+    baseline = [seeded(evaluated_summary("none", w), i) for i, w in enumerate((0.2, 0.3, 0.7))]
+    oracle = [seeded(evaluated_summary("oracle", 0.9), i) for i in (0, 1)]
+    groups = [
+        Group("Env", "ppo", "baseline", (Path("x"),) * 3, tuple(baseline)),
+        Group("Env", "ppo", "oracle", (Path("x"),) * 2, tuple(oracle)),
+    ]
+    rows = evaluation_table(groups).splitlines()[2:]
+    assert "| 40.0 ± 26.5 |" in rows[0]  # the baseline's row keeps its three seeds
+    assert rows[1].endswith("| +65.0 * |")  # against seeds 0 and 1's 25%, not all three's 40%
+
+
 def test_the_matched_curves_are_drawn_for_one_seed_and_for_several(
     tmp_path: Path,
 ) -> None:

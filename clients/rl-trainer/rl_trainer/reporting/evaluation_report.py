@@ -47,12 +47,17 @@ def _is_baseline(group: Group) -> bool:
 
 
 def gap_to_baseline(group: Group, baseline: Group | None) -> str:
-    """The headline's mean difference to the baseline's, in points, and whether it is more
-    than the two spreads together (a rough test for three seeds, said as such)."""
+    """The headline's mean difference to the baseline's on the same seeds, in points, and
+    whether it is more than the two spreads together (a rough test for three seeds, said as
+    such)."""
     if baseline is None or group is baseline:
         return "–"
+    # On the seeds both ran, where the runs say theirs: a seed more of the baseline alone
+    # would move the gap by its luck.
+    seeds = {s.get("seed") for s in group.summaries} - {None}
+    paired = [s for s in baseline.summaries if s.get("seed") in seeds]
     mine = [final(s, *HEADLINE) for s in group.summaries]
-    base = [final(s, *HEADLINE) for s in baseline.summaries]
+    base = [final(s, *HEADLINE) for s in paired or baseline.summaries]
     a = [v for v in mine if v is not None]
     b = [v for v in base if v is not None]
     if not a or not b:
@@ -124,8 +129,9 @@ EVALUATION_NOTE = (
     "headline) and greedily; and with the hints shown, for the cheap sources. Mean ± the "
     "seeds' sample sd. Frames to 50% are interpolated between evaluation points ('never' "
     "counts seeds that did not get there; a seed past 50% at the first point is counted "
-    "apart, its frame a floor). \\* marks a gap to the baseline larger than the "
-    "two spreads together. Random hints are the control for a hint's mere presence."
+    "apart, its frame a floor). The gap to the baseline is on the seeds both ran; \\* marks "
+    "one larger than the two spreads together. Random hints are the control for a hint's "
+    "mere presence."
 )
 
 
