@@ -4,8 +4,7 @@
 # that seeds 0 and 1 are the screen's runs and only the new ones train. Mission-aware agents
 # (--mission-tokens), the baseline included; every run evaluated at 10 points on the same
 # held-out levels (hints withheld, sampling, is the headline).
-# PickupLoc's 500,000-frame grid is not run: at about 1.3 100,000-frame runs per core-hour
-# beside other work it needs 12 runs × 5 of them.
+# PickupLoc's 500,000-frame grid has its own config: configs/weaning_grid_pickuploc.yaml.
 # Ran 2026-12-25 12:44-13:08Z at commit 32c1ce7 (the training code of the screen's runs), two
 # processes beside short checks.
 #   rl-trainer sweep configs/weaning_grid.yaml

@@ -33,6 +33,4 @@ methods:
   - {name: oracle f=5 prior+kickstart llm4teach, hints: oracle, hint_use: prior+kickstart, kickstart_preset: llm4teach}
   - {name: oracle f=5 prior, hints: oracle, hint_use: prior}
   - {name: oracle f=5 prior withdraw 0.25-0.75, hints: oracle, hint_use: prior, hint_withdraw: "0.25:0.75"}
-  # Not run this round (the cores ran out): dropout, and the noisy oracle.
-  # - {name: oracle f=5 prior dropout 0.5, hints: oracle, hint_use: prior, hint_probability: 0.5}
-  # - {name: noisy q=0.5 f=5 prior+kickstart self, hints: noisy, noise: 0.5, hint_use: prior+kickstart, kickstart_teacher: self}
+  # Dropout and the noisy oracle ran later, on OpenDoor only: configs/weaning_screen_noisy.yaml.
