@@ -252,3 +252,23 @@ def test_a_seed_past_the_threshold_at_the_first_point_is_counted_apart_not_never
     assert "| 750 (1 by the first point) |" in rows[1]  # not "(1 never)"
     assert "| 2 by the first point |" in rows[2]
     assert "| never |" in rows[0]  # the baseline's 20% never got there
+
+
+def test_runs_at_two_budgets_are_each_set_beside_the_baseline_of_their_own() -> None:
+    from rl_trainer.reporting.evaluation_report import evaluation_table
+    from rl_trainer.reporting.groups import Group
+
+    def at(summary: dict[str, Any], frames: int) -> dict[str, Any]:
+        summary["evaluation"]["frames"] = [frames // 2, frames]
+        return summary
+
+    groups = [
+        Group("Env", "ppo", "baseline", (Path("a"),), (at(evaluated_summary("none", 0.2), 1000),)),
+        Group("Env", "ppo", "oracle", (Path("a"),), (at(evaluated_summary("oracle", 0.5), 1000),)),
+        Group("Env", "ppo", "baseline", (Path("b"),), (at(evaluated_summary("none", 0.4), 5000),)),
+        Group("Env", "ppo", "oracle", (Path("b"),), (at(evaluated_summary("oracle", 0.9), 5000),)),
+    ]
+    rows = evaluation_table(groups).splitlines()[2:]
+    assert [row.split(" | ")[3] for row in rows] == ["1,000", "1,000", "5,000", "5,000"]
+    assert rows[1].endswith("| +30.0 |")  # 50 against the 1,000-frame baseline's 20
+    assert rows[3].endswith("| +50.0 |")  # 90 against the 5,000-frame baseline's 40, not 20

@@ -65,10 +65,10 @@ class ReportArgs:
     student: Path | None = None
     """With --markdown: a folder of Minigrid runs whose LLM hints came through the server's
     student (configs/student_llm.yaml's), a section beside the grid's baseline."""
-    matched: Path | None = None
-    """With --markdown: a folder of runs evaluated at matched frames
-    (configs/weaning_screen.yaml's), a section first: hinted, hints withheld and the
-    baseline side by side."""
+    matched: tuple[Path, ...] = ()
+    """With --markdown: folders of runs evaluated at matched frames
+    (configs/weaning_screen.yaml's, configs/weaning_grid_pickuploc.yaml's), a section first:
+    hinted, hints withheld and the baseline side by side, each env and budget apart."""
 
 
 @dataclass

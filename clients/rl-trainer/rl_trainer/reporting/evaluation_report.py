@@ -46,6 +46,12 @@ def _is_baseline(group: Group) -> bool:
     return _source(group.summaries[0]) == "none"
 
 
+def budget(group: Group) -> int:
+    """The frames of the group's last evaluation point: rows compare within an env and a
+    budget, so that a 500,000-frame run is never set beside a 100,000-frame baseline."""
+    return int(group.summaries[0]["evaluation"]["frames"][-1])
+
+
 def gap_to_baseline(group: Group, baseline: Group | None) -> str:
     """The headline's mean difference to the baseline's on the same seeds, in points, and
     whether it is more than the two spreads together (a rough test for three seeds, said as
@@ -94,21 +100,21 @@ def _frames_cell(summaries: Sequence[dict[str, Any]], view: str, threshold: str)
 
 
 def evaluation_table(groups: Sequence[Group]) -> str:
-    """One row per env and method: at the last evaluation point, the success with the
+    """One row per env, budget and method: at the last evaluation point, the success with the
     hints withheld (sampling, the headline; greedy), with them shown, the frames to 50%
     withheld, and the headline's gap to the env's baseline; "" when no run was evaluated."""
     rows = evaluated(groups)
     if not rows:
         return ""
-    baselines = {g.env: g for g in rows if _is_baseline(g)}
+    baselines = {(g.env, budget(g)): g for g in rows if _is_baseline(g)}
     lines = [
         "| env | method | seeds | frames | withheld, sampling % | withheld, greedy % "
         "| hinted, sampling % | frames to 50% withheld | vs baseline, points |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for g in sorted(rows, key=lambda g: (g.env, not _is_baseline(g), g.method)):
+    for g in sorted(rows, key=lambda g: (g.env, budget(g), not _is_baseline(g), g.method)):
         s = g.summaries
-        frames = int(s[0]["evaluation"]["frames"][-1])
+        frames = budget(g)
         control = " (control)" if _source(s[0]) == "random" else ""
         hinted = [final(x, "hinted", "sampling") for x in s]
         lines.append(
@@ -117,7 +123,7 @@ def evaluation_table(groups: Sequence[Group]) -> str:
             f"| {mean_sd([final(x, 'withheld', 'greedy') for x in s], 100)} "
             f"| {mean_sd(hinted, 100) if any(v is not None for v in hinted) else '–'} "
             f"| {_frames_cell(s, 'withheld', '50')} "
-            f"| {gap_to_baseline(g, baselines.get(g.env))} |"
+            f"| {gap_to_baseline(g, baselines.get((g.env, frames)))} |"
         )
     return "\n".join(lines)
 
@@ -177,24 +183,31 @@ def plot_matched_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
     return path
 
 
-def matched_section(runs_dir: Path, figures: Path) -> list[str]:
-    """The results page's section for a folder of runs evaluated at matched frames: the
-    table, its note and a curve per env."""
+def matched_section(runs_dirs: Sequence[Path], figures: Path) -> list[str]:
+    """The results page's section for folders of runs evaluated at matched frames: one
+    table (each env and budget beside its own baseline), its note and a curve per env and
+    budget."""
     from rl_trainer.reporting.groups import load_groups
 
-    groups = evaluated(load_groups(runs_dir))
+    groups = [g for runs_dir in runs_dirs for g in evaluated(load_groups(runs_dir))]
     if not groups:
         return []
+    sources = ", ".join(f"`{runs_dir}/`" for runs_dir in runs_dirs)
     parts = [
         "## Hints that teach: at matched frames, hints withheld",
         "",
-        f"From `{runs_dir}/`. {EVALUATION_NOTE}",
+        f"From {sources}. {EVALUATION_NOTE}",
         "",
         evaluation_table(groups),
     ]
-    for env in sorted({g.env for g in groups}):
+    for env, frames in sorted({(g.env, budget(g)) for g in groups}):
         path = plot_matched_curves(
-            env, [g for g in groups if g.env == env], figures / f"{env}_matched.png"
+            env,
+            [g for g in groups if (g.env, budget(g)) == (env, frames)],
+            figures / f"{env}_{frames}_matched.png",
         )
-        parts += ["", f"![{env} at matched frames]({figures.name}/{path.name})"]
+        parts += [
+            "",
+            f"![{env}, {frames:,} frames: hints withheld and shown]({figures.name}/{path.name})",
+        ]
     return [*parts, ""]

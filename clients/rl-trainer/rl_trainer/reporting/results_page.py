@@ -495,12 +495,12 @@ def results_page(
     extended: Sequence[Path] = (),
     thesis_budget: Path | None = None,
     student: Path | None = None,
-    matched: Path | None = None,
+    matched: Sequence[Path] = (),
 ) -> str:
     """Writes ``markdown`` and its figures (in a folder named after it); returns the text.
 
-    ``matched``: a folder of runs evaluated at matched frames (hinted, withheld, baseline),
-    a section of its own first;
+    ``matched``: folders of runs evaluated at matched frames (hinted, withheld, baseline),
+    one section of their own first;
     ``intro``: a hand-written markdown file put first instead of the comparison's
     ``differences``;
     ``extended``: folders of TicTacToe or DoND runs, a section each after Minigrid's;
@@ -521,8 +521,8 @@ def results_page(
         command += f" --thesis-budget {thesis_budget}"
     if student is not None:
         command += f" --student {student}"
-    if matched is not None:
-        command += f" --matched {matched}"
+    if matched:
+        command += " --matched " + " ".join(str(m) for m in matched)
     parts = [
         "# Results",
         "",
@@ -532,7 +532,7 @@ def results_page(
         _provenance(runs_dir),
         "",
     ]
-    if matched is not None:
+    if matched:
         from rl_trainer.reporting.evaluation_report import matched_section
 
         parts += matched_section(matched, figures)
