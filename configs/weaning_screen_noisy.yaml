@@ -5,6 +5,10 @@
 # LLM4Teach's schedule, which copies a hint with a weight of 10. The same settings and seeds
 # as configs/weaning_screen.yaml, into the same folder, so that the baseline and the random
 # controls beside them are the screen's own runs.
+# Not run to its end yet: started 2026-12-25 14:54Z at commit 2bb29dc and stopped for the
+# hinter's tuning after 40,000 frames of its first run (the bot as the source makes an
+# OpenDoor run of 100,000 frames about 50 minutes of a core); the sweep resumes from its
+# checkpoints.
 #   rl-trainer sweep configs/weaning_screen_noisy.yaml
 #   rl-trainer report results/weaning_screen
 out: results/weaning_screen
