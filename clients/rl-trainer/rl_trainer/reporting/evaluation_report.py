@@ -165,7 +165,7 @@ def plot_matched_curves(env: str, groups: Sequence[Group], path: Path) -> Path:
                 continue
             data = np.array(curves, dtype=float)
             keep = ~np.isnan(data).any(axis=0)
-            mean, sd = np.nanmean(data, axis=0)[keep], seed_sd(data, axis=0)[keep]
+            mean, sd = data[:, keep].mean(axis=0), seed_sd(data[:, keep], axis=0)
             label = g.method if view == "withheld" else f"{g.method}, hints shown"
             line = ax.plot(frames[keep], mean, style, label=label, color=color)[0]
             # The same method's views in one colour; a line's colour may come back as RGB.
