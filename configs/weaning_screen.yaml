@@ -33,4 +33,5 @@ methods:
   - {name: oracle f=5 prior+kickstart llm4teach, hints: oracle, hint_use: prior+kickstart, kickstart_preset: llm4teach}
   - {name: oracle f=5 prior, hints: oracle, hint_use: prior}
   - {name: oracle f=5 prior withdraw 0.25-0.75, hints: oracle, hint_use: prior, hint_withdraw: "0.25:0.75"}
-  # Dropout and the noisy oracle ran later, on OpenDoor only: configs/weaning_screen_noisy.yaml.
+  # Dropout and the noisy oracle have a config of their own, on OpenDoor only (not yet run to
+  # its end): configs/weaning_screen_noisy.yaml.
